@@ -1,0 +1,10 @@
+//! The contract between the three processes and every front end.
+//!
+//! - [`scenario`]: the TOML scenario format and its validation.
+//! - [`trace`]: `trace.csv` / `summary.json`, written the same way by every recorder.
+
+pub mod scenario;
+pub mod trace;
+
+pub use scenario::{Overrides, Scenario, ScenarioError, MAX_ORDER};
+pub use trace::{Divergence, StepRecord, Summary, TraceStats, TraceWriter};

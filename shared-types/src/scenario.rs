@@ -1,0 +1,839 @@
+//! The scenario file: everything that defines a run, as data (TOML).
+//!
+//! A scenario names the plant (expression strings per state and mode), the
+//! switching signal, the Bouc–Wen actuator, the controller gains, the
+//! reference, the step and the duration. Every symbol below is the one of
+//! `SPEC.md`; every adopted reading of the paper lives in a scenario file,
+//! never in code.
+//!
+//! Built-in names (`example1`, `example2`, ...) resolve to the files of
+//! `scenarios/`, embedded in the binaries; any other string is a path.
+//!
+//! [`Scenario::validate`] checks everything a run needs and returns one
+//! [`ScenarioError`] whose `Display` is a single line naming the field.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::Path;
+
+/// Largest plant order n supported by the wire types and the trace.
+pub const MAX_ORDER: usize = 16;
+/// Largest number of plant modes m.
+pub const MAX_MODES: usize = 64;
+/// Variables a plant expression may use besides `x1..xn`.
+pub const INPUT_VAR: &str = "u";
+
+/// The scenarios shipped in `scenarios/`, embedded so that a name works from
+/// any directory: (name, TOML text).
+pub const BUILTIN: &[(&str, &str)] = &[
+    ("example1", include_str!("../../scenarios/example1.toml")),
+    (
+        "example1-noise0.1",
+        include_str!("../../scenarios/example1-noise0.1.toml"),
+    ),
+    ("example2", include_str!("../../scenarios/example2.toml")),
+    (
+        "example2-printed",
+        include_str!("../../scenarios/example2-printed.toml"),
+    ),
+    (
+        "example2-sqrt",
+        include_str!("../../scenarios/example2-sqrt.toml"),
+    ),
+    (
+        "example2-f12-printed",
+        include_str!("../../scenarios/example2-f12-printed.toml"),
+    ),
+    ("linear1", include_str!("../../scenarios/linear1.toml")),
+    ("diverge", include_str!("../../scenarios/diverge.toml")),
+];
+
+/// A whole run. Top-level tables of the TOML file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name, used in output folder names and figure titles.
+    pub name: String,
+    /// Free text: where the numbers come from, which reading is adopted.
+    #[serde(default)]
+    pub description: String,
+    /// Time grid, seed, noise, integrator.
+    pub sim: SimSpec,
+    /// The switched pure-feedback Itô plant (SPEC §1).
+    pub plant: PlantSpec,
+    /// The switching signal σ(t) (SPEC §1, "arbitrary").
+    pub switching: SwitchingSpec,
+    /// The Bouc–Wen actuator (SPEC §2).
+    pub actuator: ActuatorSpec,
+    /// The adaptive fuzzy backstepping controller (SPEC §3).
+    pub controller: ControllerSpec,
+    /// The reference y_d(t) (SPEC §3).
+    pub reference: ReferenceSpec,
+}
+
+/// `[sim]`: time grid and randomness.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimSpec {
+    /// dt: the sample period and integration step [s].
+    pub dt: f64,
+    /// Run length [s]; must be a whole number of steps (K = duration/dt).
+    pub duration: f64,
+    /// Seed of the noise stream ΔW_k and of the switching stream.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// s: noise scale multiplying ψ (1 = the paper, 0 = deterministic ODE).
+    #[serde(default = "one")]
+    pub noise_scale: f64,
+    /// Euler–Maruyama or Milstein (SPEC §1).
+    #[serde(default)]
+    pub integrator: Integrator,
+    /// A state, v or u with |value| above this stops the run as diverged.
+    #[serde(default = "default_divergence_limit")]
+    pub divergence_limit: f64,
+}
+
+/// Stochastic integrator of the plant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Integrator {
+    /// x_{k+1} = x_k + (f+g) dt + s ψ ΔW (strong order 0.5).
+    #[default]
+    EulerMaruyama,
+    /// Euler–Maruyama + ½ Σ_j s²ψ_j ∂ψ_i/∂x_j (ΔW² − dt) (strong order 1).
+    Milstein,
+}
+
+/// `[plant]`: order n = `x0.len()`, m = `modes.len()`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSpec {
+    /// x(0): initial state, one value per state (its length is the order n).
+    pub x0: Vec<f64>,
+    /// One entry per mode σ = 1..m.
+    pub modes: Vec<ModeSpec>,
+}
+
+/// `[[plant.modes]]`: the functions of one mode, one expression per state i.
+///
+/// Expressions use `x1..xn` and `u` (the actuator output) with exmex's float
+/// operators (`+ - * / ^ sin cos tan exp ln sqrt abs ...`, constants `PI`, `E`).
+/// ψ may not use `u`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModeSpec {
+    /// f_{i,σ}(x̄_i, x_{i+1}) (and u in f_{n,σ}): the pure-feedback part.
+    pub f: Vec<String>,
+    /// g_{i,σ}(x): the unknown perturbation; omitted = all zero.
+    #[serde(default)]
+    pub g: Vec<String>,
+    /// ψ_{i,σ}(x̄_i): the diffusion; omitted = all zero.
+    #[serde(default)]
+    pub psi: Vec<String>,
+}
+
+/// `[switching]`: the switching signal σ(t) ∈ {1..m}. Mode changes take
+/// effect on the step grid: σ_k = σ(t_k).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum SwitchingSpec {
+    /// σ cycles 1 → 2 → … → m → 1 every `period` seconds.
+    Periodic {
+        /// P: dwell time in each mode [s].
+        period: f64,
+        /// σ(0), 1-based.
+        #[serde(default = "one_usize")]
+        initial_mode: usize,
+    },
+    /// Dwell times drawn i.i.d. exponential with mean D (at least the minimum
+    /// dwell); the next mode is uniform over the other modes.
+    Random {
+        /// D: mean dwell time [s].
+        mean_dwell: f64,
+        /// Minimum dwell time [s]: a drawn dwell is max(draw, min_dwell).
+        #[serde(default)]
+        min_dwell: f64,
+        /// σ(0), 1-based.
+        #[serde(default = "one_usize")]
+        initial_mode: usize,
+    },
+    /// Continuous-time Markov chain: leave the current mode at rate q
+    /// (holding time exponential with mean 1/q), jump to the next mode
+    /// drawn from row σ of `jump` (uniform over the other modes if omitted).
+    Markov {
+        /// q: exit rate [1/s].
+        rate: f64,
+        /// Jump probabilities, m × m, rows sum to 1, zero diagonal.
+        #[serde(default)]
+        jump: Vec<Vec<f64>>,
+        /// σ(0), 1-based.
+        #[serde(default = "one_usize")]
+        initial_mode: usize,
+    },
+    /// Explicit schedule: (t, mode) pairs, t increasing, the first at t = 0.
+    Schedule {
+        /// [[t, mode], ...]: from time t on, σ = mode (1-based).
+        entries: Vec<(f64, usize)>,
+    },
+}
+
+/// `[actuator]`: Bouc–Wen hysteresis u = μ1 v + μ2 ς (SPEC §2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorSpec {
+    /// μ1: linear (elastic) gain on v.
+    pub mu1: f64,
+    /// μ2: gain on the hysteretic state ς.
+    pub mu2: f64,
+    /// β: Bouc–Wen shape parameter (|dv| term).
+    pub beta: f64,
+    /// χ: Bouc–Wen shape parameter (dv term).
+    pub chi: f64,
+    /// n: Bouc–Wen exponent (the paper never gives it; n ≥ 1, default 2).
+    #[serde(default = "two")]
+    pub n: f64,
+    /// Cap on the RK4 pieces per sample increment (reported when hit).
+    #[serde(default = "default_max_pieces")]
+    pub max_pieces: u32,
+}
+
+/// `[controller]`: gains of SPEC §3. Vectors have one entry per step i = 1..n.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// k_i > 0: linear feedback gains.
+    pub k: Vec<f64>,
+    /// a_i > 0: design constants of the fuzzy term θ̂ z³ S / (2a²).
+    pub a: Vec<f64>,
+    /// λ_i > 0: adaptation gains of θ̂_i.
+    pub lambda: Vec<f64>,
+    /// γ_i ≥ 0: leakage (σ-modification) of θ̂_i.
+    pub gamma_i: Vec<f64>,
+    /// γ: adaptation gain of the Nussbaum argument ι.
+    pub gamma: f64,
+    /// θ̂_i(0) ≥ 0.
+    pub theta0: Vec<f64>,
+    /// ι(0).
+    #[serde(default)]
+    pub iota0: f64,
+    /// x⁰_{i+1}, i = 1..n−1: offsets added to α_i (0 in both examples).
+    /// Omitted = all zero.
+    #[serde(default)]
+    pub x0_next: Vec<f64>,
+    /// v₀: offset of v = N(ι) v̄ + v₀; also v_{−1} of the actuator.
+    #[serde(default)]
+    pub v0: f64,
+    /// c_l: centres of the fuzzy memberships (one rule per centre).
+    #[serde(default = "default_centres")]
+    pub centres: Vec<f64>,
+    /// w > 0: width of μ_l(s) = exp(−(s − c_l)²/w).
+    #[serde(default = "two")]
+    pub width: f64,
+    /// Explicit-Euler sub-steps of the adaptation laws per sample (z frozen).
+    #[serde(default = "one_u32")]
+    pub substeps: u32,
+}
+
+/// `[reference]`: y_d(t) = offset + Σ_j amp_j sin(freq_j t + phase_j).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceSpec {
+    /// Constant offset of y_d.
+    #[serde(default)]
+    pub offset: f64,
+    /// The sinusoids.
+    #[serde(default)]
+    pub terms: Vec<SineTerm>,
+}
+
+/// One sinusoid of the reference.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SineTerm {
+    /// Amplitude.
+    pub amp: f64,
+    /// Angular frequency ω [rad/s].
+    pub freq: f64,
+    /// Phase φ [rad].
+    #[serde(default)]
+    pub phase: f64,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+fn one() -> f64 {
+    1.0
+}
+fn two() -> f64 {
+    2.0
+}
+fn one_usize() -> usize {
+    1
+}
+fn one_u32() -> u32 {
+    1
+}
+fn default_divergence_limit() -> f64 {
+    1e6
+}
+fn default_max_pieces() -> u32 {
+    100_000
+}
+fn default_centres() -> Vec<f64> {
+    vec![-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5]
+}
+
+/// A scenario that cannot be used: one line, naming the field.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ScenarioError {
+    /// The file could not be read.
+    #[error("cannot read scenario {path}: {reason}")]
+    Io {
+        /// Path as given.
+        path: String,
+        /// OS error.
+        reason: String,
+    },
+    /// Not valid TOML, an unknown key, a missing key or a wrong type.
+    #[error("scenario {source_name}: {message}")]
+    Parse {
+        /// File or built-in name.
+        source_name: String,
+        /// One-line message with the line number.
+        message: String,
+    },
+    /// A value that is out of range or inconsistent.
+    #[error("scenario field `{field}`: {message}")]
+    Invalid {
+        /// Dotted path of the field, e.g. `controller.k`.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A command-line override that does not parse.
+    #[error("{flag}: {message}")]
+    Override {
+        /// The flag, e.g. `--switching`.
+        flag: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+fn invalid(field: impl Into<String>, message: impl Into<String>) -> ScenarioError {
+    ScenarioError::Invalid {
+        field: field.into(),
+        message: message.into(),
+    }
+}
+
+/// Where a scenario came from and its exact text (for hashing and records).
+#[derive(Debug, Clone)]
+pub struct Loaded {
+    /// The parsed scenario.
+    pub scenario: Scenario,
+    /// Built-in name or path as given.
+    pub source_name: String,
+}
+
+impl Scenario {
+    /// Parse TOML text; `source_name` appears in errors.
+    pub fn from_toml(text: &str, source_name: &str) -> Result<Self, ScenarioError> {
+        toml::from_str::<Scenario>(text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+            let msg = e.message().replace('\n', " ");
+            let msg = msg.trim();
+            ScenarioError::Parse {
+                source_name: source_name.to_string(),
+                message: match line {
+                    Some(l) => format!("line {l}: {msg}"),
+                    None => msg.to_string(),
+                },
+            }
+        })
+    }
+
+    /// Resolve a built-in name or read a path, then parse (not yet validated).
+    pub fn load(name_or_path: &str) -> Result<Loaded, ScenarioError> {
+        if let Some((_, text)) = BUILTIN.iter().find(|(n, _)| *n == name_or_path) {
+            return Ok(Loaded {
+                scenario: Self::from_toml(text, name_or_path)?,
+                source_name: name_or_path.to_string(),
+            });
+        }
+        let text = std::fs::read_to_string(Path::new(name_or_path)).map_err(|e| {
+            let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
+            ScenarioError::Io {
+                path: name_or_path.to_string(),
+                reason: format!("{e} (built-in names: {})", names.join(", ")),
+            }
+        })?;
+        Ok(Loaded {
+            scenario: Self::from_toml(&text, name_or_path)?,
+            source_name: name_or_path.to_string(),
+        })
+    }
+
+    /// Plant order n.
+    pub fn order(&self) -> usize {
+        self.plant.x0.len()
+    }
+
+    /// Number of modes m.
+    pub fn modes(&self) -> usize {
+        self.plant.modes.len()
+    }
+
+    /// Number of steps K = duration / dt (valid only after [`Self::validate`]).
+    pub fn steps(&self) -> u64 {
+        (self.sim.duration / self.sim.dt).round() as u64
+    }
+
+    /// Apply the command-line overrides shared by every front end.
+    pub fn apply_overrides(&mut self, o: &Overrides) -> Result<(), ScenarioError> {
+        if let Some(seed) = o.seed {
+            self.sim.seed = seed;
+        }
+        if let Some(d) = o.duration {
+            self.sim.duration = d;
+        }
+        if let Some(s) = o.noise_scale {
+            self.sim.noise_scale = s;
+        }
+        if let Some(spec) = &o.switching {
+            self.switching = parse_switching_override(spec, &self.switching)?;
+        }
+        Ok(())
+    }
+
+    /// Check everything a run needs. Expressions are checked for syntax and
+    /// variables (`x1..xn`, and `u` outside ψ).
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let n = self.order();
+        let m = self.modes();
+        if n == 0 || n > MAX_ORDER {
+            return Err(invalid(
+                "plant.x0",
+                format!("order n = {n} out of range 1..={MAX_ORDER}"),
+            ));
+        }
+        if m == 0 || m > MAX_MODES {
+            return Err(invalid(
+                "plant.modes",
+                format!("number of modes m = {m} out of range 1..={MAX_MODES}"),
+            ));
+        }
+        finite_vec("plant.x0", &self.plant.x0)?;
+
+        // [sim]
+        let s = &self.sim;
+        finite("sim.dt", s.dt)?;
+        if s.dt <= 0.0 {
+            return Err(invalid("sim.dt", format!("must be > 0, got {}", s.dt)));
+        }
+        finite("sim.duration", s.duration)?;
+        if s.duration <= 0.0 {
+            return Err(invalid(
+                "sim.duration",
+                format!("must be > 0, got {}", s.duration),
+            ));
+        }
+        let k = s.duration / s.dt;
+        if (k - k.round()).abs() > 1e-6 * k.max(1.0) || k.round() < 1.0 {
+            return Err(invalid(
+                "sim.duration",
+                format!(
+                    "{} s is not a whole number of steps of dt = {} s ({k} steps)",
+                    s.duration, s.dt
+                ),
+            ));
+        }
+        if k.round() > 1e12 {
+            return Err(invalid("sim.duration", format!("{k} steps is too many")));
+        }
+        finite("sim.noise_scale", s.noise_scale)?;
+        if s.noise_scale < 0.0 {
+            return Err(invalid("sim.noise_scale", "must be >= 0"));
+        }
+        finite("sim.divergence_limit", s.divergence_limit)?;
+        if s.divergence_limit <= 0.0 {
+            return Err(invalid("sim.divergence_limit", "must be > 0"));
+        }
+
+        // [[plant.modes]]
+        for (j, mode) in self.plant.modes.iter().enumerate() {
+            for (name, list, allow_u, required) in [
+                ("f", &mode.f, true, true),
+                ("g", &mode.g, true, false),
+                ("psi", &mode.psi, false, false),
+            ] {
+                let field = format!("plant.modes[{}].{name}", j + 1);
+                if list.is_empty() && !required {
+                    continue;
+                }
+                if list.len() != n {
+                    return Err(invalid(
+                        field,
+                        format!("expected {n} expressions (n = {n}), got {}", list.len()),
+                    ));
+                }
+                for (i, e) in list.iter().enumerate() {
+                    check_expression(&format!("{field}[{}]", i + 1), e, n, allow_u)?;
+                }
+            }
+        }
+
+        // [switching]
+        self.switching.validate(m)?;
+
+        // [actuator]
+        let a = &self.actuator;
+        for (f, v) in [
+            ("actuator.mu1", a.mu1),
+            ("actuator.mu2", a.mu2),
+            ("actuator.beta", a.beta),
+            ("actuator.chi", a.chi),
+            ("actuator.n", a.n),
+        ] {
+            finite(f, v)?;
+        }
+        if a.beta + a.chi <= 0.0 {
+            return Err(invalid(
+                "actuator.beta",
+                format!(
+                    "beta + chi must be > 0 (the bound (1/(beta+chi))^(1/n) must exist), got {} + {}",
+                    a.beta, a.chi
+                ),
+            ));
+        }
+        if a.n < 1.0 {
+            return Err(invalid(
+                "actuator.n",
+                format!("Bouc-Wen exponent must be >= 1, got {}", a.n),
+            ));
+        }
+        if a.max_pieces == 0 {
+            return Err(invalid("actuator.max_pieces", "must be >= 1"));
+        }
+
+        // [controller]
+        let c = &self.controller;
+        for (f, v, positive) in [
+            ("controller.k", &c.k, true),
+            ("controller.a", &c.a, true),
+            ("controller.lambda", &c.lambda, false),
+            ("controller.gamma_i", &c.gamma_i, false),
+            ("controller.theta0", &c.theta0, false),
+        ] {
+            if v.len() != n {
+                return Err(invalid(
+                    f,
+                    format!("expected {n} values (n = {n}), got {}", v.len()),
+                ));
+            }
+            finite_vec(f, v)?;
+            for (i, x) in v.iter().enumerate() {
+                if positive && *x <= 0.0 {
+                    return Err(invalid(
+                        format!("{f}[{}]", i + 1),
+                        format!("must be > 0, got {x}"),
+                    ));
+                }
+                if !positive && *x < 0.0 {
+                    return Err(invalid(
+                        format!("{f}[{}]", i + 1),
+                        format!("must be >= 0, got {x}"),
+                    ));
+                }
+            }
+        }
+        finite("controller.gamma", c.gamma)?;
+        finite("controller.iota0", c.iota0)?;
+        finite("controller.v0", c.v0)?;
+        if !c.x0_next.is_empty() && c.x0_next.len() != n - 1 {
+            return Err(invalid(
+                "controller.x0_next",
+                format!("expected {} values (n - 1), got {}", n - 1, c.x0_next.len()),
+            ));
+        }
+        finite_vec("controller.x0_next", &c.x0_next)?;
+        if c.centres.is_empty() {
+            return Err(invalid("controller.centres", "needs at least one centre"));
+        }
+        finite_vec("controller.centres", &c.centres)?;
+        finite("controller.width", c.width)?;
+        if c.width <= 0.0 {
+            return Err(invalid("controller.width", "must be > 0"));
+        }
+        if c.substeps == 0 {
+            return Err(invalid("controller.substeps", "must be >= 1"));
+        }
+
+        // [reference]
+        finite("reference.offset", self.reference.offset)?;
+        for (j, t) in self.reference.terms.iter().enumerate() {
+            finite(&format!("reference.terms[{}].amp", j + 1), t.amp)?;
+            finite(&format!("reference.terms[{}].freq", j + 1), t.freq)?;
+            finite(&format!("reference.terms[{}].phase", j + 1), t.phase)?;
+        }
+        Ok(())
+    }
+
+    /// A hash of the effective scenario (after overrides), seed included:
+    /// peers compare it at start-up. Stable for one build of the project.
+    pub fn fingerprint(&self) -> u64 {
+        use std::hash::{Hash, Hasher};
+        let text = toml::to_string(self).unwrap_or_else(|_| format!("{self:?}"));
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        text.hash(&mut h);
+        h.finish()
+    }
+}
+
+impl SwitchingSpec {
+    fn validate(&self, m: usize) -> Result<(), ScenarioError> {
+        let mode_ok = |field: &str, mode: usize| {
+            if mode == 0 || mode > m {
+                Err(invalid(
+                    field,
+                    format!("mode {mode} out of range 1..={m}"),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        match self {
+            SwitchingSpec::Periodic {
+                period,
+                initial_mode,
+            } => {
+                finite("switching.period", *period)?;
+                if *period <= 0.0 {
+                    return Err(invalid("switching.period", "must be > 0"));
+                }
+                mode_ok("switching.initial_mode", *initial_mode)
+            }
+            SwitchingSpec::Random {
+                mean_dwell,
+                min_dwell,
+                initial_mode,
+            } => {
+                finite("switching.mean_dwell", *mean_dwell)?;
+                finite("switching.min_dwell", *min_dwell)?;
+                if *mean_dwell <= 0.0 {
+                    return Err(invalid("switching.mean_dwell", "must be > 0"));
+                }
+                if *min_dwell < 0.0 {
+                    return Err(invalid("switching.min_dwell", "must be >= 0"));
+                }
+                mode_ok("switching.initial_mode", *initial_mode)
+            }
+            SwitchingSpec::Markov {
+                rate,
+                jump,
+                initial_mode,
+            } => {
+                finite("switching.rate", *rate)?;
+                if *rate <= 0.0 {
+                    return Err(invalid("switching.rate", "must be > 0"));
+                }
+                if !jump.is_empty() {
+                    if jump.len() != m || jump.iter().any(|r| r.len() != m) {
+                        return Err(invalid(
+                            "switching.jump",
+                            format!("must be {m} x {m} (m = {m})"),
+                        ));
+                    }
+                    for (i, row) in jump.iter().enumerate() {
+                        finite_vec(&format!("switching.jump[{}]", i + 1), row)?;
+                        if row.iter().any(|p| *p < 0.0) || (row.iter().sum::<f64>() - 1.0).abs() > 1e-9 {
+                            return Err(invalid(
+                                format!("switching.jump[{}]", i + 1),
+                                "entries must be >= 0 and sum to 1",
+                            ));
+                        }
+                    }
+                }
+                mode_ok("switching.initial_mode", *initial_mode)
+            }
+            SwitchingSpec::Schedule { entries } => {
+                if entries.is_empty() {
+                    return Err(invalid("switching.entries", "needs at least one entry"));
+                }
+                if entries[0].0 != 0.0 {
+                    return Err(invalid(
+                        "switching.entries",
+                        "the first entry must be at t = 0",
+                    ));
+                }
+                let mut last = f64::NEG_INFINITY;
+                for (j, (t, mode)) in entries.iter().enumerate() {
+                    let f = format!("switching.entries[{}]", j + 1);
+                    finite(&f, *t)?;
+                    if *t <= last {
+                        return Err(invalid(f, "times must increase"));
+                    }
+                    last = *t;
+                    mode_ok(&f, *mode)?;
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// σ(0), 1-based.
+    pub fn initial_mode(&self) -> usize {
+        match self {
+            SwitchingSpec::Periodic { initial_mode, .. }
+            | SwitchingSpec::Random { initial_mode, .. }
+            | SwitchingSpec::Markov { initial_mode, .. } => *initial_mode,
+            SwitchingSpec::Schedule { entries } => entries.first().map_or(1, |e| e.1),
+        }
+    }
+}
+
+impl fmt::Display for SwitchingSpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SwitchingSpec::Periodic { period, .. } => write!(f, "periodic:{period}"),
+            SwitchingSpec::Random {
+                mean_dwell,
+                min_dwell,
+                ..
+            } => write!(f, "random:{mean_dwell}:{min_dwell}"),
+            SwitchingSpec::Markov { rate, .. } => write!(f, "markov:{rate}"),
+            SwitchingSpec::Schedule { entries } => write!(f, "schedule({} entries)", entries.len()),
+        }
+    }
+}
+
+/// Command-line overrides shared by `cosim sim`, the processes and the
+/// launch script.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Overrides {
+    /// `--seed N`.
+    pub seed: Option<u64>,
+    /// `--duration S`.
+    pub duration: Option<f64>,
+    /// `--noise-scale S`.
+    pub noise_scale: Option<f64>,
+    /// `--switching periodic:P|random:MEAN[:MIN]|markov:RATE|schedule:FILE`.
+    pub switching: Option<String>,
+}
+
+/// Parse `periodic:P`, `random:MEAN[:MIN]`, `markov:RATE`, `schedule:FILE`.
+/// The initial mode of the scenario is kept. A schedule file has one
+/// `t mode` pair per line (whitespace or comma separated, `#` comments).
+pub fn parse_switching_override(
+    spec: &str,
+    current: &SwitchingSpec,
+) -> Result<SwitchingSpec, ScenarioError> {
+    let err = |m: String| ScenarioError::Override {
+        flag: "--switching".into(),
+        message: m,
+    };
+    let num = |s: &str, what: &str| -> Result<f64, ScenarioError> {
+        s.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| err(format!("{what} `{s}` is not a finite number")))
+    };
+    let initial_mode = current.initial_mode();
+    let (kind, rest) = spec.split_once(':').unwrap_or((spec, ""));
+    match kind {
+        "periodic" => Ok(SwitchingSpec::Periodic {
+            period: num(rest, "period")?,
+            initial_mode,
+        }),
+        "random" => {
+            let (mean, min) = rest.split_once(':').unwrap_or((rest, "0"));
+            Ok(SwitchingSpec::Random {
+                mean_dwell: num(mean, "mean dwell")?,
+                min_dwell: num(min, "minimum dwell")?,
+                initial_mode,
+            })
+        }
+        "markov" => Ok(SwitchingSpec::Markov {
+            rate: num(rest, "rate")?,
+            jump: Vec::new(),
+            initial_mode,
+        }),
+        "schedule" => {
+            let text = std::fs::read_to_string(rest)
+                .map_err(|e| err(format!("cannot read schedule file `{rest}`: {e}")))?;
+            let mut entries = Vec::new();
+            for (ln, line) in text.lines().enumerate() {
+                let line = line.split('#').next().unwrap_or("").trim();
+                if line.is_empty() {
+                    continue;
+                }
+                let parts: Vec<&str> = line
+                    .split(|c: char| c == ',' || c.is_whitespace())
+                    .filter(|p| !p.is_empty())
+                    .collect();
+                let bad = || err(format!("{rest}:{}: expected `t mode`, got `{line}`", ln + 1));
+                if parts.len() != 2 {
+                    return Err(bad());
+                }
+                let t = parts[0].parse::<f64>().map_err(|_| bad())?;
+                let mode = parts[1].parse::<usize>().map_err(|_| bad())?;
+                entries.push((t, mode));
+            }
+            Ok(SwitchingSpec::Schedule { entries })
+        }
+        _ => Err(err(format!(
+            "unknown switching spec `{spec}` (expected periodic:P, random:MEAN[:MIN], markov:RATE or schedule:FILE)"
+        ))),
+    }
+}
+
+fn finite(field: &str, v: f64) -> Result<(), ScenarioError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(field, format!("must be a finite number, got {v}")))
+    }
+}
+
+fn finite_vec(field: &str, v: &[f64]) -> Result<(), ScenarioError> {
+    for (i, x) in v.iter().enumerate() {
+        finite(&format!("{field}[{}]", i + 1), *x)?;
+    }
+    Ok(())
+}
+
+/// The variable names an expression of an order-n plant may use.
+pub fn allowed_variables(n: usize, allow_u: bool) -> Vec<String> {
+    let mut v: Vec<String> = (1..=n).map(|i| format!("x{i}")).collect();
+    if allow_u {
+        v.push(INPUT_VAR.to_string());
+    }
+    v
+}
+
+fn check_expression(field: &str, text: &str, n: usize, allow_u: bool) -> Result<(), ScenarioError> {
+    use exmex::Express;
+    let expr = exmex::parse::<f64>(text).map_err(|e| {
+        invalid(
+            field,
+            format!("expression `{text}` does not parse: {}", e.msg().replace('\n', " ")),
+        )
+    })?;
+    let allowed = allowed_variables(n, allow_u);
+    for var in expr.var_names() {
+        if !allowed.iter().any(|a| a == var) {
+            return Err(invalid(
+                field,
+                format!(
+                    "expression `{text}` uses unknown variable `{var}` (allowed: {})",
+                    allowed.join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
