@@ -341,17 +341,24 @@ impl Scenario {
     /// Parse TOML text; `source_name` appears in errors.
     pub fn from_toml(text: &str, source_name: &str) -> Result<Self, ScenarioError> {
         toml::from_str::<Scenario>(text).map_err(|e| {
-            let line = e
-                .span()
-                .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
             let msg = e.message().replace('\n', " ");
             let msg = msg.trim();
+            let message = match e.span() {
+                Some(span) => {
+                    let start = span.start.min(text.len());
+                    let line = text[..start].matches('\n').count() + 1;
+                    let snippet = text.lines().nth(line - 1).unwrap_or("").trim();
+                    if snippet.is_empty() || snippet.len() > 80 {
+                        format!("line {line}: {msg}")
+                    } else {
+                        format!("line {line} (`{snippet}`): {msg}")
+                    }
+                }
+                None => msg.to_string(),
+            };
             ScenarioError::Parse {
                 source_name: source_name.to_string(),
-                message: match line {
-                    Some(l) => format!("line {l}: {msg}"),
-                    None => msg.to_string(),
-                },
+                message,
             }
         })
     }
@@ -597,10 +604,7 @@ impl SwitchingSpec {
     fn validate(&self, m: usize) -> Result<(), ScenarioError> {
         let mode_ok = |field: &str, mode: usize| {
             if mode == 0 || mode > m {
-                Err(invalid(
-                    field,
-                    format!("mode {mode} out of range 1..={m}"),
-                ))
+                Err(invalid(field, format!("mode {mode} out of range 1..={m}")))
             } else {
                 Ok(())
             }
@@ -649,7 +653,9 @@ impl SwitchingSpec {
                     }
                     for (i, row) in jump.iter().enumerate() {
                         finite_vec(&format!("switching.jump[{}]", i + 1), row)?;
-                        if row.iter().any(|p| *p < 0.0) || (row.iter().sum::<f64>() - 1.0).abs() > 1e-9 {
+                        if row.iter().any(|p| *p < 0.0)
+                            || (row.iter().sum::<f64>() - 1.0).abs() > 1e-9
+                        {
                             return Err(invalid(
                                 format!("switching.jump[{}]", i + 1),
                                 "entries must be >= 0 and sum to 1",
@@ -820,7 +826,10 @@ fn check_expression(field: &str, text: &str, n: usize, allow_u: bool) -> Result<
     let expr = exmex::parse::<f64>(text).map_err(|e| {
         invalid(
             field,
-            format!("expression `{text}` does not parse: {}", e.msg().replace('\n', " ")),
+            format!(
+                "expression `{text}` does not parse: {}",
+                e.msg().replace('\n', " ")
+            ),
         )
     })?;
     let allowed = allowed_variables(n, allow_u);

@@ -328,3 +328,84 @@ impl Summary {
         s
     }
 }
+
+/// Checks x_k before the controller runs (the first check of a step).
+#[inline]
+pub fn check_state(k: u64, t: f64, x: &[f64], limit: f64) -> Result<(), Divergence> {
+    for (i, xi) in x.iter().enumerate() {
+        check_signal(k, t, "x", Some(i), *xi, limit)?;
+    }
+    Ok(())
+}
+
+/// Checks v_k before the actuator runs (the second check of a step).
+#[inline]
+pub fn check_control(k: u64, t: f64, v: f64, limit: f64) -> Result<(), Divergence> {
+    check_signal(k, t, "v", None, v, limit)
+}
+
+/// Checks u_k before the row is recorded (the third check of a step).
+#[inline]
+pub fn check_actuator(k: u64, t: f64, u: f64, limit: f64) -> Result<(), Divergence> {
+    check_signal(k, t, "u", None, u, limit)
+}
+
+/// The recorder every run uses: `trace.csv` row by row, running statistics,
+/// and `summary.json` at the end.
+#[derive(Debug)]
+pub struct Recorder {
+    writer: TraceWriter,
+    stats: TraceStats,
+    dir: PathBuf,
+}
+
+impl Recorder {
+    /// Create `dir/trace.csv` for a run of `scenario` (validated).
+    pub fn create(dir: &Path, scenario: &crate::Scenario) -> std::io::Result<Self> {
+        Ok(Recorder {
+            writer: TraceWriter::create(dir, scenario.order())?,
+            stats: TraceStats::new(scenario.sim.duration),
+            dir: dir.to_path_buf(),
+        })
+    }
+
+    /// Append row k.
+    #[inline]
+    pub fn record(&mut self, r: &StepRecord) -> std::io::Result<()> {
+        self.stats.add(r);
+        self.writer.write(r)
+    }
+
+    /// Rows recorded.
+    pub fn rows(&self) -> u64 {
+        self.writer.rows()
+    }
+
+    /// Output folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The statistics so far.
+    pub fn stats(&self) -> &TraceStats {
+        &self.stats
+    }
+
+    /// Flush the trace and write `summary.json` with `extra` fields merged in.
+    pub fn finish(
+        self,
+        scenario: &crate::Scenario,
+        mode: &str,
+        divergence: Option<&Divergence>,
+        wall_s: f64,
+        extra: BTreeMap<String, serde_json::Value>,
+    ) -> std::io::Result<Summary> {
+        let mut summary =
+            self.stats
+                .summary(&scenario.name, scenario.sim.seed, mode, divergence, wall_s);
+        summary.extra = extra;
+        self.writer.finish()?;
+        summary.write(&self.dir)?;
+        Ok(summary)
+    }
+}

@@ -4,7 +4,9 @@ use shared_types::scenario::{Scenario, BUILTIN};
 fn every_builtin_parses_and_validates() {
     for (name, _) in BUILTIN {
         let l = Scenario::load(name).unwrap_or_else(|e| panic!("{name}: {e}"));
-        l.scenario.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
+        l.scenario
+            .validate()
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(&l.scenario.name, name);
     }
 }

@@ -1,0 +1,232 @@
+//! Every validation error of the scenario format: one line, naming the field.
+
+use shared_types::scenario::{Overrides, Scenario, ScenarioError};
+
+fn base_text() -> String {
+    shared_types::scenario::BUILTIN
+        .iter()
+        .find(|(n, _)| *n == "example2")
+        .map(|(_, t)| t.to_string())
+        .expect("example2 is built in")
+}
+
+/// Parse + validate `text`, expect an error whose message contains every needle.
+fn expect_err(text: &str, needles: &[&str]) -> String {
+    let r = Scenario::from_toml(text, "test.toml").and_then(|s| s.validate());
+    let e = r.expect_err("scenario should be rejected").to_string();
+    assert!(!e.contains('\n'), "error must be one line: {e:?}");
+    for n in needles {
+        assert!(e.contains(n), "error {e:?} lacks {n:?}");
+    }
+    e
+}
+
+fn replace(from: &str, to: &str) -> String {
+    let t = base_text();
+    assert!(t.contains(from), "base scenario lacks {from:?}");
+    t.replacen(from, to, 1)
+}
+
+#[test]
+fn base_is_valid() {
+    let s = Scenario::from_toml(&base_text(), "x").expect("parses");
+    s.validate().expect("valid");
+    assert_eq!(s.order(), 2);
+    assert_eq!(s.modes(), 2);
+    assert_eq!(s.steps(), 40_000);
+}
+
+#[test]
+fn unknown_key_is_rejected_with_line() {
+    let t = replace("mu1 = 1.0", "mu1 = 1.0\nmu3 = 4.0");
+    expect_err(&t, &["test.toml", "line", "unknown field", "mu3"]);
+    let t = base_text() + "\n[extra]\nfoo = 1\n";
+    expect_err(&t, &["unknown field", "extra"]);
+}
+
+#[test]
+fn malformed_toml_is_one_line() {
+    expect_err("name = \"x\"\n[sim\n", &["test.toml", "line"]);
+    expect_err(&replace("dt = 1e-3", "dt = \"fast\""), &["line", "dt"]);
+}
+
+#[test]
+fn order_out_of_range() {
+    let t = replace("x0 = [0.0, 0.3]", "x0 = []");
+    expect_err(&t, &["plant.x0", "order n = 0"]);
+    let x0 = vec!["0.0"; 17].join(", ");
+    let t = replace("x0 = [0.0, 0.3]", &format!("x0 = [{x0}]"));
+    expect_err(&t, &["plant.x0", "order n = 17"]);
+}
+
+#[test]
+fn modes_out_of_range() {
+    let t = base_text();
+    let start = t.find("[[plant.modes]]").expect("modes");
+    let end = t.find("[switching]").expect("switching");
+    let t = format!("{}{}", &t[..start], &t[end..]).replace(
+        "[plant]\nx0 = [0.0, 0.3]",
+        "[plant]\nx0 = [0.0, 0.3]\nmodes = []",
+    );
+    expect_err(&t, &["plant.modes", "m = 0"]);
+}
+
+#[test]
+fn expression_does_not_parse() {
+    let t = replace("\"x2 - x1 + sin(x1)\"", "\"x2 - * (x1\"");
+    expect_err(&t, &["plant.modes[1].f[1]", "does not parse"]);
+}
+
+#[test]
+fn expression_unknown_variable() {
+    let t = replace("\"x2 - x1 + sin(x1)\"", "\"x2 - x7\"");
+    expect_err(&t, &["plant.modes[1].f[1]", "unknown variable `x7`"]);
+    // psi may not use u
+    let t = replace("psi = [\"0.5*x2\", \"0\"]", "psi = [\"0.5*u\", \"0\"]");
+    expect_err(&t, &["plant.modes[2].psi[1]", "unknown variable `u`"]);
+}
+
+#[test]
+fn dimension_mismatches() {
+    expect_err(
+        &replace("f   = [\"x2*(1 + x1^2)\", \"u\"]", "f   = [\"x2\"]"),
+        &["plant.modes[2].f", "expected 2 expressions"],
+    );
+    expect_err(
+        &replace("k = [2.0, 4.0]", "k = [2.0]"),
+        &["controller.k", "expected 2 values"],
+    );
+    expect_err(
+        &replace("theta0 = [0.2, 0.3]", "theta0 = [0.2, 0.3, 0.4]"),
+        &["controller.theta0", "expected 2 values"],
+    );
+    expect_err(
+        &replace("x0_next = [0.0]", "x0_next = [0.0, 1.0]"),
+        &["controller.x0_next", "expected 1 values"],
+    );
+}
+
+#[test]
+fn dt_must_be_positive() {
+    expect_err(&replace("dt = 1e-3", "dt = 0.0"), &["sim.dt", "> 0"]);
+    expect_err(&replace("dt = 1e-3", "dt = -1e-3"), &["sim.dt", "> 0"]);
+}
+
+#[test]
+fn non_finite_numbers() {
+    expect_err(&replace("dt = 1e-3", "dt = nan"), &["sim.dt", "finite"]);
+    expect_err(
+        &replace("mu2 = 2.0", "mu2 = inf"),
+        &["actuator.mu2", "finite"],
+    );
+    expect_err(
+        &replace("x0 = [0.0, 0.3]", "x0 = [0.0, -inf]"),
+        &["plant.x0[2]", "finite"],
+    );
+    expect_err(
+        &replace("a = [3.0, 2.0]", "a = [3.0, nan]"),
+        &["controller.a[2]", "finite"],
+    );
+}
+
+#[test]
+fn beta_plus_chi_must_be_positive() {
+    let t = replace("beta = 2.0", "beta = -1.0").replacen("chi = 1.0", "chi = 0.5", 1);
+    expect_err(&t, &["actuator.beta", "beta + chi must be > 0"]);
+}
+
+#[test]
+fn bouc_wen_exponent() {
+    expect_err(&replace("n = 2.0", "n = 0.5"), &["actuator.n", ">= 1"]);
+    // n = 1 is a valid Bouc-Wen model
+    let s = Scenario::from_toml(&replace("n = 2.0", "n = 1.0"), "x").expect("parses");
+    s.validate().expect("n = 1 accepted");
+}
+
+#[test]
+fn duration_not_a_multiple_of_dt() {
+    expect_err(
+        &replace("duration = 40.0", "duration = 40.0005"),
+        &["sim.duration", "not a whole number of steps"],
+    );
+}
+
+#[test]
+fn unknown_switching_spec() {
+    expect_err(
+        &replace("kind = \"periodic\"", "kind = \"chaotic\""),
+        &["unknown variant", "chaotic"],
+    );
+    let mut s = Scenario::from_toml(&base_text(), "x").expect("parses");
+    let e = s
+        .apply_overrides(&Overrides {
+            switching: Some("sometimes:3".into()),
+            ..Default::default()
+        })
+        .expect_err("bad override");
+    assert!(matches!(e, ScenarioError::Override { .. }));
+    assert!(e.to_string().contains("unknown switching spec"), "{e}");
+    let e = s
+        .apply_overrides(&Overrides {
+            switching: Some("periodic:abc".into()),
+            ..Default::default()
+        })
+        .expect_err("bad number");
+    assert!(e.to_string().contains("--switching"), "{e}");
+}
+
+#[test]
+fn switching_values_checked() {
+    expect_err(
+        &replace("period = 5.0", "period = 0.0"),
+        &["switching.period"],
+    );
+    expect_err(
+        &replace("initial_mode = 1", "initial_mode = 3"),
+        &["switching.initial_mode", "out of range 1..=2"],
+    );
+}
+
+#[test]
+fn overrides_apply() {
+    let mut s = Scenario::from_toml(&base_text(), "x").expect("parses");
+    s.apply_overrides(&Overrides {
+        seed: Some(7),
+        duration: Some(2.0),
+        noise_scale: Some(0.0),
+        switching: Some("random:0.05:0.01".into()),
+    })
+    .expect("ok");
+    s.validate().expect("valid");
+    assert_eq!(s.sim.seed, 7);
+    assert_eq!(s.steps(), 2000);
+    assert_eq!(s.sim.noise_scale, 0.0);
+    assert_eq!(
+        s.switching,
+        shared_types::scenario::SwitchingSpec::Random {
+            mean_dwell: 0.05,
+            min_dwell: 0.01,
+            initial_mode: 1
+        }
+    );
+}
+
+#[test]
+fn fingerprint_changes_with_seed() {
+    let s = Scenario::from_toml(&base_text(), "x").expect("parses");
+    let mut t = s.clone();
+    assert_eq!(s.fingerprint(), t.fingerprint());
+    t.sim.seed += 1;
+    assert_ne!(s.fingerprint(), t.fingerprint());
+}
+
+#[test]
+fn missing_file_is_clear() {
+    let e = Scenario::load("/nonexistent/scenario.toml").expect_err("missing");
+    let e = e.to_string();
+    assert!(
+        e.contains("cannot read scenario /nonexistent/scenario.toml"),
+        "{e}"
+    );
+    assert!(e.contains("example2"), "lists built-ins: {e}");
+}
