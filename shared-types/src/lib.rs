@@ -7,4 +7,4 @@ pub mod scenario;
 pub mod trace;
 
 pub use scenario::{Overrides, Scenario, ScenarioError, MAX_ORDER};
-pub use trace::{Divergence, StepRecord, Summary, TraceStats, TraceWriter};
+pub use trace::{Divergence, Recorder, StepRecord, Summary, TraceStats, TraceWriter};
