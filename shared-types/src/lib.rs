@@ -2,7 +2,9 @@
 //!
 //! - [`scenario`]: the TOML scenario format and its validation.
 //! - [`trace`]: `trace.csv` / `summary.json`, written the same way by every recorder.
+//! - [`rt`]: monotonic clock, deadline pacer, latency histograms, real-time hygiene.
 
+pub mod rt;
 pub mod scenario;
 pub mod trace;
 
