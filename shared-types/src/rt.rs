@@ -275,7 +275,8 @@ fn unreachable_hist() -> Histogram<u64> {
     h
 }
 
-/// Real-time hygiene of one process. Each switch is a command-line flag.
+/// Real-time hygiene of one process. Each switch is a command-line flag;
+/// [`RtConfig::apply`] also always sets the timer slack to 1 ns.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct RtConfig {
     /// Pin the process to this core (core_affinity), if any.
@@ -291,6 +292,14 @@ impl RtConfig {
     /// be applied (the caller prints them and carries on).
     pub fn apply(&self) -> Vec<String> {
         let mut warnings = Vec::new();
+        // Timer slack (default 50 µs) delays every sleep wake-up: ask for 1 ns.
+        // SAFETY: prctl with integer arguments only.
+        if unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) } != 0 {
+            warnings.push(format!(
+                "could not reduce timer slack ({})",
+                std::io::Error::last_os_error()
+            ));
+        }
         if let Some(cpu) = self.cpu {
             let cores = core_affinity::get_core_ids().unwrap_or_default();
             match cores.iter().find(|c| c.id == cpu) {
