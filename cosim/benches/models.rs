@@ -24,7 +24,11 @@ fn order_n_scenario(n: usize) -> Scenario {
     let mode = |cubic: bool| ModeSpec {
         f: (1..=n)
             .map(|i| {
-                let next = if i < n { format!("x{}", i + 1) } else { "u".into() };
+                let next = if i < n {
+                    format!("x{}", i + 1)
+                } else {
+                    "u".into()
+                };
                 if cubic {
                     format!("{next} - 0.1*x{i}^3")
                 } else {
