@@ -1,9 +1,44 @@
 //! Adaptive fuzzy backstepping controller with a Nussbaum gain (SPEC §3) as a
 //! pure model.
 //!
-//! STUB: the API is fixed; the bodies are being written.
+//! For i = 1..n, with the state (θ̂_k, ι_k) at sample k:
+//!
+//! ```text
+//! z_1 = x_1 − y_d,            z_i = x_i − α_{i−1}
+//! S_i = Y_i(X_i)ᵀ Y_i(X_i),   X_i = [x_1..x_i, θ̂_1..θ̂_{i−1}, y_d, y_d', .., y_d^(i)]
+//! α_i = −k_i z_i − θ̂_i z_i³ S_i / (2 a_i²) + x⁰_{i+1}        (i < n)
+//! v̄   = −k_n z_n − θ̂_n z_n³ S_n / (2 a_n²)
+//! v   = N(ι) v̄ + v₀,          N(ι) = ι² cos ι
+//! dθ̂_i/dt = −γ_i θ̂_i + λ_i z_i⁶ S_i / (2 a_i²)
+//! dι/dt   = γ v̄ z_n³
+//! ```
+//!
+//! [`Controller::step`] computes z, S, α, v̄ and v_k, records them, then
+//! advances θ̂ and ι to k+1 by explicit Euler in `substeps` sub-steps of
+//! h = dt/substeps with z and S frozen (v̄ recomputed from the current θ̂_n in
+//! each sub-step).
+//!
+//! Reproducibility: the arithmetic is written in one fixed order (documented
+//! at each formula), without FMA intrinsics or fast-math, and `step` does not
+//! allocate: the same inputs give the same bits in every process running
+//! this code.
 
 use shared_types::{Scenario, MAX_ORDER};
+
+mod fuzzy;
+mod reference;
+
+pub use fuzzy::{FuzzyBasis, MAX_RULES};
+pub use reference::Reference;
+pub use shared_types::scenario::SineTerm;
+
+/// Largest fuzzy input dimension: X_n ∈ R^{3n}.
+pub const MAX_INPUTS: usize = 3 * MAX_ORDER;
+
+/// The Nussbaum function N(ι) = ι² cos ι (computed as (ι·ι)·cos ι).
+pub fn nussbaum(iota: f64) -> f64 {
+    iota * iota * iota.cos()
+}
 
 /// Output of one controller sample (all values at step k).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,22 +70,349 @@ pub enum CtrlError {
     },
 }
 
-/// The controller.
+fn invalid(name: &'static str, why: String) -> CtrlError {
+    CtrlError::InvalidParam { name, why }
+}
+
+/// Everything the controller needs (symbols of SPEC §3). The order n is
+/// `k.len()`; every per-step vector has n entries.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerParams {
+    /// k_i > 0, i = 1..n: linear feedback gains.
+    pub k: Vec<f64>,
+    /// a_i > 0: design constants of the fuzzy term θ̂_i z_i³ S_i / (2 a_i²).
+    pub a: Vec<f64>,
+    /// λ_i ≥ 0: adaptation gains of θ̂_i.
+    pub lambda: Vec<f64>,
+    /// γ_i ≥ 0: leakage (σ-modification) of θ̂_i.
+    pub gamma_i: Vec<f64>,
+    /// γ: adaptation gain of the Nussbaum argument, dι/dt = γ v̄ z_n³.
+    pub gamma: f64,
+    /// θ̂_i(0) ≥ 0: initial estimates.
+    pub theta0: Vec<f64>,
+    /// ι(0): initial Nussbaum argument.
+    pub iota0: f64,
+    /// x⁰_{i+1}, i = 1..n−1: offsets added to α_i; empty = all zero.
+    pub x0_next: Vec<f64>,
+    /// v₀: offset of v = N(ι) v̄ + v₀.
+    pub v0: f64,
+    /// c_l: centres of the fuzzy memberships (one rule each, ≤ [`MAX_RULES`]).
+    pub centres: Vec<f64>,
+    /// w > 0: width of μ_l(s) = exp(−(s − c_l)²/w).
+    pub width: f64,
+    /// Explicit-Euler sub-steps of the adaptation laws per sample (≥ 1).
+    pub substeps: u32,
+    /// dt > 0: the sample period [s].
+    pub dt: f64,
+    /// y_d(t) and its derivatives.
+    pub reference: Reference,
+}
+
+impl ControllerParams {
+    /// From a scenario: `[controller]`, `[reference]` and dt = `sim.dt`.
+    /// `x0_next` empty means zeros.
+    pub fn from_scenario(s: &Scenario) -> Result<Self, CtrlError> {
+        let c = &s.controller;
+        Ok(ControllerParams {
+            k: c.k.clone(),
+            a: c.a.clone(),
+            lambda: c.lambda.clone(),
+            gamma_i: c.gamma_i.clone(),
+            gamma: c.gamma,
+            theta0: c.theta0.clone(),
+            iota0: c.iota0,
+            x0_next: c.x0_next.clone(),
+            v0: c.v0,
+            centres: c.centres.clone(),
+            width: c.width,
+            substeps: c.substeps,
+            dt: s.sim.dt,
+            reference: Reference::from_spec(&s.reference)?,
+        })
+    }
+
+    /// The order n = `k.len()`.
+    pub fn order(&self) -> usize {
+        self.k.len()
+    }
+}
+
+/// The controller: fixed-size state, no allocation per sample.
 #[derive(Debug, Clone)]
 pub struct Controller {
-    _n: usize,
+    /// n: plant order.
+    n: usize,
+    /// k_i.
+    k: [f64; MAX_ORDER],
+    /// 2 a_i² (computed as 2.0 * a * a).
+    two_a2: [f64; MAX_ORDER],
+    /// λ_i.
+    lambda: [f64; MAX_ORDER],
+    /// γ_i.
+    gamma_i: [f64; MAX_ORDER],
+    /// x⁰_{i+1}, i = 1..n−1 (index i−1), zero beyond.
+    x0_next: [f64; MAX_ORDER],
+    /// γ.
+    gamma: f64,
+    /// v₀.
+    v0: f64,
+    /// h = dt / substeps.
+    h: f64,
+    /// Sub-steps per sample.
+    substeps: u32,
+    /// θ̂_{i,k}.
+    theta: [f64; MAX_ORDER],
+    /// ι_k.
+    iota: f64,
+    /// The fuzzy basis.
+    basis: FuzzyBasis,
+    /// y_d.
+    reference: Reference,
+    /// The parameters as given (for `reset` and inspection).
+    params: ControllerParams,
+}
+
+fn check_vec(name: &'static str, v: &[f64], len: usize, positive: bool) -> Result<(), CtrlError> {
+    if v.len() != len {
+        return Err(invalid(
+            name,
+            format!("expected {len} values (n = {len}), got {}", v.len()),
+        ));
+    }
+    for (i, x) in v.iter().enumerate() {
+        if !x.is_finite() {
+            return Err(invalid(
+                name,
+                format!("entry {} must be finite, got {x}", i + 1),
+            ));
+        }
+        if positive && *x <= 0.0 {
+            return Err(invalid(
+                name,
+                format!("entry {} must be > 0, got {x}", i + 1),
+            ));
+        }
+        if !positive && *x < 0.0 {
+            return Err(invalid(
+                name,
+                format!("entry {} must be >= 0, got {x}", i + 1),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn check_finite(name: &'static str, v: f64) -> Result<(), CtrlError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(name, format!("must be finite, got {v}")))
+    }
+}
+
+fn to_array(v: &[f64]) -> [f64; MAX_ORDER] {
+    let mut a = [0.0; MAX_ORDER];
+    a[..v.len()].copy_from_slice(v);
+    a
 }
 
 impl Controller {
+    /// Validate `p` and build the controller with θ̂ = θ̂(0), ι = ι(0).
+    ///
+    /// Checks: 1 ≤ n ≤ [`MAX_ORDER`]; k, a, λ, γ_i, θ̂(0) of length n, finite,
+    /// k_i, a_i > 0, λ_i, γ_i, θ̂_i(0) ≥ 0; x⁰ empty or of length n−1;
+    /// γ, ι(0), v₀ finite; 1..=[`MAX_RULES`] finite centres, w > 0;
+    /// substeps ≥ 1; dt finite and > 0.
+    pub fn new(p: ControllerParams) -> Result<Self, CtrlError> {
+        let n = p.order();
+        if n == 0 || n > MAX_ORDER {
+            return Err(invalid(
+                "k",
+                format!("order n = k.len() = {n} out of range 1..={MAX_ORDER}"),
+            ));
+        }
+        check_vec("k", &p.k, n, true)?;
+        check_vec("a", &p.a, n, true)?;
+        check_vec("lambda", &p.lambda, n, false)?;
+        check_vec("gamma_i", &p.gamma_i, n, false)?;
+        check_vec("theta0", &p.theta0, n, false)?;
+        if !p.x0_next.is_empty() && p.x0_next.len() != n - 1 {
+            return Err(invalid(
+                "x0_next",
+                format!(
+                    "expected {} values (n - 1) or none, got {}",
+                    n - 1,
+                    p.x0_next.len()
+                ),
+            ));
+        }
+        for (i, x) in p.x0_next.iter().enumerate() {
+            if !x.is_finite() {
+                return Err(invalid(
+                    "x0_next",
+                    format!("entry {} must be finite, got {x}", i + 1),
+                ));
+            }
+        }
+        check_finite("gamma", p.gamma)?;
+        check_finite("iota0", p.iota0)?;
+        check_finite("v0", p.v0)?;
+        if p.substeps == 0 {
+            return Err(invalid("substeps", "must be >= 1".into()));
+        }
+        if !p.dt.is_finite() || p.dt <= 0.0 {
+            return Err(invalid(
+                "dt",
+                format!("must be finite and > 0, got {}", p.dt),
+            ));
+        }
+        let basis = FuzzyBasis::new(&p.centres, p.width)?;
+        let mut two_a2 = [0.0; MAX_ORDER];
+        for (t, a) in two_a2.iter_mut().zip(&p.a) {
+            *t = 2.0 * a * a;
+        }
+        Ok(Controller {
+            n,
+            k: to_array(&p.k),
+            two_a2,
+            lambda: to_array(&p.lambda),
+            gamma_i: to_array(&p.gamma_i),
+            x0_next: to_array(&p.x0_next),
+            gamma: p.gamma,
+            v0: p.v0,
+            h: p.dt / f64::from(p.substeps),
+            substeps: p.substeps,
+            theta: to_array(&p.theta0),
+            iota: p.iota0,
+            basis,
+            reference: p.reference.clone(),
+            params: p,
+        })
+    }
+
     /// Build from a validated scenario.
     pub fn from_scenario(s: &Scenario) -> Result<Self, CtrlError> {
-        Ok(Controller { _n: s.order() })
+        Self::new(ControllerParams::from_scenario(s)?)
+    }
+
+    /// n: the plant order.
+    pub fn order(&self) -> usize {
+        self.n
+    }
+
+    /// θ̂_k, i = 1..n (the estimates the next `step` will use).
+    pub fn theta(&self) -> &[f64] {
+        &self.theta[..self.n]
+    }
+
+    /// ι_k (the argument the next `step` will use).
+    pub fn iota(&self) -> f64 {
+        self.iota
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &ControllerParams {
+        &self.params
+    }
+
+    /// The fuzzy basis.
+    pub fn basis(&self) -> &FuzzyBasis {
+        &self.basis
+    }
+
+    /// The reference y_d.
+    pub fn reference(&self) -> &Reference {
+        &self.reference
+    }
+
+    /// Back to θ̂ = θ̂(0), ι = ι(0).
+    pub fn reset(&mut self) {
+        self.theta = to_array(&self.params.theta0);
+        self.iota = self.params.iota0;
     }
 
     /// One sample: from x_k at t_k compute v_k (and the record), then update
     /// θ̂ and ι to step k+1 (SPEC §3 per-sample order).
+    ///
+    /// `t`: t_k [s]; `x`: the measured state x_k, at least n entries (extra
+    /// entries are ignored; a missing entry reads as NaN, which propagates
+    /// to v).
     pub fn step(&mut self, t: f64, x: &[f64]) -> ControlOut {
-        let _ = (t, x);
-        unimplemented!("Controller::step")
+        let n = self.n;
+        let mut xs = [f64::NAN; MAX_ORDER];
+        for (d, s) in xs[..n].iter_mut().zip(x) {
+            *d = *s;
+        }
+        // y_d^(j), j = 0..=n
+        let mut yd = [0.0; MAX_ORDER + 1];
+        self.reference.derivatives(t, &mut yd[..=n]);
+
+        let theta_k = self.theta;
+        let iota_k = self.iota;
+        let mut z = [0.0; MAX_ORDER];
+        let mut s = [0.0; MAX_ORDER];
+        let mut input = [0.0; MAX_INPUTS];
+        // α_0 = y_d, so that z_1 = x_1 − y_d
+        let mut alpha = yd[0];
+        let mut vbar = 0.0;
+        for i in 0..n {
+            // z_i = x_i − α_{i−1}
+            let zi = xs[i] - alpha;
+            z[i] = zi;
+            // X_i = [x_1..x_i, θ̂_1..θ̂_{i−1}, y_d..y_d^(i)], length 3i
+            let m = 3 * (i + 1);
+            input[..=i].copy_from_slice(&xs[..=i]);
+            input[i + 1..2 * i + 1].copy_from_slice(&theta_k[..i]);
+            input[2 * i + 1..m].copy_from_slice(&yd[..=i + 1]);
+            let si = self.basis.s_value(&input[..m]);
+            s[i] = si;
+            // fuzzy term θ̂_i z_i³ S_i / (2 a_i²) as ((θ̂_i·z³)·S_i)/(2a_i²)
+            let z3 = zi * zi * zi;
+            let fz = theta_k[i] * z3 * si / self.two_a2[i];
+            if i + 1 < n {
+                // α_i = (−k_i z_i) − fuzzy + x⁰_{i+1}
+                alpha = -self.k[i] * zi - fz + self.x0_next[i];
+            } else {
+                // v̄ = (−k_n z_n) − fuzzy
+                vbar = -self.k[i] * zi - fz;
+            }
+        }
+        let v = nussbaum(iota_k) * vbar + self.v0;
+
+        // adaptation drives with z and S frozen: λ_i z_i⁶ S_i / (2 a_i²)
+        // as ((λ_i·z⁶)·S_i)/(2a_i²), z⁶ = z³·z³
+        let mut drive = [0.0; MAX_ORDER];
+        for i in 0..n {
+            let z3 = z[i] * z[i] * z[i];
+            drive[i] = self.lambda[i] * (z3 * z3) * s[i] / self.two_a2[i];
+        }
+        let last = n - 1;
+        let zn = z[last];
+        let zn3 = zn * zn * zn;
+        let h = self.h;
+        let mut theta = theta_k;
+        let mut iota = iota_k;
+        for _ in 0..self.substeps {
+            // v̄ from the current θ̂_n (equals vbar in the first sub-step)
+            let fz = theta[last] * zn3 * s[last] / self.two_a2[last];
+            let vb = -self.k[last] * zn - fz;
+            // ι ← ι + h·((γ·v̄)·z_n³)
+            iota += h * (self.gamma * vb * zn3);
+            // θ̂_i ← θ̂_i + h·((−γ_i θ̂_i) + drive_i)
+            for i in 0..n {
+                theta[i] += h * (-self.gamma_i[i] * theta[i] + drive[i]);
+            }
+        }
+        self.theta = theta;
+        self.iota = iota;
+
+        ControlOut {
+            yd: yd[0],
+            z,
+            theta: theta_k,
+            iota: iota_k,
+            vbar,
+            v,
+        }
     }
 }

@@ -1,0 +1,358 @@
+//! Checks of the Bouc–Wen actuator model (SPEC §2).
+#![allow(clippy::unwrap_used)]
+
+use hysteresis_proc::{integrate_increment, BoucWen, BoucWenError, BoucWenParams};
+
+fn params(beta: f64, chi: f64, n: f64) -> BoucWenParams {
+    BoucWenParams {
+        mu1: 1.0,
+        mu2: 2.0,
+        beta,
+        chi,
+        n,
+        max_pieces: 100_000,
+        v_init: 0.0,
+    }
+}
+
+/// The parameter sets exercised: Example 2, Example 1 (β < χ), n = 1, a
+/// non-integer n, a negative χ.
+fn param_sets() -> Vec<BoucWenParams> {
+    vec![
+        params(2.0, 1.0, 2.0),
+        params(1.0, 2.0, 2.0),
+        params(1.0, 0.5, 1.0),
+        params(1.0, 0.5, 3.5),
+        params(2.0, -1.0, 2.0),
+    ]
+}
+
+/// splitmix64: a tiny deterministic generator for the tests.
+struct Rng(u64);
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// A converged integration: RK4 pieces of 1e-3·bound (at least 1000).
+fn converged(s0: f64, dv: f64, p: &BoucWenParams) -> f64 {
+    let b = p.bound();
+    let pieces = ((dv.abs() / (1e-3 * b)).ceil() as u32).max(1000);
+    integrate_increment(s0, dv, p, pieces)
+}
+
+#[test]
+fn bound_respected_for_any_input() {
+    for (idx, base) in param_sets().into_iter().enumerate() {
+        for max_pieces in [100_000u32, 3] {
+            let p = BoucWenParams { max_pieces, ..base };
+            let mut bw = BoucWen::new(p).unwrap();
+            let b = bw.bound();
+            let mut rng = Rng(42 + idx as u64);
+            let mut v = 0.0f64;
+            for k in 0..20_000 {
+                // log-uniform magnitude 1e-9 .. 1e3, sometimes far larger
+                let mag = if k % 997 == 0 {
+                    10f64.powf(3.0 + 9.0 * rng.unit())
+                } else {
+                    10f64.powf(-9.0 + 12.0 * rng.unit())
+                };
+                let dv = if rng.unit() < 0.5 { -mag } else { mag };
+                // keep v moderate so Δv stays finite
+                v = if (v + dv).abs() > 1e13 { 0.0 } else { v + dv };
+                let out = bw.step(v).unwrap();
+                assert!(
+                    out.varsigma.is_finite() && out.varsigma.abs() <= b,
+                    "set {idx}, cap {max_pieces}, step {k}: varsigma {} bound {b}",
+                    out.varsigma
+                );
+                assert!(out.u.is_finite());
+                assert_eq!(out.u, p.mu1 * v + p.mu2 * out.varsigma);
+            }
+            if max_pieces == 3 {
+                assert!(bw.cap_hits() > 0, "cap 3 must be hit");
+            }
+        }
+    }
+}
+
+#[test]
+fn cap_hits_counted() {
+    let p = BoucWenParams {
+        max_pieces: 10,
+        ..params(2.0, 1.0, 2.0)
+    };
+    let mut bw = BoucWen::new(p).unwrap();
+    let b = bw.bound();
+    // 10 pieces of 0.05·b cover 0.5·b: a Δv of 0.4·b is not capped
+    bw.step(0.4 * b).unwrap();
+    assert_eq!(bw.cap_hits(), 0);
+    assert_eq!(bw.last_pieces(), 8);
+    bw.step(0.4 * b + 300.0).unwrap();
+    assert_eq!(bw.cap_hits(), 1);
+    assert_eq!(bw.last_pieces(), 10);
+}
+
+#[test]
+fn slow_sinusoid_traces_a_closed_loop() {
+    for p in param_sets() {
+        let mut bw = BoucWen::new(p).unwrap();
+        let period = 2000usize;
+        let amp = 5.0;
+        let w = 2.0 * std::f64::consts::PI / period as f64;
+        let mut vs = Vec::new();
+        let mut us = Vec::new();
+        for k in 0..4 * period {
+            let v = amp * (w * k as f64).sin();
+            let out = bw.step(v).unwrap();
+            vs.push(out.varsigma);
+            us.push(out.u);
+        }
+        // the loop must actually be hysteretic: at v = 0 (k = P/2 and P) the
+        // ascending and descending branches differ
+        assert!((vs[2 * period + period / 2] - vs[3 * period]).abs() > 0.1);
+        for j in 0..period {
+            let (a, b) = (vs[2 * period + j], vs[3 * period + j]);
+            assert!((a - b).abs() < 1e-9, "phase {j}: varsigma {a} vs {b}");
+            let (a, b) = (us[2 * period + j], us[3 * period + j]);
+            assert!((a - b).abs() < 1e-9, "phase {j}: u {a} vs {b}");
+        }
+    }
+}
+
+#[test]
+fn step_matches_rk4_with_its_piece_count() {
+    let p = params(1.0, 2.0, 2.0);
+    let mut bw = BoucWen::new(p).unwrap();
+    let b = bw.bound();
+    let mut s = 0.0;
+    let mut v_prev = 0.0;
+    for (k, v) in [0.3, 0.31, -2.0, 150.0, 150.0, -149.0]
+        .into_iter()
+        .enumerate()
+    {
+        let dv: f64 = v - v_prev;
+        let pieces = (dv.abs() / (0.05 * b)).ceil() as u32;
+        let expect = integrate_increment(s, dv, &p, pieces);
+        let out = bw.step(v).unwrap();
+        assert_eq!(out.varsigma.to_bits(), expect.to_bits(), "sample {k}");
+        assert_eq!(bw.last_pieces(), pieces);
+        s = expect;
+        v_prev = v;
+    }
+}
+
+#[test]
+fn increment_integration_converges() {
+    let dvs = [
+        1e-6, -1e-6, 1e-4, 1e-3, -0.01, 0.03, 0.1, -0.5, 1.0, 3.0, -10.0, 50.0, -100.0, 300.0,
+        -300.0,
+    ];
+    for p in param_sets() {
+        let mut bw = BoucWen::new(p).unwrap();
+        let b = bw.bound();
+        let mut worst = 0.0f64;
+        for frac in [-1.0, -0.9, -0.3, 0.0, 0.5, 0.99, 1.0] {
+            let s0 = frac * b;
+            for dv in dvs {
+                bw.set_state(s0, 0.0).unwrap();
+                let got = bw.step(dv).unwrap().varsigma;
+                let reference = converged(s0, dv, &p);
+                worst = worst.max((got - reference).abs());
+                assert!(
+                    (got - reference).abs() < 1e-5,
+                    "beta {} chi {} n {} s0 {s0} dv {dv}: {got} vs {reference}",
+                    p.beta,
+                    p.chi,
+                    p.n
+                );
+            }
+        }
+        eprintln!(
+            "beta {} chi {} n {}: worst per-sample error {worst:.2e}",
+            p.beta, p.chi, p.n
+        );
+    }
+}
+
+#[test]
+fn error_decreases_as_pieces_grow() {
+    for p in param_sets() {
+        let b = p.bound();
+        for (s0, dv) in [(-0.9 * b, 1.0), (0.0, 3.0 * b), (0.8 * b, -2.0)] {
+            let reference = converged(s0, dv, &p);
+            // start at pieces of at most 0.5·bound (wider pieces overshoot
+            // into the clamp, where the error is not a power of the width)
+            let first = (dv.abs() / (0.5 * b)).ceil() as u32;
+            // For n = 1 the right-hand side has a kink at ς = 0 (|ς|): a path
+            // crossing zero converges only at first order in the width and
+            // not monotonically (the kink's position on the grid matters),
+            // so allow a 10 % wobble there; smooth cases must strictly drop.
+            let slack = if p.n == 1.0 { 1.1 } else { 1.0 };
+            let coarse = (integrate_increment(s0, dv, &p, first) - reference).abs();
+            let mut last = f64::INFINITY;
+            for pieces in (0..8).map(|j| first << j) {
+                let err = (integrate_increment(s0, dv, &p, pieces) - reference).abs();
+                if last > 1e-10 {
+                    assert!(
+                        err < slack * last,
+                        "n {} s0 {s0} dv {dv}: pieces {pieces} err {err} >= {last}",
+                        p.n
+                    );
+                }
+                last = err;
+            }
+            assert!(last < 1e-5, "{} pieces: error {last}", first << 7);
+            assert!(last < 1e-2 * coarse || last < 1e-10, "{coarse} -> {last}");
+        }
+    }
+}
+
+#[test]
+fn analytic_tanh_solution_n2() {
+    // n = 2, ς ≥ 0 and Δv > 0: dς/dv = 1 − (β+χ)ς², so
+    // ς(Δv) = tanh(√c Δv + atanh(√c ς0)) / √c, c = β + χ.
+    for (beta, chi) in [(2.0, 1.0), (1.0, 2.0), (1.0, 0.5)] {
+        let p = params(beta, chi, 2.0);
+        let rc: f64 = (beta + chi).sqrt();
+        let mut bw = BoucWen::new(p).unwrap();
+        for s0 in [0.0, 0.2 / rc, 0.7 / rc] {
+            for dv in [1e-6, 1e-3, 0.05, 0.5, 2.0, 30.0, 300.0] {
+                bw.set_state(s0, 0.0).unwrap();
+                let got = bw.step(dv).unwrap().varsigma;
+                let exact = (rc * dv + (rc * s0).atanh()).tanh() / rc;
+                assert!(
+                    (got - exact).abs() < 1e-6,
+                    "beta {beta} chi {chi} s0 {s0} dv {dv}: {got} vs {exact}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn zero_increment_leaves_state() {
+    let mut bw = BoucWen::new(params(2.0, 1.0, 2.0)).unwrap();
+    let a = bw.step(0.7).unwrap();
+    let b = bw.step(0.7).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(bw.last_pieces(), 0);
+    // the very first sample at v = v_init
+    let mut bw = BoucWen::new(params(2.0, 1.0, 2.0)).unwrap();
+    let out = bw.step(0.0).unwrap();
+    assert_eq!(out.varsigma, 0.0);
+    assert_eq!(out.u, 0.0);
+}
+
+#[test]
+fn non_finite_refused_state_unchanged() {
+    let mut bw = BoucWen::new(params(2.0, 1.0, 2.0)).unwrap();
+    bw.step(0.4).unwrap();
+    let (s, vp) = (bw.varsigma(), bw.v_prev());
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        match bw.step(bad) {
+            Err(BoucWenError::NonFinite { v }) => assert!(v.is_nan() || v == bad),
+            other => panic!("expected NonFinite, got {other:?}"),
+        }
+        assert_eq!(bw.varsigma().to_bits(), s.to_bits());
+        assert_eq!(bw.v_prev().to_bits(), vp.to_bits());
+    }
+    // finite v whose Δv overflows
+    bw.step(-1e308).unwrap();
+    let (s, vp) = (bw.varsigma(), bw.v_prev());
+    assert!(matches!(
+        bw.step(1e308),
+        Err(BoucWenError::NonFinite { .. })
+    ));
+    assert_eq!(bw.varsigma().to_bits(), s.to_bits());
+    assert_eq!(bw.v_prev().to_bits(), vp.to_bits());
+    // the error message names the value
+    let msg = BoucWenError::NonFinite { v: f64::NAN }.to_string();
+    assert!(msg.contains("NaN"), "{msg}");
+}
+
+#[test]
+fn parameter_validation() {
+    assert!(
+        BoucWen::new(params(1.0, 0.5, 1.0)).is_ok(),
+        "n = 1 accepted"
+    );
+    let mut bw = BoucWen::new(params(1.0, 0.5, 1.0)).unwrap();
+    assert_eq!(bw.bound(), 1.0 / 1.5);
+    for v in [0.5, 3.0, -4.0] {
+        assert!(bw.step(v).unwrap().varsigma.abs() <= bw.bound());
+    }
+    let rejects = [
+        ("n", params(1.0, 0.5, 0.5)),
+        ("n", params(1.0, 0.5, 0.0)),
+        ("n", params(1.0, 0.5, f64::NAN)),
+        ("beta + chi", params(1.0, -1.0, 2.0)),
+        ("beta + chi", params(-1.0, 0.5, 2.0)),
+        ("beta", params(f64::INFINITY, 0.5, 2.0)),
+        (
+            "mu1",
+            BoucWenParams {
+                mu1: f64::NAN,
+                ..params(1.0, 0.5, 2.0)
+            },
+        ),
+        (
+            "v_init",
+            BoucWenParams {
+                v_init: f64::INFINITY,
+                ..params(1.0, 0.5, 2.0)
+            },
+        ),
+        (
+            "max_pieces",
+            BoucWenParams {
+                max_pieces: 0,
+                ..params(1.0, 0.5, 2.0)
+            },
+        ),
+    ];
+    for (want, p) in rejects {
+        match BoucWen::new(p) {
+            Err(BoucWenError::InvalidParam { name, .. }) => assert_eq!(name, want),
+            other => panic!("{want}: expected InvalidParam, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn bit_reproducible() {
+    let run = || {
+        let mut bw = BoucWen::new(params(1.0, 2.0, 3.5)).unwrap();
+        let mut rng = Rng(7);
+        let mut bits = Vec::new();
+        let mut v = 0.0;
+        for _ in 0..5000 {
+            v += (rng.unit() - 0.5) * 10f64.powf(-6.0 + 8.0 * rng.unit());
+            let out = bw.step(v).unwrap();
+            bits.push((out.u.to_bits(), out.varsigma.to_bits()));
+        }
+        bits
+    };
+    assert_eq!(run(), run());
+}
+
+#[test]
+fn from_scenario_example2() {
+    let loaded = shared_types::Scenario::load("example2").unwrap();
+    let bw = BoucWen::from_scenario(&loaded.scenario).unwrap();
+    let p = bw.params();
+    assert_eq!(
+        (p.mu1, p.mu2, p.beta, p.chi, p.n),
+        (1.0, 2.0, 2.0, 1.0, 2.0)
+    );
+    assert!((bw.bound() - (1.0f64 / 3.0).sqrt()).abs() < 1e-15);
+}
