@@ -1,0 +1,262 @@
+//! Compiled plant expressions: one exmex expression per f_{i,σ}, g_{i,σ},
+//! ψ_{i,σ} (and ∂ψ_{i,σ}/∂x_j for Milstein), with constants folded and the
+//! variable order of exmex mapped onto the plant's slots.
+//!
+//! exmex is the authority: it parses and validates every text, folds
+//! variable-free expressions to constants and differentiates ψ. For
+//! evaluation each expression takes the cheapest form that is equivalent:
+//! a constant, a single slot read, the postfix code of [`crate::fast`]
+//! (cross-checked against exmex at compile time), or exmex's own `eval`.
+//!
+//! Slots: `x1..xn` are slots `0..n-1`, `u` is slot `n`. exmex sorts the
+//! variable names of an expression alphabetically (so `x10` comes before
+//! `x2`) and its `eval` takes the values in that order; [`CompiledExpr`]
+//! keeps, for every exmex variable, the slot it reads.
+
+use exmex::prelude::*;
+use exmex::Differentiate;
+use shared_types::scenario::{INPUT_VAR, MAX_ORDER};
+
+use crate::fast::{agree, check_point, FastExpr, CHECK_POINTS};
+use crate::PlantError;
+
+/// Number of slots: x1..x_MAX_ORDER and u.
+pub const MAX_SLOTS: usize = MAX_ORDER + 1;
+
+/// One compiled expression of the plant.
+#[derive(Debug, Clone)]
+pub enum CompiledExpr {
+    /// Uses no variable: its value, computed once at compile time
+    /// (also the zero of an omitted g or ψ list).
+    Const(f64),
+    /// Exactly one variable and nothing else (e.g. `u`): read the slot.
+    Var(usize),
+    /// Postfix code checked against exmex (see [`crate::fast`]): the
+    /// normal case.
+    Fast(FastExpr),
+    /// A general expression that the fast form does not cover: exmex
+    /// evaluates it from the slots in its map.
+    Expr(Box<GeneralExpr>),
+}
+
+/// A general compiled expression (boxed: exmex keeps its nodes inline).
+#[derive(Debug, Clone)]
+pub struct GeneralExpr {
+    /// The parsed expression.
+    ex: FlatEx<f64>,
+    /// `map[k]` = slot of exmex's k-th (alphabetical) variable, k < `len`.
+    map: [u8; MAX_SLOTS],
+    /// Number of variables of `ex`.
+    len: usize,
+}
+
+impl GeneralExpr {
+    fn new(ex: FlatEx<f64>, slots: &[usize]) -> Self {
+        let mut map = [0u8; MAX_SLOTS];
+        for (m, &s) in map.iter_mut().zip(slots) {
+            // Slots are < MAX_SLOTS = 17 (checked by `var_slots`).
+            *m = s as u8;
+        }
+        GeneralExpr {
+            ex,
+            map,
+            len: slots.len().min(MAX_SLOTS),
+        }
+    }
+
+    /// Slots read by the expression, in exmex's variable order.
+    fn slots(&self) -> &[u8] {
+        &self.map[..self.len]
+    }
+
+    /// exmex's value at `slots`.
+    #[inline]
+    fn eval(&self, slots: &[f64; MAX_SLOTS]) -> f64 {
+        let mut buf = [0.0f64; MAX_SLOTS];
+        for (b, &s) in buf.iter_mut().zip(self.slots()) {
+            *b = slots[usize::from(s)];
+        }
+        self.ex.eval(&buf[..self.len]).unwrap_or(f64::NAN)
+    }
+
+    /// The fast form of `text` if it agrees with exmex at every check point.
+    fn fast_form(&self, text: &str, n: usize) -> Option<FastExpr> {
+        let fe = FastExpr::parse(text, n)?;
+        (0..CHECK_POINTS)
+            .map(check_point)
+            .all(|p| agree(fe.eval(&p), self.eval(&p)))
+            .then_some(fe)
+    }
+
+    /// The best form: a slot read, postfix code, or exmex itself.
+    fn into_compiled(self, text: &str, n: usize) -> CompiledExpr {
+        match self.fast_form(text, n) {
+            Some(fe) => match (fe.as_var(), fe.as_const()) {
+                (Some(s), _) => CompiledExpr::Var(s),
+                (None, Some(c)) => CompiledExpr::Const(c),
+                (None, None) => CompiledExpr::Fast(fe),
+            },
+            None => CompiledExpr::Expr(Box::new(self)),
+        }
+    }
+}
+
+impl CompiledExpr {
+    /// The zero expression (omitted g or ψ).
+    pub const ZERO: CompiledExpr = CompiledExpr::Const(0.0);
+
+    /// Parse `text` for an order-`n` plant. `allow_u` says whether `u` may
+    /// appear; `field` (e.g. `plant.modes[2].psi[1]`) names it in errors.
+    pub fn compile(text: &str, n: usize, allow_u: bool, field: &str) -> Result<Self, PlantError> {
+        let ex = exmex::parse::<f64>(text).map_err(|e| PlantError::Expression {
+            field: field.to_string(),
+            message: format!(
+                "expression `{text}` does not parse: {}",
+                e.msg().replace('\n', " ")
+            ),
+        })?;
+        Self::from_flatex(ex, text, n, allow_u, field)
+    }
+
+    fn from_flatex(
+        ex: FlatEx<f64>,
+        text: &str,
+        n: usize,
+        allow_u: bool,
+        field: &str,
+    ) -> Result<Self, PlantError> {
+        let map = var_slots(ex.var_names(), n, allow_u).map_err(|var| PlantError::Expression {
+            field: field.to_string(),
+            message: format!(
+                "expression `{text}` uses unknown variable `{var}` (allowed: x1..x{n}{})",
+                if allow_u { ", u" } else { "" }
+            ),
+        })?;
+        if map.is_empty() {
+            let v = ex.eval(&[]).map_err(|e| PlantError::Expression {
+                field: field.to_string(),
+                message: format!("constant expression `{text}`: {}", e.msg()),
+            })?;
+            return Ok(CompiledExpr::Const(v));
+        }
+        Ok(GeneralExpr::new(ex, &map).into_compiled(text, n))
+    }
+
+    /// The exmex-evaluated form, without the fast path (for tests and
+    /// comparisons).
+    pub fn compile_exmex(
+        text: &str,
+        n: usize,
+        allow_u: bool,
+        field: &str,
+    ) -> Result<Self, PlantError> {
+        Ok(match Self::compile(text, n, allow_u, field)? {
+            CompiledExpr::Const(c) => CompiledExpr::Const(c),
+            _ => {
+                let ex = exmex::parse::<f64>(text).map_err(|e| PlantError::Expression {
+                    field: field.to_string(),
+                    message: e.msg().to_string(),
+                })?;
+                let map =
+                    var_slots(ex.var_names(), n, allow_u).map_err(|v| PlantError::Expression {
+                        field: field.to_string(),
+                        message: format!("unknown variable `{v}`"),
+                    })?;
+                CompiledExpr::Expr(Box::new(GeneralExpr::new(ex, &map)))
+            }
+        })
+    }
+
+    /// ∂/∂x_j (j 0-based) of the expression `text` (already compiled as
+    /// `self`, exmex differentiates it); zero if x_j does not occur.
+    /// `field` names it in errors.
+    pub fn partial_x(
+        &self,
+        text: &str,
+        j: usize,
+        n: usize,
+        field: &str,
+    ) -> Result<Self, PlantError> {
+        let parsed;
+        let ge: &GeneralExpr = match self {
+            CompiledExpr::Const(_) => return Ok(CompiledExpr::ZERO),
+            CompiledExpr::Var(slot) => {
+                return Ok(CompiledExpr::Const(if *slot == j { 1.0 } else { 0.0 }))
+            }
+            CompiledExpr::Expr(ge) => ge,
+            CompiledExpr::Fast(_) => {
+                // Differentiate exmex's own parse of the text.
+                match Self::compile_exmex(text, n, false, field)? {
+                    CompiledExpr::Expr(ge) => {
+                        parsed = ge;
+                        &parsed
+                    }
+                    _ => return Ok(CompiledExpr::ZERO),
+                }
+            }
+        };
+        let ex = &ge.ex;
+        let Some(idx) = ge.slots().iter().position(|&s| usize::from(s) == j) else {
+            return Ok(CompiledExpr::ZERO);
+        };
+        let err = |m: String| PlantError::Expression {
+            field: field.to_string(),
+            message: format!("cannot differentiate `{}` by x{}: {m}", ex.unparse(), j + 1),
+        };
+        let d = ex
+            .clone()
+            .partial(idx)
+            .map_err(|e| err(e.msg().to_string()))?;
+        // exmex keeps the variables of the original expression in the
+        // derivative; re-parse its text to see whether any is still used,
+        // and fold it to a constant if not (e.g. ∂(0.5·x2)/∂x2 = 0.5).
+        let uses_vars = exmex::parse::<f64>(d.unparse())
+            .map(|r| !r.var_names().is_empty())
+            .unwrap_or(true);
+        if !uses_vars {
+            let zeros = [0.0; MAX_SLOTS];
+            let v = d
+                .eval(&zeros[..d.var_names().len()])
+                .map_err(|e| err(e.msg().to_string()))?;
+            return Ok(CompiledExpr::Const(v));
+        }
+        let dmap = var_slots(d.var_names(), n, true).map_err(|v| err(format!("variable `{v}`")))?;
+        let dtext = d.unparse().to_string();
+        Ok(GeneralExpr::new(d, &dmap).into_compiled(&dtext, n))
+    }
+
+    /// Whether the value is a compile-time constant.
+    pub fn is_const(&self) -> bool {
+        matches!(self, CompiledExpr::Const(_))
+    }
+
+    /// Value at `slots` (x1..xn, u). No allocation; NaN if exmex reports an
+    /// error (it only does for a wrong variable count, which cannot happen).
+    #[inline]
+    pub fn eval(&self, slots: &[f64; MAX_SLOTS]) -> f64 {
+        match self {
+            CompiledExpr::Const(c) => *c,
+            CompiledExpr::Var(s) => slots[*s],
+            CompiledExpr::Fast(fe) => fe.eval(slots),
+            CompiledExpr::Expr(ge) => ge.eval(slots),
+        }
+    }
+}
+
+/// Slot of every name (`xj` → j−1, `u` → n); Err(name) for an unknown one.
+fn var_slots(names: &[String], n: usize, allow_u: bool) -> Result<Vec<usize>, String> {
+    names
+        .iter()
+        .map(|name| {
+            if allow_u && name == INPUT_VAR {
+                return Ok(n);
+            }
+            name.strip_prefix('x')
+                .filter(|d| !d.starts_with('0') && d.bytes().all(|b| b.is_ascii_digit()))
+                .and_then(|d| d.parse::<usize>().ok())
+                .filter(|&j| (1..=n.min(MAX_ORDER)).contains(&j))
+                .map(|j| j - 1)
+                .ok_or_else(|| name.clone())
+        })
+        .collect()
+}
