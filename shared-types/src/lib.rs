@@ -10,3 +10,8 @@ pub mod trace;
 
 pub use scenario::{Overrides, Scenario, ScenarioError, MAX_ORDER};
 pub use trace::{Divergence, Recorder, StepRecord, Summary, TraceStats, TraceWriter};
+
+// IPC contract (issue 3): wire types, service names, the shared IPC layer.
+pub mod ipc;
+pub mod services;
+pub mod wire;

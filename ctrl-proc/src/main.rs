@@ -1,0 +1,155 @@
+//! `ctrl-proc`: the controller process. For each PlantSample k it computes
+//! v_k (and z, θ̂, ι, v̄ for the record) and publishes a ControlSample k to
+//! the actuator and the plant. An END from the plant is forwarded to the
+//! actuator, then the process exits 0.
+
+use anyhow::Result;
+use clap::Parser;
+use ctrl_proc::Controller;
+use shared_types::ipc::{
+    self, exit_code, hello_for, Expect, Iox, IpcError, IpcOptions, ProcArgs, Rx, Transport,
+    TransportKind, Tx, Waiter,
+};
+use shared_types::services::{Role, LINKS};
+use shared_types::wire::{flags, monotonic_ns, ControlSample, PlantSample};
+use shared_types::Scenario;
+use std::process::ExitCode;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "ctrl-proc",
+    version,
+    about = "The controller process of the three-process co-simulation"
+)]
+struct Cli {
+    #[command(flatten)]
+    args: ProcArgs,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    ipc::install_signal_handlers();
+    match run(&cli.args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("ctrl-proc: {e:#}");
+            let interrupted = matches!(
+                e.downcast_ref::<IpcError>(),
+                Some(IpcError::Interrupted(_))
+                    | Some(IpcError::PeerAborted {
+                        interrupted: true,
+                        ..
+                    })
+            ) || ipc::stop_requested().is_some();
+            ExitCode::from(if interrupted {
+                exit_code::INTERRUPTED
+            } else {
+                exit_code::FAILURE
+            })
+        }
+    }
+}
+
+fn run(a: &ProcArgs) -> Result<()> {
+    let opts = a.ipc_options(Role::Ctrl)?;
+    let s = a.scenario()?;
+    let ctrl = Controller::from_scenario(&s)?;
+    match a.transport {
+        TransportKind::Iceoryx2 => run_loop(Iox::open(&opts)?, &opts, &s, ctrl)?,
+        TransportKind::Uds => run_loop(ipc::uds::Uds::open(&opts)?, &opts, &s, ctrl)?,
+    }
+    Ok(())
+}
+
+fn run_loop<Tr: Transport>(
+    mut tr: Tr,
+    opts: &IpcOptions,
+    s: &Scenario,
+    mut ctrl: Controller,
+) -> Result<(), IpcError> {
+    let mut rx = tr.subscriber::<PlantSample>(&LINKS[0])?;
+    let mut tx = tr.publisher::<ControlSample>(&LINKS[1])?;
+    let peers = tr.handshake(&hello_for(Role::Ctrl, s))?;
+    tx.wait_connected(opts.timeout)?;
+    rx.wait_connected(opts.timeout)?;
+    let waiter = Waiter::new(opts);
+    let plant_pid = peers.pid(Role::Plant);
+    let n = s.order();
+    let mut k: u64 = 0;
+    let mut forwarded = false;
+    let res = loop {
+        let p = match waiter.recv(
+            &mut rx,
+            Expect {
+                peer: Role::Plant,
+                pid: plant_pid,
+                what: "PlantSample",
+                k,
+            },
+        ) {
+            Ok(p) => p,
+            Err(e) => break Err(e),
+        };
+        if p.header.is_end() {
+            // The run is over: forward the END (the actuator learns it from
+            // us) — it is also our acknowledgement to the plant.
+            let fl = p.header.flags;
+            let kk = p.header.k;
+            let _ = tx.send_with(|c| {
+                c.header.k = kk;
+                c.header.n = n as u32;
+                c.header.flags = fl;
+            });
+            if fl & flags::ABORT != 0 {
+                forwarded = true;
+                break Err(IpcError::PeerAborted {
+                    peer: Role::Plant,
+                    k: kk,
+                    interrupted: fl & flags::INTERRUPTED != 0,
+                });
+            }
+            break Ok(());
+        }
+        if p.header.k != k {
+            break Err(IpcError::Sequence {
+                peer: Role::Plant,
+                what: "PlantSample",
+                expected: k,
+                got: p.header.k,
+            });
+        }
+        let recv_ns = monotonic_ns();
+        let c = ctrl.step(p.header.t, &p.x[..n]);
+        let sent = tx.send_with(|o| {
+            o.header.k = k;
+            o.header.t = p.header.t;
+            o.header.n = n as u32;
+            o.header.stamps.plant_send_ns = p.header.stamps.plant_send_ns;
+            o.header.stamps.ctrl_recv_ns = recv_ns;
+            o.v = c.v;
+            o.yd = c.yd;
+            o.iota = c.iota;
+            o.vbar = c.vbar;
+            o.z = c.z;
+            o.theta = c.theta;
+            o.header.stamps.ctrl_send_ns = monotonic_ns();
+        });
+        if let Err(e) = sent {
+            break Err(e);
+        }
+        k += 1;
+    };
+    if let (Err(e), false) = (&res, forwarded) {
+        // Tell the others the run is aborted (best effort).
+        let mut fl = flags::END | flags::ABORT;
+        if matches!(e, IpcError::Interrupted(_)) {
+            fl |= flags::INTERRUPTED;
+        }
+        let _ = tx.send_with(|c| {
+            c.header.k = k;
+            c.header.n = n as u32;
+            c.header.flags = fl;
+        });
+    }
+    res
+}

@@ -1,0 +1,163 @@
+//! `hysteresis-proc`: the Bouc–Wen actuator process. For each ControlSample
+//! k it steps ς along v_k − v_{k−1} and publishes ActuatorSample{k, u, ς}
+//! to the plant. A non-finite v_k is reported with
+//! [`flags::ACTUATOR_ERROR`] (the plant's check of v_k stops the run, as in
+//! the in-process run). An END from the controller is forwarded to the
+//! plant (its acknowledgement), then the process exits 0.
+
+use anyhow::Result;
+use clap::Parser;
+use hysteresis_proc::{BoucWen, BoucWenParams};
+use shared_types::ipc::{
+    self, exit_code, hello_for, Expect, Iox, IpcError, IpcOptions, ProcArgs, Rx, Transport,
+    TransportKind, Tx, Waiter,
+};
+use shared_types::services::{Role, LINKS};
+use shared_types::wire::{flags, monotonic_ns, ActuatorSample, ControlSample};
+use shared_types::Scenario;
+use std::process::ExitCode;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "hysteresis-proc",
+    version,
+    about = "The Bouc-Wen actuator process of the three-process co-simulation"
+)]
+struct Cli {
+    #[command(flatten)]
+    args: ProcArgs,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    ipc::install_signal_handlers();
+    match run(&cli.args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("hysteresis-proc: {e:#}");
+            let interrupted = matches!(
+                e.downcast_ref::<IpcError>(),
+                Some(IpcError::Interrupted(_))
+                    | Some(IpcError::PeerAborted {
+                        interrupted: true,
+                        ..
+                    })
+            ) || ipc::stop_requested().is_some();
+            ExitCode::from(if interrupted {
+                exit_code::INTERRUPTED
+            } else {
+                exit_code::FAILURE
+            })
+        }
+    }
+}
+
+fn run(a: &ProcArgs) -> Result<()> {
+    let opts = a.ipc_options(Role::Actuator)?;
+    let s = a.scenario()?;
+    let act = BoucWen::new(BoucWenParams::from_scenario(&s))?;
+    match a.transport {
+        TransportKind::Iceoryx2 => run_loop(Iox::open(&opts)?, &opts, &s, act)?,
+        TransportKind::Uds => run_loop(ipc::uds::Uds::open(&opts)?, &opts, &s, act)?,
+    }
+    Ok(())
+}
+
+fn run_loop<Tr: Transport>(
+    mut tr: Tr,
+    opts: &IpcOptions,
+    s: &Scenario,
+    mut act: BoucWen,
+) -> Result<(), IpcError> {
+    let mut rx = tr.subscriber::<ControlSample>(&LINKS[1])?;
+    let mut tx = tr.publisher::<ActuatorSample>(&LINKS[2])?;
+    let peers = tr.handshake(&hello_for(Role::Actuator, s))?;
+    tx.wait_connected(opts.timeout)?;
+    rx.wait_connected(opts.timeout)?;
+    let waiter = Waiter::new(opts);
+    let ctrl_pid = peers.pid(Role::Ctrl);
+    let n = s.order() as u32;
+    let mut k: u64 = 0;
+    let mut forwarded = false;
+    let res = loop {
+        let c = match waiter.recv(
+            &mut rx,
+            Expect {
+                peer: Role::Ctrl,
+                pid: ctrl_pid,
+                what: "ControlSample",
+                k,
+            },
+        ) {
+            Ok(c) => c,
+            Err(e) => break Err(e),
+        };
+        if c.header.is_end() {
+            let fl = c.header.flags;
+            let kk = c.header.k;
+            let _ = tx.send_with(|a| {
+                a.header.k = kk;
+                a.header.n = n;
+                a.header.flags = fl;
+            });
+            // END|ABORT: a peer failed; the survivors exit non-zero too.
+            if fl & flags::ABORT != 0 {
+                forwarded = true;
+                break Err(IpcError::PeerAborted {
+                    peer: Role::Ctrl,
+                    k: kk,
+                    interrupted: fl & flags::INTERRUPTED != 0,
+                });
+            }
+            break Ok(());
+        }
+        if c.header.k != k {
+            break Err(IpcError::Sequence {
+                peer: Role::Ctrl,
+                what: "ControlSample",
+                expected: k,
+                got: c.header.k,
+            });
+        }
+        let recv_ns = monotonic_ns();
+        let (out, fl) = match act.step(c.v) {
+            Ok(o) => (o, 0),
+            Err(_) => (
+                hysteresis_proc::ActuatorOut {
+                    u: f64::NAN,
+                    varsigma: f64::NAN,
+                },
+                flags::ACTUATOR_ERROR,
+            ),
+        };
+        let cap_hits = act.cap_hits();
+        let sent = tx.send_with(|a| {
+            a.header.k = k;
+            a.header.t = c.header.t;
+            a.header.n = n;
+            a.header.flags = fl;
+            a.header.stamps = c.header.stamps;
+            a.header.stamps.act_recv_ns = recv_ns;
+            a.u = out.u;
+            a.varsigma = out.varsigma;
+            a.cap_hits = cap_hits;
+            a.header.stamps.act_send_ns = monotonic_ns();
+        });
+        if let Err(e) = sent {
+            break Err(e);
+        }
+        k += 1;
+    };
+    if let (Err(e), false) = (&res, forwarded) {
+        let mut fl = flags::END | flags::ABORT;
+        if matches!(e, IpcError::Interrupted(_)) {
+            fl |= flags::INTERRUPTED;
+        }
+        let _ = tx.send_with(|a| {
+            a.header.k = k;
+            a.header.n = n;
+            a.header.flags = fl;
+        });
+    }
+    res
+}

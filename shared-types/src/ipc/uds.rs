@@ -1,0 +1,294 @@
+//! The Unix-datagram-socket transport: the same three processes, the same
+//! loops and the same wait strategy, wired the way a user would otherwise
+//! write it. It exists as the baseline of the benchmark.
+//!
+//! Layout: `$TMPDIR/cosim-uds-<domain>/`, one socket bound by each
+//! subscriber per link (`<link>.<role>.sock`) and one hello socket per
+//! process (`hello.<role>.sock`). A sample is one datagram of the wire
+//! type's bytes ([`Pod`]); the sender copies it into the kernel and the
+//! receiver copies it out (two copies per hop, plus two syscalls).
+
+use super::{
+    check_peers, HelloCollector, IpcError, IpcOptions, Link, Peers, Rx, Transport, Tx, Wire,
+};
+use crate::services::Role;
+use crate::wire::{Hello, Pod, Zeroed};
+use std::io::ErrorKind;
+use std::marker::PhantomData;
+use std::os::fd::AsRawFd;
+use std::os::unix::net::UnixDatagram;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// The Unix datagram transport of one process.
+#[derive(Debug)]
+pub struct Uds {
+    opts: IpcOptions,
+    dir: PathBuf,
+    owned: Vec<PathBuf>,
+    hello: Option<UnixDatagram>,
+}
+
+fn sanitize(service: &str) -> String {
+    service.replace('/', "_")
+}
+
+impl Uds {
+    /// Create the socket folder of the domain.
+    pub fn open(opts: &IpcOptions) -> Result<Self, IpcError> {
+        super::validate_domain(&opts.domain)?;
+        let dir = std::env::temp_dir().join(format!("cosim-uds-{}", opts.domain));
+        std::fs::create_dir_all(&dir).map_err(|e| IpcError::Open {
+            what: "socket folder",
+            service: "uds",
+            domain: opts.domain.clone(),
+            reason: format!("{}: {e}", dir.display()),
+        })?;
+        Ok(Uds {
+            opts: opts.clone(),
+            dir,
+            owned: Vec::new(),
+            hello: None,
+        })
+    }
+
+    fn path(&self, name: &str, role: Role) -> PathBuf {
+        self.dir
+            .join(format!("{name}.{}.sock", role.process_name()))
+    }
+
+    fn bind(&mut self, path: &Path, service: &'static str) -> Result<UnixDatagram, IpcError> {
+        // A stale file of a killed run would make bind fail: replace it.
+        let _ = std::fs::remove_file(path);
+        let sock = UnixDatagram::bind(path).map_err(|e| IpcError::Open {
+            what: "socket",
+            service,
+            domain: self.opts.domain.clone(),
+            reason: format!("{}: {e}", path.display()),
+        })?;
+        self.owned.push(path.to_path_buf());
+        Ok(sock)
+    }
+}
+
+impl Drop for Uds {
+    fn drop(&mut self) {
+        for p in &self.owned {
+            let _ = std::fs::remove_file(p);
+        }
+        let _ = std::fs::remove_dir(&self.dir); // succeeds for the last one out
+    }
+}
+
+/// Sending end: one connected socket per subscriber.
+#[derive(Debug)]
+pub struct UdsTx<T> {
+    dests: Vec<(PathBuf, Role)>,
+    socks: Vec<UnixDatagram>,
+    link: &'static Link,
+    _t: PhantomData<T>,
+}
+
+/// Receiving end: the bound socket of this subscriber.
+#[derive(Debug)]
+pub struct UdsRx<T> {
+    sock: UnixDatagram,
+    link: &'static Link,
+    _t: PhantomData<T>,
+}
+
+fn transport_err(op: &'static str, service: &'static str, e: std::io::Error) -> IpcError {
+    IpcError::Transport {
+        op,
+        service,
+        reason: e.to_string(),
+    }
+}
+
+/// Non-blocking receive of one datagram into a `T`.
+fn recv_dontwait<T: Pod + Zeroed>(
+    sock: &UnixDatagram,
+    service: &'static str,
+) -> Result<Option<T>, IpcError> {
+    let mut v = T::zeroed();
+    let size = std::mem::size_of::<T>();
+    // SAFETY: `v` is a valid, writable Pod of `size` bytes; any bytes
+    // written into it form a valid T. The length is checked below.
+    let n = unsafe {
+        libc::recv(
+            sock.as_raw_fd(),
+            (&mut v as *mut T).cast::<libc::c_void>(),
+            size,
+            libc::MSG_DONTWAIT,
+        )
+    };
+    if n < 0 {
+        let e = std::io::Error::last_os_error();
+        return match e.kind() {
+            ErrorKind::WouldBlock | ErrorKind::Interrupted => Ok(None),
+            _ => Err(transport_err("receive", service, e)),
+        };
+    }
+    if n as usize != size {
+        return Err(IpcError::Transport {
+            op: "receive",
+            service,
+            reason: format!("datagram of {n} bytes, expected {size}"),
+        });
+    }
+    Ok(Some(v))
+}
+
+fn poll_in(sock: &UnixDatagram, max: Duration) -> Result<(), std::io::Error> {
+    let mut fd = libc::pollfd {
+        fd: sock.as_raw_fd(),
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let ms = max.as_millis().clamp(1, i32::MAX as u128) as i32;
+    // SAFETY: one valid pollfd.
+    let r = unsafe { libc::poll(&mut fd, 1, ms) };
+    if r < 0 {
+        let e = std::io::Error::last_os_error();
+        if e.kind() != ErrorKind::Interrupted {
+            return Err(e);
+        }
+    }
+    Ok(())
+}
+
+impl<T: Wire> Tx<T> for UdsTx<T> {
+    #[inline]
+    fn send_with<F: FnOnce(&mut T)>(&mut self, fill: F) -> Result<(), IpcError> {
+        let mut v = T::zeroed();
+        fill(&mut v);
+        let bytes = v.as_bytes();
+        for s in &self.socks {
+            match s.send(bytes) {
+                Ok(_) => {}
+                // A subscriber that went away: as with iceoryx2, not an
+                // error of the sender (the waits notice the silent peer).
+                Err(e)
+                    if matches!(e.kind(), ErrorKind::ConnectionRefused | ErrorKind::NotFound) => {}
+                Err(e) => return Err(transport_err("send", self.link.service, e)),
+            }
+        }
+        Ok(())
+    }
+
+    fn wait_connected(&mut self, timeout: Duration) -> Result<(), IpcError> {
+        let start = Instant::now();
+        self.socks.clear();
+        for (path, role) in &self.dests {
+            loop {
+                let s = UnixDatagram::unbound()
+                    .map_err(|e| transport_err("socket", self.link.service, e))?;
+                if s.connect(path).is_ok() {
+                    self.socks.push(s);
+                    break;
+                }
+                if let Some(sig) = super::stop_requested() {
+                    return Err(IpcError::Interrupted(sig));
+                }
+                if start.elapsed() >= timeout {
+                    return Err(IpcError::ConnectTimeout {
+                        peer: *role,
+                        service: self.link.service,
+                        timeout,
+                    });
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl<T: Wire> Rx<T> for UdsRx<T> {
+    #[inline]
+    fn try_recv(&mut self) -> Result<Option<T>, IpcError> {
+        recv_dontwait::<T>(&self.sock, self.link.service)
+    }
+
+    fn block(&mut self, max: Duration) -> Result<(), IpcError> {
+        poll_in(&self.sock, max).map_err(|e| transport_err("wait", self.link.service, e))
+    }
+
+    fn wait_connected(&mut self, _timeout: Duration) -> Result<(), IpcError> {
+        Ok(()) // the socket is bound; publishers connect to it
+    }
+}
+
+impl Transport for Uds {
+    type Tx<T: Wire> = UdsTx<T>;
+    type Rx<T: Wire> = UdsRx<T>;
+
+    fn publisher<T: Wire>(&mut self, link: &'static Link) -> Result<UdsTx<T>, IpcError> {
+        let dests = link
+            .subscribers
+            .iter()
+            .map(|r| (self.path(&sanitize(link.service), *r), *r))
+            .collect();
+        Ok(UdsTx {
+            dests,
+            socks: Vec::new(),
+            link,
+            _t: PhantomData,
+        })
+    }
+
+    fn subscriber<T: Wire>(&mut self, link: &'static Link) -> Result<UdsRx<T>, IpcError> {
+        let path = self.path(&sanitize(link.service), self.opts.role);
+        let sock = self.bind(&path, link.service)?;
+        Ok(UdsRx {
+            sock,
+            link,
+            _t: PhantomData,
+        })
+    }
+
+    fn handshake(&mut self, me: &Hello) -> Result<Peers, IpcError> {
+        const SVC: &str = crate::services::HELLO;
+        let role = self.opts.role;
+        let own = self.path("hello", role);
+        let sock = self.bind(&own, SVC)?;
+        let timeout = self.opts.timeout;
+        let start = Instant::now();
+        let mut col = HelloCollector::new(me, &self.opts.domain);
+        let peers = role.peers();
+        let mut sent = [false; 2];
+        let peers_hellos = loop {
+            for (i, p) in peers.iter().enumerate() {
+                if !sent[i] {
+                    sent[i] = sock.send_to(me.as_bytes(), self.path("hello", *p)).is_ok();
+                }
+            }
+            while let Some(h) = recv_dontwait::<Hello>(&sock, SVC)? {
+                col.add(&h)?;
+            }
+            if let (Some(p), [true, true]) = (col.done(), sent) {
+                break p;
+            }
+            if let Some(sig) = super::stop_requested() {
+                return Err(IpcError::Interrupted(sig));
+            }
+            if start.elapsed() >= timeout {
+                return Err(IpcError::HandshakeTimeout {
+                    missing: col.missing(),
+                    domain: self.opts.domain.clone(),
+                    timeout,
+                });
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        };
+        check_peers(me, &peers_hellos)?;
+        self.hello = Some(sock);
+        Ok(Peers {
+            hellos: peers_hellos,
+        })
+    }
+
+    fn name(&self) -> &'static str {
+        "uds"
+    }
+}

@@ -1,0 +1,330 @@
+//! The samples the three processes exchange (SPEC §4), as fixed-size
+//! `#[repr(C)]` types that iceoryx2 can place in shared memory as they are.
+//!
+//! ```text
+//! plant-proc ──PlantSample{k,t,σ,x}──▶ ctrl-proc ──ControlSample{k,v,yd,z,θ̂,ι,v̄}──▶ hysteresis-proc
+//!     ▲            (the plant subscribes to ControlSample too: it records)                 │
+//!     └───────────────────────────── ActuatorSample{k,u,ς} ◀───────────────────────────────┘
+//! ```
+//!
+//! Rules every type here follows:
+//!
+//! - `#[repr(C)]`, only `u32`/`u64`/`f64`/`u8` fields and arrays of them, with
+//!   explicit padding fields: no implicit padding, every bit pattern valid.
+//!   This makes the types safe to view as bytes ([`Pod`]), which the Unix
+//!   datagram transport of the benchmark uses.
+//! - Vectors are `[f64; MAX_ORDER]` (16): only the first n entries are used,
+//!   the rest are zero.
+//! - The iceoryx2 type name carries a version (`…v1`): a process built with a
+//!   different layout cannot open the same service (iceoryx2 compares type
+//!   name, size and alignment), on top of the [`crate::services::PROTOCOL_VERSION`]
+//!   check of the start-up handshake.
+//! - Sizes are asserted at compile time, so a layout change is a deliberate
+//!   edit of this file (bump the version with it).
+
+use crate::scenario::MAX_ORDER;
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Bits of [`Header::flags`].
+pub mod flags {
+    /// The sender ends the run with this sample; its payload carries no step
+    /// data. Sent by the plant when the run is over (completed, diverged or
+    /// failed) and forwarded by the controller so the actuator learns it too.
+    pub const END: u32 = 1 << 0;
+    /// The sender failed or was interrupted: the run is aborted. Combined
+    /// with [`END`].
+    pub const ABORT: u32 = 1 << 1;
+    /// The sender was stopped by SIGINT/SIGTERM. Combined with [`END`] and
+    /// [`ABORT`].
+    pub const INTERRUPTED: u32 = 1 << 2;
+    /// The actuator could not step (non-finite v_k); `u` and `varsigma` are
+    /// NaN. The plant's divergence check on v_k then stops the run exactly
+    /// as the in-process run does.
+    pub const ACTUATOR_ERROR: u32 = 1 << 3;
+}
+
+/// Monotonic timestamps (CLOCK_MONOTONIC, ns) of one step's journey around
+/// the ring. Each process copies the stamps it received and adds its own,
+/// so the plant sees the whole round trip. Zero = not stamped. Lockstep
+/// fills them for the latency figures; real-time mode uses them for
+/// deadline accounting.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("cosim::Stamps.v1")]
+pub struct Stamps {
+    /// Plant: just before publishing the PlantSample.
+    pub plant_send_ns: u64,
+    /// Controller: PlantSample received.
+    pub ctrl_recv_ns: u64,
+    /// Controller: just before publishing the ControlSample.
+    pub ctrl_send_ns: u64,
+    /// Actuator: ControlSample received.
+    pub act_recv_ns: u64,
+    /// Actuator: just before publishing the ActuatorSample.
+    pub act_send_ns: u64,
+    /// Plant: ActuatorSample received (filled by the plant locally).
+    pub plant_recv_ns: u64,
+}
+
+/// The common header of every sample.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("cosim::Header.v1")]
+pub struct Header {
+    /// Step index k (for an END sample: the number of completed steps).
+    pub k: u64,
+    /// t_k = k·dt [s].
+    pub t: f64,
+    /// Bits of [`flags`].
+    pub flags: u32,
+    /// Plant order n (entries used in the vectors).
+    pub n: u32,
+    /// Round-trip timestamps.
+    pub stamps: Stamps,
+}
+
+impl Header {
+    /// Whether [`flags::END`] is set.
+    #[inline]
+    pub fn is_end(&self) -> bool {
+        self.flags & flags::END != 0
+    }
+}
+
+/// plant → controller: the state at step k.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("cosim::PlantSample.v1")]
+pub struct PlantSample {
+    /// k, t_k, flags, stamps.
+    pub header: Header,
+    /// σ_k, 1-based.
+    pub sigma: u32,
+    /// Explicit padding (zero).
+    pub _pad: u32,
+    /// x_k (first n entries).
+    pub x: [f64; MAX_ORDER],
+}
+
+/// controller → actuator and plant: v_k and the controller's record.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("cosim::ControlSample.v1")]
+pub struct ControlSample {
+    /// k, t_k, flags, stamps.
+    pub header: Header,
+    /// v_k = N(ι_k) v̄_k + v₀.
+    pub v: f64,
+    /// y_d(t_k).
+    pub yd: f64,
+    /// ι_k (value used at step k).
+    pub iota: f64,
+    /// v̄_k.
+    pub vbar: f64,
+    /// z_{i,k}.
+    pub z: [f64; MAX_ORDER],
+    /// θ̂_{i,k} (values used at step k).
+    pub theta: [f64; MAX_ORDER],
+}
+
+/// actuator → plant: u_k and ς_k.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("cosim::ActuatorSample.v1")]
+pub struct ActuatorSample {
+    /// k, t_k, flags, stamps.
+    pub header: Header,
+    /// u_k = μ1 v_k + μ2 ς_k.
+    pub u: f64,
+    /// ς_k.
+    pub varsigma: f64,
+    /// Samples so far whose Bouc–Wen increment hit the RK4 piece cap.
+    pub cap_hits: u64,
+}
+
+/// Every data sample starts with a [`Header`].
+pub trait HasHeader {
+    /// The header.
+    fn header(&self) -> &Header;
+}
+
+impl HasHeader for PlantSample {
+    #[inline]
+    fn header(&self) -> &Header {
+        &self.header
+    }
+}
+
+impl HasHeader for ControlSample {
+    #[inline]
+    fn header(&self) -> &Header {
+        &self.header
+    }
+}
+
+impl HasHeader for ActuatorSample {
+    #[inline]
+    fn header(&self) -> &Header {
+        &self.header
+    }
+}
+
+/// Length of the scenario name carried in [`Hello`] (for error messages).
+pub const HELLO_NAME_LEN: usize = 48;
+
+/// The start-up handshake message: every process announces who it is and
+/// what it was asked to run; peers refuse to start on any difference.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[type_name("cosim::Hello.v1")]
+pub struct Hello {
+    /// [`crate::services::PROTOCOL_VERSION`] of the sender's build.
+    pub protocol: u32,
+    /// [`crate::services::Role`] as u32.
+    pub role: u32,
+    /// [`crate::Scenario::fingerprint`] of the effective scenario (seed included).
+    pub fingerprint: u64,
+    /// The effective seed (for the error message).
+    pub seed: u64,
+    /// Planned steps K (for the error message).
+    pub steps: u64,
+    /// Sender's process id (to tell a dead peer from a slow one).
+    pub pid: u32,
+    /// Bytes of `name` used.
+    pub name_len: u32,
+    /// Scenario name, UTF-8, truncated to [`HELLO_NAME_LEN`] bytes.
+    pub name: [u8; HELLO_NAME_LEN],
+}
+
+impl Hello {
+    /// The scenario name carried (lossy if truncated mid-character).
+    pub fn name(&self) -> String {
+        let len = (self.name_len as usize).min(HELLO_NAME_LEN);
+        String::from_utf8_lossy(&self.name[..len]).into_owned()
+    }
+
+    /// Set the scenario name (truncated to [`HELLO_NAME_LEN`] bytes).
+    pub fn set_name(&mut self, name: &str) {
+        let b = name.as_bytes();
+        let len = b.len().min(HELLO_NAME_LEN);
+        self.name = [0; HELLO_NAME_LEN];
+        self.name[..len].copy_from_slice(&b[..len]);
+        self.name_len = len as u32;
+    }
+}
+
+const _: () = assert!(core::mem::size_of::<Stamps>() == 48);
+const _: () = assert!(core::mem::size_of::<Header>() == 72);
+const _: () = assert!(core::mem::size_of::<PlantSample>() == 72 + 8 + 8 * MAX_ORDER);
+const _: () = assert!(core::mem::size_of::<PlantSample>() == 208);
+const _: () = assert!(core::mem::size_of::<ControlSample>() == 72 + 32 + 16 * MAX_ORDER);
+const _: () = assert!(core::mem::size_of::<ControlSample>() == 360);
+const _: () = assert!(core::mem::size_of::<ActuatorSample>() == 96);
+const _: () = assert!(core::mem::size_of::<Hello>() == 40 + HELLO_NAME_LEN);
+const _: () = assert!(core::mem::align_of::<ControlSample>() == 8);
+
+/// Plain old data: `#[repr(C)]`, no implicit padding, every bit pattern
+/// valid. Such a value can be viewed as bytes and rebuilt from bytes.
+///
+/// # Safety
+///
+/// Implement only for types that satisfy the above (asserted by the size
+/// checks of this module for the types here).
+pub unsafe trait Pod: Copy + 'static {
+    /// The value's bytes.
+    #[inline]
+    fn as_bytes(&self) -> &[u8] {
+        // SAFETY: Pod types have no padding, so all size_of::<Self>() bytes
+        // are initialised; the slice borrows self.
+        unsafe {
+            core::slice::from_raw_parts(
+                (self as *const Self).cast::<u8>(),
+                core::mem::size_of::<Self>(),
+            )
+        }
+    }
+
+    /// Rebuild a value from exactly `size_of::<Self>()` bytes.
+    #[inline]
+    fn from_bytes(b: &[u8]) -> Option<Self> {
+        if b.len() != core::mem::size_of::<Self>() {
+            return None;
+        }
+        // SAFETY: length checked; every bit pattern is a valid Self; the
+        // read is unaligned-safe.
+        Some(unsafe { core::ptr::read_unaligned(b.as_ptr().cast::<Self>()) })
+    }
+}
+
+// SAFETY: repr(C), only u32/u64/f64/u8 fields, sizes asserted above
+// (no implicit padding).
+unsafe impl Pod for PlantSample {}
+// SAFETY: as above.
+unsafe impl Pod for ControlSample {}
+// SAFETY: as above.
+unsafe impl Pod for ActuatorSample {}
+// SAFETY: as above.
+unsafe impl Pod for Hello {}
+
+/// A zeroed value, the starting point of every sample.
+pub trait Zeroed: Pod {
+    /// All fields zero.
+    fn zeroed() -> Self;
+}
+
+impl<T: Pod> Zeroed for T {
+    #[inline]
+    fn zeroed() -> Self {
+        // SAFETY: every bit pattern (in particular all zeros) is a valid Pod.
+        unsafe { core::mem::zeroed() }
+    }
+}
+
+/// CLOCK_MONOTONIC in nanoseconds (the clock of [`Stamps`]; the same
+/// clock as [`crate::rt::mono_ns`], comparable across processes).
+#[inline]
+pub fn monotonic_ns() -> u64 {
+    crate::rt::mono_ns()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bytes_round_trip() {
+        let mut c = ControlSample::zeroed();
+        c.header.k = 7;
+        c.v = -1.5;
+        c.z[3] = 2.0;
+        let b = c.as_bytes().to_vec();
+        assert_eq!(b.len(), 360);
+        assert_eq!(ControlSample::from_bytes(&b), Some(c));
+        assert_eq!(ControlSample::from_bytes(&b[1..]), None);
+    }
+
+    #[test]
+    fn hello_name() {
+        let mut h = Hello::zeroed();
+        h.set_name("example2");
+        assert_eq!(h.name(), "example2");
+        h.set_name(&"x".repeat(100));
+        assert_eq!(h.name().len(), HELLO_NAME_LEN);
+    }
+
+    #[test]
+    fn type_names_are_versioned() {
+        // SAFETY: type_name has no preconditions beyond being called.
+        let names = unsafe {
+            [
+                <PlantSample as ZeroCopySend>::type_name(),
+                <ControlSample as ZeroCopySend>::type_name(),
+                <ActuatorSample as ZeroCopySend>::type_name(),
+                <Hello as ZeroCopySend>::type_name(),
+            ]
+        };
+        for n in names {
+            assert!(n.starts_with("cosim::") && n.ends_with(".v1"), "{n}");
+        }
+    }
+}
