@@ -1,5 +1,7 @@
 //! In-process work on the co-simulation: the reference run (`sim`).
 
+pub mod mc;
+pub mod plot;
 pub mod sim;
 
 pub use sim::{run_in_process, BuildError, RunOutcome, Simulation, StepEnd};

@@ -21,6 +21,10 @@ struct Cli {
 enum Cmd {
     /// The in-process reference run: writes DIR/trace.csv and DIR/summary.json.
     Sim(SimArgs),
+    /// Figures of a run folder (SVG + PNG, written inside DIR).
+    Plot(PlotArgs),
+    /// Monte Carlo: N independent sample paths in parallel (path i uses seed S + i).
+    Mc(McArgs),
 }
 
 /// Scenario selection and overrides, shared by every subcommand.
@@ -61,6 +65,75 @@ struct SimArgs {
     /// Output folder (default runs/<scenario>-seed<seed>-in-process).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Also write the figures of the run into the output folder (as `cosim plot`).
+    #[arg(long)]
+    plot: bool,
+}
+
+#[derive(Args, Debug)]
+struct PlotArgs {
+    /// Run folder holding trace.csv (and summary.json, *.hgrm).
+    dir: PathBuf,
+}
+
+#[derive(Args, Debug)]
+struct McArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Number of sample paths N (path i, 0-based, uses seed S + i).
+    #[arg(long)]
+    paths: u64,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Time-course grid spacing [s], a multiple of dt (default 0.1).
+    #[arg(long)]
+    grid: Option<f64>,
+    /// Output folder (default runs/<scenario>-mc-seed<S>-n<N>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn mc(a: &McArgs) -> Result<bool> {
+    let s = cosim::load_scenario(&a.scenario.scenario, &a.scenario.overrides())?;
+    if a.threads == Some(0) {
+        anyhow::bail!("--threads must be at least 1");
+    }
+    let out = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from(format!(
+            "runs/{}-mc-seed{}-n{}",
+            s.name, s.sim.seed, a.paths
+        ))
+    });
+    let cfg = cosim::mc::McConfig {
+        scenario: s,
+        paths: a.paths,
+        grid: a.grid,
+        threads: a.threads,
+        progress: !a.quiet,
+    };
+    let report = cosim::mc::run(&cfg)?;
+    let files = cosim::mc::write(&report, &out)?;
+    println!("{}", report.human());
+    println!(
+        "wrote {} (mc.json, mc_timecourse.csv, mc_paths.csv, mc_timing.json, mc.svg/png)",
+        out.display()
+    );
+    let _ = files;
+    Ok(true)
+}
+
+fn plot(a: &PlotArgs) -> Result<bool> {
+    let files = cosim::plot::plot_dir(&a.dir)?;
+    println!(
+        "wrote {} figure files (SVG + PNG) in {}",
+        files.len(),
+        a.dir.display()
+    );
+    Ok(true)
 }
 
 fn sim(a: &SimArgs) -> Result<bool> {
@@ -75,6 +148,14 @@ fn sim(a: &SimArgs) -> Result<bool> {
     if let Some(d) = &outcome.divergence {
         eprintln!("cosim: {d}");
     }
+    if a.plot {
+        let files = cosim::plot::plot_dir(&out)?;
+        println!(
+            "wrote {} figure files (SVG + PNG) in {}",
+            files.len(),
+            out.display()
+        );
+    }
     Ok(outcome.divergence.is_none())
 }
 
@@ -82,6 +163,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let r = match &cli.cmd {
         Cmd::Sim(a) => sim(a),
+        Cmd::Plot(a) => plot(a),
+        Cmd::Mc(a) => mc(a),
     };
     match r {
         Ok(true) => ExitCode::SUCCESS,
