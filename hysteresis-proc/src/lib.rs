@@ -202,11 +202,18 @@ fn rk4_pieces(shape: Shape, beta: f64, chi: f64, bound: f64, s0: f64, dv: f64, p
         let k3 = rhs(shape, sgn_beta, chi, s + half * k2);
         let k4 = rhs(shape, sgn_beta, chi, s + h * k3);
         let next = s + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-        s = if next.is_nan() {
+        let next = if next.is_nan() {
             sgn * bound
         } else {
             next.clamp(-bound, bound)
         };
+        // Every piece applies the same map to ς (same h): once ς is a fixed
+        // point of it (typically the bound, reached by a large |Δv|), the
+        // remaining pieces cannot change a bit, so stop here.
+        if next.to_bits() == s.to_bits() {
+            break;
+        }
+        s = next;
     }
     s
 }
