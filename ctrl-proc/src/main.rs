@@ -102,11 +102,7 @@ fn run_loop<Tr: Transport>(
             });
             if fl & flags::ABORT != 0 {
                 forwarded = true;
-                break Err(IpcError::PeerAborted {
-                    peer: Role::Plant,
-                    k: kk,
-                    interrupted: fl & flags::INTERRUPTED != 0,
-                });
+                break Err(IpcError::from_abort(Role::Plant, kk, fl));
             }
             break Ok(());
         }
@@ -141,10 +137,7 @@ fn run_loop<Tr: Transport>(
     };
     if let (Err(e), false) = (&res, forwarded) {
         // Tell the others the run is aborted (best effort).
-        let mut fl = flags::END | flags::ABORT;
-        if matches!(e, IpcError::Interrupted(_)) {
-            fl |= flags::INTERRUPTED;
-        }
+        let fl = e.abort_flags(Role::Ctrl);
         let _ = tx.send_with(|c| {
             c.header.k = k;
             c.header.n = n as u32;

@@ -103,11 +103,7 @@ fn run_loop<Tr: Transport>(
             // END|ABORT: a peer failed; the survivors exit non-zero too.
             if fl & flags::ABORT != 0 {
                 forwarded = true;
-                break Err(IpcError::PeerAborted {
-                    peer: Role::Ctrl,
-                    k: kk,
-                    interrupted: fl & flags::INTERRUPTED != 0,
-                });
+                break Err(IpcError::from_abort(Role::Ctrl, kk, fl));
             }
             break Ok(());
         }
@@ -149,10 +145,7 @@ fn run_loop<Tr: Transport>(
         k += 1;
     };
     if let (Err(e), false) = (&res, forwarded) {
-        let mut fl = flags::END | flags::ABORT;
-        if matches!(e, IpcError::Interrupted(_)) {
-            fl |= flags::INTERRUPTED;
-        }
+        let fl = e.abort_flags(Role::Actuator);
         let _ = tx.send_with(|a| {
             a.header.k = k;
             a.header.n = n;

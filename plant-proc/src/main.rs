@@ -355,20 +355,17 @@ fn run_loop<Tr: Transport>(
     // Tell the peers, then wait (briefly) for their END acknowledgements so
     // that all three leave together. A peer that failed is not waited for;
     // the actuator learns the END through the controller.
-    let (abort, interrupted) = match &m.end {
-        End::Completed | End::Diverged(_) => (false, false),
-        End::Failed(IpcError::Interrupted(_)) => (true, true),
-        End::Failed(_) | End::Io(_) => (true, false),
+    let fl = match &m.end {
+        End::Completed | End::Diverged(_) => flags::END,
+        End::Failed(e) => e.abort_flags(Role::Plant),
+        End::Io(_) => flags::with_fault(flags::END | flags::ABORT, Role::Plant),
     };
-    let ctrl_failed = matches!(&m.end, End::Failed(e) if failed_peer(e) == Some(Role::Ctrl));
-    let act_failed = matches!(&m.end, End::Failed(e) if failed_peer(e) == Some(Role::Actuator));
-    let mut fl = flags::END;
-    if abort {
-        fl |= flags::ABORT;
-    }
-    if interrupted {
-        fl |= flags::INTERRUPTED;
-    }
+    let fault = match &m.end {
+        End::Failed(e) => Some(e.fault(Role::Plant)),
+        _ => None,
+    };
+    let ctrl_failed = fault == Some(Role::Ctrl);
+    let act_failed = fault == Some(Role::Actuator);
     let steps_done = rec.rows();
     let _ = tx.send_with(|p| {
         p.header.k = steps_done;
@@ -385,26 +382,11 @@ fn run_loop<Tr: Transport>(
     m
 }
 
-/// The peer a failure is about, if any.
-fn failed_peer(e: &IpcError) -> Option<Role> {
-    match e {
-        IpcError::Timeout { peer, .. }
-        | IpcError::PeerDied { peer, .. }
-        | IpcError::PeerAborted { peer, .. }
-        | IpcError::Sequence { peer, .. } => Some(*peer),
-        _ => None,
-    }
-}
-
 /// An END from a peer aborts the run; any other step than `k` is a protocol
 /// error.
 fn check_seq(h: &Header, peer: Role, what: &'static str, k: u64) -> Result<(), IpcError> {
     if h.is_end() {
-        return Err(IpcError::PeerAborted {
-            peer,
-            k,
-            interrupted: h.flags & flags::INTERRUPTED != 0,
-        });
+        return Err(IpcError::from_abort(peer, k, h.flags));
     }
     if h.k != k {
         return Err(IpcError::Sequence {

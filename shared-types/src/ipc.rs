@@ -190,7 +190,9 @@ pub enum IpcError {
         k: u64,
     },
     /// A peer aborted the run (it failed or was interrupted) and said so.
-    #[error("{peer} aborted the run at step {k}{}", if *.interrupted { " (interrupted)" } else { "" })]
+    #[error("{peer} aborted the run at step {k}{}{}",
+        if *.interrupted { " (interrupted)" } else { "" },
+        match .fault { Some(f) if f != .peer => format!(": {f} failed"), _ => String::new() })]
     PeerAborted {
         /// The peer.
         peer: Role,
@@ -198,6 +200,8 @@ pub enum IpcError {
         k: u64,
         /// Whether it was stopped by a signal.
         interrupted: bool,
+        /// The process whose failure caused the abort, if the peer said.
+        fault: Option<Role>,
     },
     /// A sample out of sequence: a bug or a foreign process in the domain.
     #[error("protocol error: expected {what} of step {expected} from {peer}, got step {got}")]
@@ -234,6 +238,49 @@ pub mod exit_code {
     pub const DIVERGED: u8 = 3;
     /// Stopped by SIGINT/SIGTERM.
     pub const INTERRUPTED: u8 = 130;
+}
+
+impl IpcError {
+    /// The process at fault for this error, seen from `me`: the silent,
+    /// dead or misbehaving peer, the origin of a forwarded abort, or `me`.
+    pub fn fault(&self, me: Role) -> Role {
+        match self {
+            IpcError::Timeout { peer, .. }
+            | IpcError::PeerDied { peer, .. }
+            | IpcError::Sequence { peer, .. }
+            | IpcError::ConnectTimeout { peer, .. } => *peer,
+            IpcError::PeerAborted { peer, fault, .. } => fault.unwrap_or(*peer),
+            _ => me,
+        }
+    }
+
+    /// The END flags that tell the peers about this error.
+    pub fn abort_flags(&self, me: Role) -> u32 {
+        use crate::wire::flags;
+        let mut fl = flags::END | flags::ABORT;
+        if matches!(
+            self,
+            IpcError::Interrupted(_)
+                | IpcError::PeerAborted {
+                    interrupted: true,
+                    ..
+                }
+        ) {
+            fl |= flags::INTERRUPTED;
+        }
+        flags::with_fault(fl, self.fault(me))
+    }
+
+    /// Build the error for an END|ABORT received from `peer` at step `k`.
+    pub fn from_abort(peer: Role, k: u64, fl: u32) -> IpcError {
+        use crate::wire::flags;
+        IpcError::PeerAborted {
+            peer,
+            k,
+            interrupted: fl & flags::INTERRUPTED != 0,
+            fault: flags::fault(fl),
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------

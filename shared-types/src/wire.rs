@@ -41,6 +41,25 @@ pub mod flags {
     /// NaN. The plant's divergence check on v_k then stops the run exactly
     /// as the in-process run does.
     pub const ACTUATOR_ERROR: u32 = 1 << 3;
+
+    /// Bits 8..15 of an ABORT: the role (`services::Role as u32`) whose
+    /// failure caused it (the peer that died or stopped answering, or the
+    /// sender itself), so every survivor can name it.
+    pub const FAULT_SHIFT: u32 = 8;
+    /// Mask of the fault role bits.
+    pub const FAULT_MASK: u32 = 0xff << FAULT_SHIFT;
+
+    /// `flags` with the fault role set.
+    #[inline]
+    pub fn with_fault(flags: u32, role: crate::services::Role) -> u32 {
+        (flags & !FAULT_MASK) | ((role as u32) << FAULT_SHIFT)
+    }
+
+    /// The fault role of an ABORT, if set.
+    #[inline]
+    pub fn fault(flags: u32) -> Option<crate::services::Role> {
+        crate::services::Role::from_u32((flags & FAULT_MASK) >> FAULT_SHIFT)
+    }
 }
 
 /// Monotonic timestamps (CLOCK_MONOTONIC, ns) of one step's journey around

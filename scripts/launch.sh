@@ -1,0 +1,151 @@
+#!/usr/bin/env bash
+# Start the three-process co-simulation (plant-proc, ctrl-proc, hysteresis-proc)
+# wired over iceoryx2, wait for it, and print the summary.
+#
+#   scripts/launch.sh [--scenario NAME|PATH] [--mode lockstep] [--seed N]
+#                     [--duration S] [--noise-scale S] [--switching SPEC]
+#                     [--out DIR] [--domain NAME]
+#                     [--wait STRATEGY] [--timeout S] [--transport iceoryx2|uds]
+#                     [--no-build]
+#
+# Same flags and meanings as `cosim sim`. Defaults: example2, lockstep, a
+# domain unique to this launch, out = runs/<scenario>-seed<seed>-lockstep.
+#
+# Builds the release binaries first (a no-op when they are fresh; skipped
+# with --no-build or when cargo is absent). If one process fails, the others
+# get the peer timeout to notice and exit on their own, then SIGTERM. The exit
+# code is the first failure's (3 = the run diverged, 130 = interrupted, 1 =
+# error; 128+N = a process died of signal N), 0 when all three succeed.
+set -uo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
+BIN="$TARGET_DIR/release"
+
+usage() {
+  sed -n '2,19p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
+}
+
+die() {
+  echo "launch.sh: $*" >&2
+  exit 2
+}
+
+scenario="example2"
+mode="lockstep"
+domain=""
+timeout="3"
+build=1
+common=()   # flags given to all three processes
+out=""
+
+need() { [ $# -ge 2 ] || die "$1 needs a value (see --help)"; }
+
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --scenario) need "$@"; scenario="$2"; shift 2 ;;
+    --mode) need "$@"; mode="$2"; shift 2 ;;
+    --seed|--duration|--noise-scale|--switching|--wait|--transport)
+      need "$@"; common+=("$1" "$2"); shift 2 ;;
+    --timeout) need "$@"; timeout="$2"; shift 2 ;;
+    --out) need "$@"; out="$2"; shift 2 ;;
+    --domain) need "$@"; domain="$2"; shift 2 ;;
+    --no-build) build=0; shift ;;
+    -h|--help) usage; exit 0 ;;
+    *) die "unknown argument \`$1\` (see --help)" ;;
+  esac
+done
+
+[ "$mode" = "lockstep" ] || die "--mode $mode: only lockstep is supported"
+if [ -z "$domain" ]; then
+  domain="run-$$-$(date +%s%N)"
+fi
+
+if [ "$build" = 1 ] && command -v cargo >/dev/null 2>&1; then
+  (cd "$ROOT" && cargo build --release --quiet -p plant-proc -p ctrl-proc -p hysteresis-proc) \
+    || die "cargo build failed"
+fi
+for b in plant-proc ctrl-proc hysteresis-proc; do
+  [ -x "$BIN/$b" ] || die "missing $BIN/$b (run: cargo build --release)"
+done
+
+common+=(--scenario "$scenario" --mode "$mode" --domain "$domain" --timeout "$timeout")
+plant_extra=()
+[ -n "$out" ] && plant_extra=(--out "$out")
+
+names=(plant-proc ctrl-proc hysteresis-proc)
+pids=()
+codes=()
+
+stop_all() {
+  local sig="$1" i
+  for i in 0 1 2; do
+    if [ -z "${codes[$i]:-}" ] && [ -n "${pids[$i]:-}" ]; then
+      kill "-$sig" "${pids[$i]}" 2>/dev/null || true
+    fi
+  done
+}
+
+interrupted=0
+on_signal() {
+  interrupted=1
+  stop_all TERM
+}
+trap on_signal INT TERM
+
+"$BIN/ctrl-proc" "${common[@]}" &
+pids[1]=$!
+"$BIN/hysteresis-proc" "${common[@]}" &
+pids[2]=$!
+"$BIN/plant-proc" "${common[@]}" "${plant_extra[@]}" &
+pids[0]=$!
+
+first_fail=""
+fail_time=""
+termed=0
+# Grace period for the survivors to notice a failed peer on their own.
+grace_ms=$(awk -v t="$timeout" 'BEGIN { printf "%d", (t + 2) * 1000 }')
+
+now_ms() { date +%s%3N; }
+
+while :; do
+  running=0
+  for i in 0 1 2; do
+    [ -n "${codes[$i]:-}" ] && continue
+    if kill -0 "${pids[$i]}" 2>/dev/null && \
+       ! grep -q '^State:.*Z' "/proc/${pids[$i]}/status" 2>/dev/null; then
+      running=$((running + 1))
+      continue
+    fi
+    wait "${pids[$i]}"
+    codes[$i]=$?
+    if [ "${codes[$i]}" != 0 ] && [ -z "$first_fail" ]; then
+      first_fail="${codes[$i]}"
+      fail_time=$(now_ms)
+      if [ "${codes[$i]}" -gt 128 ] && [ "${codes[$i]}" != 130 ]; then
+        echo "launch.sh: ${names[$i]} died of signal $(( ${codes[$i]} - 128 ))" >&2
+      fi
+    fi
+  done
+  [ "$running" = 0 ] && break
+  if [ -n "$fail_time" ] && [ "$termed" = 0 ] && [ $(( $(now_ms) - fail_time )) -gt "$grace_ms" ]; then
+    echo "launch.sh: stopping the remaining processes" >&2
+    stop_all TERM
+    termed=1
+    fail_time=$(now_ms)
+  elif [ "$termed" = 1 ] && [ $(( $(now_ms) - fail_time )) -gt 3000 ]; then
+    stop_all KILL
+    termed=2
+  fi
+  sleep 0.05
+done
+
+if [ "$interrupted" = 1 ]; then
+  echo "launch.sh: interrupted" >&2
+  exit 130
+fi
+if [ -n "$first_fail" ]; then
+  echo "launch.sh: failed (exit codes: plant-proc ${codes[0]}, ctrl-proc ${codes[1]}, hysteresis-proc ${codes[2]})" >&2
+  exit "$first_fail"
+fi
+exit 0
