@@ -4,9 +4,9 @@
 //!
 //! exmex is the authority: it parses and validates every text, folds
 //! variable-free expressions to constants and differentiates ψ. For
-//! evaluation each expression takes the cheapest form that is equivalent:
-//! a constant, a single slot read, the postfix code of [`crate::fast`]
-//! (cross-checked against exmex at compile time), or exmex's own `eval`.
+//! evaluation each expression takes the cheapest equivalent form: a
+//! constant, a single slot read, or exmex's own `eval` (no allocation: exmex
+//! keeps small expressions on the stack).
 //!
 //! Slots: `x1..xn` are slots `0..n-1`, `u` is slot `n`. exmex sorts the
 //! variable names of an expression alphabetically (so `x10` comes before
@@ -17,7 +17,6 @@ use exmex::prelude::*;
 use exmex::Differentiate;
 use shared_types::scenario::{INPUT_VAR, MAX_ORDER};
 
-use crate::fast::{agree, check_point, FastExpr, CHECK_POINTS};
 use crate::PlantError;
 
 /// Number of slots: x1..x_MAX_ORDER and u.
@@ -31,11 +30,7 @@ pub enum CompiledExpr {
     Const(f64),
     /// Exactly one variable and nothing else (e.g. `u`): read the slot.
     Var(usize),
-    /// Postfix code checked against exmex (see [`crate::fast`]): the
-    /// normal case.
-    Fast(FastExpr),
-    /// A general expression that the fast form does not cover: exmex
-    /// evaluates it from the slots in its map.
+    /// A general expression: exmex evaluates it from the slots in its map.
     Expr(Box<GeneralExpr>),
 }
 
@@ -79,25 +74,12 @@ impl GeneralExpr {
         self.ex.eval(&buf[..self.len]).unwrap_or(f64::NAN)
     }
 
-    /// The fast form of `text` if it agrees with exmex at every check point.
-    fn fast_form(&self, text: &str, n: usize) -> Option<FastExpr> {
-        let fe = FastExpr::parse(text, n)?;
-        (0..CHECK_POINTS)
-            .map(check_point)
-            .all(|p| agree(fe.eval(&p), self.eval(&p)))
-            .then_some(fe)
-    }
-
-    /// The best form: a slot read, postfix code, or exmex itself.
-    fn into_compiled(self, text: &str, n: usize) -> CompiledExpr {
-        match self.fast_form(text, n) {
-            Some(fe) => match (fe.as_var(), fe.as_const()) {
-                (Some(s), _) => CompiledExpr::Var(s),
-                (None, Some(c)) => CompiledExpr::Const(c),
-                (None, None) => CompiledExpr::Fast(fe),
-            },
-            None => CompiledExpr::Expr(Box::new(self)),
+    /// The cheapest form: a slot read for a bare variable, else exmex.
+    fn into_compiled(self, text: &str) -> CompiledExpr {
+        if self.len == 1 && self.ex.var_names()[0] == text.trim() {
+            return CompiledExpr::Var(usize::from(self.map[0]));
         }
+        CompiledExpr::Expr(Box::new(self))
     }
 }
 
@@ -139,61 +121,18 @@ impl CompiledExpr {
             })?;
             return Ok(CompiledExpr::Const(v));
         }
-        Ok(GeneralExpr::new(ex, &map).into_compiled(text, n))
+        Ok(GeneralExpr::new(ex, &map).into_compiled(text))
     }
 
-    /// The exmex-evaluated form, without the fast path (for tests and
-    /// comparisons).
-    pub fn compile_exmex(
-        text: &str,
-        n: usize,
-        allow_u: bool,
-        field: &str,
-    ) -> Result<Self, PlantError> {
-        Ok(match Self::compile(text, n, allow_u, field)? {
-            CompiledExpr::Const(c) => CompiledExpr::Const(c),
-            _ => {
-                let ex = exmex::parse::<f64>(text).map_err(|e| PlantError::Expression {
-                    field: field.to_string(),
-                    message: e.msg().to_string(),
-                })?;
-                let map =
-                    var_slots(ex.var_names(), n, allow_u).map_err(|v| PlantError::Expression {
-                        field: field.to_string(),
-                        message: format!("unknown variable `{v}`"),
-                    })?;
-                CompiledExpr::Expr(Box::new(GeneralExpr::new(ex, &map)))
-            }
-        })
-    }
-
-    /// ∂/∂x_j (j 0-based) of the expression `text` (already compiled as
-    /// `self`, exmex differentiates it); zero if x_j does not occur.
+    /// ∂/∂x_j (j 0-based) of the expression (exmex differentiates it); zero if x_j does not occur.
     /// `field` names it in errors.
-    pub fn partial_x(
-        &self,
-        text: &str,
-        j: usize,
-        n: usize,
-        field: &str,
-    ) -> Result<Self, PlantError> {
-        let parsed;
+    pub fn partial_x(&self, j: usize, n: usize, field: &str) -> Result<Self, PlantError> {
         let ge: &GeneralExpr = match self {
             CompiledExpr::Const(_) => return Ok(CompiledExpr::ZERO),
             CompiledExpr::Var(slot) => {
                 return Ok(CompiledExpr::Const(if *slot == j { 1.0 } else { 0.0 }))
             }
             CompiledExpr::Expr(ge) => ge,
-            CompiledExpr::Fast(_) => {
-                // Differentiate exmex's own parse of the text.
-                match Self::compile_exmex(text, n, false, field)? {
-                    CompiledExpr::Expr(ge) => {
-                        parsed = ge;
-                        &parsed
-                    }
-                    _ => return Ok(CompiledExpr::ZERO),
-                }
-            }
         };
         let ex = &ge.ex;
         let Some(idx) = ge.slots().iter().position(|&s| usize::from(s) == j) else {
@@ -222,7 +161,7 @@ impl CompiledExpr {
         }
         let dmap = var_slots(d.var_names(), n, true).map_err(|v| err(format!("variable `{v}`")))?;
         let dtext = d.unparse().to_string();
-        Ok(GeneralExpr::new(d, &dmap).into_compiled(&dtext, n))
+        Ok(GeneralExpr::new(d, &dmap).into_compiled(&dtext))
     }
 
     /// Whether the value is a compile-time constant.
@@ -237,7 +176,6 @@ impl CompiledExpr {
         match self {
             CompiledExpr::Const(c) => *c,
             CompiledExpr::Var(s) => slots[*s],
-            CompiledExpr::Fast(fe) => fe.eval(slots),
             CompiledExpr::Expr(ge) => ge.eval(slots),
         }
     }

@@ -14,7 +14,6 @@
 //! The seed/stream derivation is documented in [`noise`].
 
 pub mod expr;
-pub mod fast;
 pub mod noise;
 pub mod switching;
 
@@ -158,9 +157,8 @@ impl Plant {
                 dpsi.reserve(n * n);
                 for (i, p) in psi.iter().enumerate() {
                     let field = format!("{base}.psi[{}]", i + 1);
-                    let text = ms.psi.get(i).map_or("0", String::as_str);
                     for xj in 0..n {
-                        dpsi.push(p.partial_x(text, xj, n, &field)?);
+                        dpsi.push(p.partial_x(xj, n, &field)?);
                     }
                 }
             }

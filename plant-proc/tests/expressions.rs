@@ -242,81 +242,22 @@ fn all_builtin_scenarios_compile() {
 }
 
 #[test]
-fn fast_form_matches_exmex_grammar() {
-    use plant_proc::fast::check_point;
-    use plant_proc::CompiledExpr;
-    // exmex's grammar: prefix operators bind tighter than `^` (-x^2 = (-x)^2),
-    // `/` before `*`, `-` before `+`, left to right.
-    let cases = [
-        "-x1^2",
-        "1 - -x2^2",
-        "x1^3^2",
-        "x1 + x2 - x3",
-        "x1 - x2 + x3",
-        "x1 - x2 - x3",
-        "x1*x2/x3",
-        "x1/x2*x3",
-        "x1/x2/x3",
-        "2*-x1",
-        "sin x1 + cos(x2)^2",
-        "-sin(x1)^2",
-        "2^-x1",
-        "exp(-x1^2/2)/sqrt(2*PI)",
-        "abs(x1) - E*x3 + 0.15*u",
-        "x3^0.5",
-        "(x1 + x2)*(x1 - x2)",
-        "0.01*x1*x3^2*sin(x2)",
-        "x2 + x3*0",
-    ];
-    for text in cases {
-        let fast = CompiledExpr::compile(text, 3, true, "f").expect("compiles");
-        let slow = CompiledExpr::compile_exmex(text, 3, true, "f").expect("compiles");
-        assert!(
-            matches!(fast, CompiledExpr::Fast(_) | CompiledExpr::Var(_)),
-            "`{text}` fell back to exmex: {fast:?}"
-        );
-        for p in 0..50 {
-            let s = check_point(1000 + p);
-            let (a, b) = (fast.eval(&s), slow.eval(&s));
-            assert!(
-                (a.is_nan() && b.is_nan()) || (a - b).abs() <= 1e-12 * (1.0 + a.abs() + b.abs()),
-                "`{text}` at {s:?}: fast {a} exmex {b}"
-            );
-        }
-    }
-}
-
-#[test]
-fn builtin_expressions_use_the_fast_form() {
-    use plant_proc::CompiledExpr;
-    for (name, _) in shared_types::scenario::BUILTIN {
-        let s = example(name);
-        let n = s.order();
-        for (j, m) in s.plant.modes.iter().enumerate() {
-            for (list, allow_u) in [(&m.f, true), (&m.g, true), (&m.psi, false)] {
-                for t in list {
-                    let c = CompiledExpr::compile(t, n, allow_u, "f").expect("compiles");
-                    assert!(
-                        !matches!(c, CompiledExpr::Expr(_)),
-                        "{name} mode {} `{t}` uses exmex eval",
-                        j + 1
-                    );
-                }
-            }
-        }
-    }
-}
-
-#[test]
 fn milstein_derivatives_of_example1_are_right() {
-    use plant_proc::fast::check_point;
     use plant_proc::CompiledExpr;
+    // deterministic points in [-1.9, 1.9) for x1..x3 (other slots unused)
+    let check_point = |p: usize| {
+        let mut s = [0.0; shared_types::MAX_ORDER + 1];
+        for (i, v) in s.iter_mut().enumerate() {
+            *v = (((p * 7 + i * 13) % 38) as f64) / 10.0 - 1.9 + 1e-3;
+        }
+        s
+    };
     // ψ13 = x1^2 x3 (mode 2): ∂/∂x1 = 2 x1 x3, ∂/∂x3 = x1^2, ∂/∂x2 = 0
     let text = "x1^2*x3";
     let c = CompiledExpr::compile(text, 3, false, "psi").expect("compiles");
-    let d1 = c.partial_x(text, 0, 3, "psi").expect("d1");
-    let d2 = c.partial_x(text, 1, 3, "psi").expect("d2");
-    let d3 = c.partial_x(text, 2, 3, "psi").expect("d3");
+    let d1 = c.partial_x(0, 3, "psi").expect("d1");
+    let d2 = c.partial_x(1, 3, "psi").expect("d2");
+    let d3 = c.partial_x(2, 3, "psi").expect("d3");
     assert!(matches!(d2, CompiledExpr::Const(z) if z == 0.0));
     for p in 0..20 {
         let s = check_point(p);
@@ -325,5 +266,5 @@ fn milstein_derivatives_of_example1_are_right() {
     }
     // ∂(0.5*x2)/∂x2 is folded to the constant 0.5
     let c = CompiledExpr::compile("0.5*x2", 2, false, "psi").expect("compiles");
-    assert!(matches!(c.partial_x("0.5*x2", 1, 2, "psi"), Ok(CompiledExpr::Const(v)) if v == 0.5));
+    assert!(matches!(c.partial_x(1, 2, "psi"), Ok(CompiledExpr::Const(v)) if v == 0.5));
 }
