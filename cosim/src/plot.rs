@@ -10,7 +10,7 @@
 //! | `y_yd` | y = x1 and the reference y_d against t |
 //! | `z1` | tracking error z1 = x1 − y_d |
 //! | `x1` … `xn` | each state |
-//! | `theta1` … `thetan` | each adaptive parameter θ̂_i |
+//! | `theta1` … `thetan` | each adaptive parameter θhat_i |
 //! | `iota` | the Nussbaum argument ι |
 //! | `sigma` | the switching signal σ(t) |
 //! | `v`, `u` | controller output v and actuator output u |
@@ -699,7 +699,13 @@ where
                 .draw_series(pts.iter().map(|q| Circle::new(*q, 1, color.filled())))
                 .map_err(err)?,
             Style::Line | Style::Thin => {
-                let w = if s.style == Style::Line { 2 } else { 1 };
+                // Dense (decimated) series are drawn 1 px wide: the
+                // bitmap backend leaves gaps in steep 2 px segments.
+                let w = if s.style == Style::Line && pts.len() < 1000 {
+                    2
+                } else {
+                    1
+                };
                 if pts.len() == 1 {
                     c.draw_series(std::iter::once(Circle::new(pts[0], 3, color.filled())))
                         .map_err(err)?
@@ -922,10 +928,10 @@ pub fn trace_figures(tr: &Trace, info: &RunInfo) -> Vec<(String, Figure)> {
         figs.push((
             format!("theta{i}"),
             fig(
-                &format!("adaptive parameter θ̂{i}"),
+                &format!("adaptive parameter θhat{i}"),
                 panel(
-                    &format!("θ̂{i} [–]"),
-                    vec![line(&format!("θ̂{i}"), &format!("theta{i}"), 2)],
+                    &format!("θhat{i} [–]"),
+                    vec![line(&format!("θhat{i}"), &format!("theta{i}"), 2)],
                 ),
             ),
         ));
@@ -947,7 +953,7 @@ pub fn trace_figures(tr: &Trace, info: &RunInfo) -> Vec<(String, Figure)> {
     figs.push((
         "v".to_string(),
         fig(
-            "controller output v = N(ι) v̄ + v₀",
+            "controller output v = N(ι)·vbar + v0",
             panel("v [–]", vec![line("v", "v", 0)]),
         ),
     ));
@@ -960,19 +966,19 @@ pub fn trace_figures(tr: &Trace, info: &RunInfo) -> Vec<(String, Figure)> {
     ));
     // Hysteresis loop: the whole run, and the second half (past the
     // Nussbaum transients that set the scale of the first panel).
-    let (v, u) = (tr.col("v"), tr.col("u"));
+    let (v, u, vs) = (tr.col("v"), tr.col("u"), tr.col("varsigma"));
     let half = t
         .last()
         .map_or(0, |&tl| t.partition_point(|&x| x < tl / 2.0));
-    let loop_panel = |caption: &str, from: usize| Panel {
+    let loop_panel = |caption: &str, y: &[f64], y_label: &str, from: usize| Panel {
         caption: caption.into(),
         x_label: "v (actuator input) [–]".into(),
-        y_label: "u (actuator output) [–]".into(),
+        y_label: y_label.into(),
         series: vec![Series {
             label: String::new(),
             points: decimate_curve(
                 &v[from.min(v.len())..],
-                &u[from.min(u.len())..],
+                &y[from.min(y.len())..],
                 MAX_POINTS * 2,
             ),
             color: color(0),
@@ -985,12 +991,23 @@ pub fn trace_figures(tr: &Trace, info: &RunInfo) -> Vec<(String, Figure)> {
     figs.push((
         "hysteresis".to_string(),
         Figure {
-            title: format!("{title} — hysteresis loop u against v{suffix}"),
+            title: format!("{title} — Bouc–Wen hysteresis: u and ς against v{suffix}"),
             panels: vec![
-                loop_panel("whole run", 0),
-                loop_panel(&format!("t ≥ {t_half:.3} s (second half)"), half),
+                loop_panel("u against v, whole run", u, "u (actuator output) [–]", 0),
+                loop_panel(
+                    &format!("u against v, t ≥ {t_half:.3} s (second half)"),
+                    u,
+                    "u (actuator output) [–]",
+                    half,
+                ),
+                loop_panel(
+                    &format!("hysteretic state ς against v, t ≥ {t_half:.3} s (u = μ1 v + μ2 ς)"),
+                    vs,
+                    "ς [–]",
+                    half,
+                ),
             ],
-            size: (FIG_SIZE.0, FIG_SIZE.1 * 3 / 2),
+            size: (FIG_SIZE.0, FIG_SIZE.1 * 2),
         },
     ));
     figs
