@@ -6,10 +6,12 @@
 #                     [--duration S] [--noise-scale S] [--switching SPEC]
 #                     [--out DIR] [--domain NAME]
 #                     [--wait STRATEGY] [--timeout S] [--transport iceoryx2|uds]
-#                     [--no-build]
+#                     [--pin P:C:A] [--no-build]
 #
 # Same flags and meanings as `cosim sim`. Defaults: example2, lockstep, a
 # domain unique to this launch, out = runs/<scenario>-seed<seed>-lockstep.
+# --pin P:C:A pins plant, controller, actuator to CPU lists P, C, A
+# (e.g. 0:1:1); --wait and --transport are passed to all three.
 #
 # Builds the release binaries first (a no-op when they are fresh; skipped
 # with --no-build or when cargo is absent). If one process fails, the others
@@ -38,6 +40,7 @@ timeout="3"
 build=1
 common=()   # flags given to all three processes
 out=""
+pin=""
 
 need() { [ $# -ge 2 ] || die "$1 needs a value (see --help)"; }
 
@@ -50,6 +53,7 @@ while [ $# -gt 0 ]; do
     --timeout) need "$@"; timeout="$2"; shift 2 ;;
     --out) need "$@"; out="$2"; shift 2 ;;
     --domain) need "$@"; domain="$2"; shift 2 ;;
+    --pin) need "$@"; pin="$2"; shift 2 ;;
     --no-build) build=0; shift ;;
     -h|--help) usage; exit 0 ;;
     *) die "unknown argument \`$1\` (see --help)" ;;
@@ -57,8 +61,10 @@ while [ $# -gt 0 ]; do
 done
 
 [ "$mode" = "lockstep" ] || die "--mode $mode: only lockstep is supported"
+generated=0
 if [ -z "$domain" ]; then
   domain="run-$$-$(date +%s%N)"
+  generated=1
 fi
 
 if [ "$build" = 1 ] && command -v cargo >/dev/null 2>&1; then
@@ -72,6 +78,12 @@ done
 common+=(--scenario "$scenario" --mode "$mode" --domain "$domain" --timeout "$timeout")
 plant_extra=()
 [ -n "$out" ] && plant_extra=(--out "$out")
+pin_plant=(); pin_ctrl=(); pin_act=()
+if [ -n "$pin" ]; then
+  IFS=: read -r p_cpu c_cpu a_cpu <<<"$pin"
+  [ -n "$p_cpu" ] && [ -n "$c_cpu" ] && [ -n "$a_cpu" ] || die "--pin expects P:C:A, e.g. 0:1:1"
+  pin_plant=(--cpu "$p_cpu"); pin_ctrl=(--cpu "$c_cpu"); pin_act=(--cpu "$a_cpu")
+fi
 
 names=(plant-proc ctrl-proc hysteresis-proc)
 pids=()
@@ -93,11 +105,11 @@ on_signal() {
 }
 trap on_signal INT TERM
 
-"$BIN/ctrl-proc" "${common[@]}" &
+"$BIN/ctrl-proc" "${common[@]}" "${pin_ctrl[@]}" &
 pids[1]=$!
-"$BIN/hysteresis-proc" "${common[@]}" &
+"$BIN/hysteresis-proc" "${common[@]}" "${pin_act[@]}" &
 pids[2]=$!
-"$BIN/plant-proc" "${common[@]}" "${plant_extra[@]}" &
+"$BIN/plant-proc" "${common[@]}" "${plant_extra[@]}" "${pin_plant[@]}" &
 pids[0]=$!
 
 first_fail=""
@@ -139,6 +151,12 @@ while :; do
   fi
   sleep 0.05
 done
+
+# iceoryx2 keeps a 16-byte management segment per domain after the last
+# process left; a domain made for this launch is never reused, so drop it.
+if [ "$generated" = 1 ]; then
+  rm -f /dev/shm/cosim_"${domain}"_* 2>/dev/null || true
+fi
 
 if [ "$interrupted" = 1 ]; then
   echo "launch.sh: interrupted" >&2

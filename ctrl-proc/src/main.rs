@@ -52,6 +52,7 @@ fn main() -> ExitCode {
 
 fn run(a: &ProcArgs) -> Result<()> {
     let opts = a.ipc_options(Role::Ctrl)?;
+    a.pin()?;
     let s = a.scenario()?;
     let ctrl = Controller::from_scenario(&s)?;
     match a.transport {

@@ -54,6 +54,7 @@ fn main() -> ExitCode {
 
 fn run(a: &ProcArgs) -> Result<()> {
     let opts = a.ipc_options(Role::Actuator)?;
+    a.pin()?;
     let s = a.scenario()?;
     let act = BoucWen::new(BoucWenParams::from_scenario(&s))?;
     match a.transport {

@@ -105,6 +105,7 @@ fn main() -> ExitCode {
 
 fn run(a: &ProcArgs) -> Result<ExitCode> {
     let opts = a.ipc_options(Role::Plant)?;
+    a.pin()?;
     let s = a.scenario()?;
     let mut world = World::new(&s)?;
     let out = a

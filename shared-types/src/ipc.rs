@@ -380,13 +380,26 @@ impl std::str::FromStr for TransportKind {
 /// timeout.
 ///
 /// Flag syntax (`--wait`): comma-separated phases in this order,
-/// `spin[:N]`, `yield[:N]`, `block`, e.g. `spin:200,yield` (the default),
-/// `spin` (pure busy polling), `yield`, `block`, `spin:100,yield:1000,block`.
+/// `spin[:N]`, `yield[:N]`, `block`, e.g. `yield` (the default),
+/// `spin:20,yield`, `spin` (pure busy polling), `block`,
+/// `spin:100,yield:1000,block`.
 ///
-/// Measured on the 2-core development machine with three processes (see
-/// README): pure busy polling collapses (a spinning process holds the core
-/// the producer needs), spin-then-yield gives the best throughput, blocking
-/// on an event costs a syscall and a wake-up per hop.
+/// Measured on the 2-core development machine (a Firecracker VM) with three
+/// processes (example2, lockstep, steps/s):
+///
+/// | wait            | iceoryx2 | uds   |
+/// |-----------------|---------:|------:|
+/// | `yield`         | ~52-125k | ~35-105k |
+/// | `spin:20,yield` | ~32-110k | ~23-70k |
+/// | `spin:200,yield`| ~10k     | ~4k   |
+/// | `spin:2000,yield`| ~1.2k   | ~0.6k |
+/// | `block`         | ~12-27k  | ~12-43k |
+///
+/// (ranges: the machine is shared with builds). Busy polling collapses: a
+/// spinning process holds the core its producer needs until the scheduler
+/// preempts it (ms). Blocking costs a sleep and a wake-up per hop, and a
+/// vCPU wake-up from idle is expensive in a VM. Yielding between polls keeps
+/// both vCPUs busy and hands the core over at once: the default.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct WaitStrategy {
     /// Busy polls before yielding.
@@ -400,12 +413,12 @@ pub struct WaitStrategy {
 }
 
 /// The default `--wait`.
-pub const DEFAULT_WAIT: &str = "spin:200,yield";
+pub const DEFAULT_WAIT: &str = "yield";
 
 impl Default for WaitStrategy {
     fn default() -> Self {
         WaitStrategy {
-            spins: 200,
+            spins: 0,
             yields: u64::MAX,
             block: false,
             yield_phase: true,
@@ -584,6 +597,10 @@ pub struct ProcArgs {
     /// iceoryx2 (default) or uds (Unix datagram sockets, the benchmark baseline).
     #[arg(long, default_value = "iceoryx2")]
     pub transport: TransportKind,
+    /// Pin this process to these CPUs (comma-separated indices, e.g. `1` or
+    /// `0,1`); default: no pinning.
+    #[arg(long, value_delimiter = ',')]
+    pub cpu: Vec<usize>,
 }
 
 impl ProcArgs {
@@ -623,6 +640,11 @@ impl ProcArgs {
         Ok(Duration::from_secs_f64(self.timeout))
     }
 
+    /// Apply `--cpu` (sched_setaffinity) if given.
+    pub fn pin(&self) -> Result<(), IpcError> {
+        pin_to_cpus(&self.cpu)
+    }
+
     /// The IPC options of the flags.
     pub fn ipc_options(&self, role: Role) -> Result<IpcOptions, IpcError> {
         let timeout = self.check()?;
@@ -633,6 +655,36 @@ impl ProcArgs {
             timeout,
         })
     }
+}
+
+/// Pin the calling process to `cpus` (no-op if empty).
+pub fn pin_to_cpus(cpus: &[usize]) -> Result<(), IpcError> {
+    if cpus.is_empty() {
+        return Ok(());
+    }
+    let bad = |m: String| IpcError::Flag {
+        flag: "--cpu",
+        message: m,
+    };
+    // SAFETY: cpu_set_t is plain data; CPU_ZERO/CPU_SET only write inside it;
+    // sched_setaffinity reads it.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_ZERO(&mut set);
+        for &c in cpus {
+            if c >= libc::CPU_SETSIZE as usize {
+                return Err(bad(format!("CPU {c} out of range")));
+            }
+            libc::CPU_SET(c, &mut set);
+        }
+        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
+            return Err(bad(format!(
+                "cannot pin to CPUs {cpus:?}: {}",
+                std::io::Error::last_os_error()
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// What a transport needs to know to open ports and wait.
@@ -729,31 +781,34 @@ pub trait Transport {
 
 /// Check the Hellos of both peers against ours.
 pub fn check_peers(me: &Hello, peers: &[Hello; 2]) -> Result<(), IpcError> {
+    peers.iter().try_for_each(|p| check_peer(me, p))
+}
+
+/// Check one peer's Hello against ours: same protocol, same scenario.
+pub fn check_peer(me: &Hello, p: &Hello) -> Result<(), IpcError> {
     let my_role = Role::from_u32(me.role).unwrap_or(Role::Plant);
-    for p in peers {
-        let peer = Role::from_u32(p.role).unwrap_or(Role::Plant);
-        if p.protocol != me.protocol {
-            return Err(IpcError::Protocol {
-                me: my_role,
-                peer,
-                ours: me.protocol,
-                theirs: p.protocol,
-            });
-        }
-        if p.fingerprint != me.fingerprint {
-            return Err(IpcError::ScenarioMismatch {
-                me: my_role,
-                peer,
-                our_name: me.name(),
-                our_seed: me.seed,
-                our_steps: me.steps,
-                our_fp: me.fingerprint,
-                their_name: p.name(),
-                their_seed: p.seed,
-                their_steps: p.steps,
-                their_fp: p.fingerprint,
-            });
-        }
+    let peer = Role::from_u32(p.role).unwrap_or(Role::Plant);
+    if p.protocol != me.protocol {
+        return Err(IpcError::Protocol {
+            me: my_role,
+            peer,
+            ours: me.protocol,
+            theirs: p.protocol,
+        });
+    }
+    if p.fingerprint != me.fingerprint {
+        return Err(IpcError::ScenarioMismatch {
+            me: my_role,
+            peer,
+            our_name: me.name(),
+            our_seed: me.seed,
+            our_steps: me.steps,
+            our_fp: me.fingerprint,
+            their_name: p.name(),
+            their_seed: p.seed,
+            their_steps: p.steps,
+            their_fp: p.fingerprint,
+        });
     }
     Ok(())
 }
@@ -803,6 +858,9 @@ impl HelloCollector {
                 });
             }
         }
+        // Refuse a mismatch as soon as it is seen (the peer may leave
+        // before the third process's Hello arrives).
+        check_peer(&self.me, h)?;
         self.seen[i] = Some(*h);
         Ok(())
     }
@@ -827,6 +885,10 @@ impl HelloCollector {
 // ---------------------------------------------------------------------------
 // Waiting
 // ---------------------------------------------------------------------------
+
+/// How long a process that refuses a peer keeps its Hello visible, so the
+/// peers refuse it too rather than time out.
+const HELLO_LINGER: Duration = Duration::from_millis(100);
 
 /// Longest single block of the block phase (the stop flag, the peer and
 /// the timeout are checked between blocks).
@@ -1319,7 +1381,16 @@ impl Transport for Iox {
                 .receive()
                 .map_err(|e| tr("receive", format!("{e:?}")))?
             {
-                col.add(s.payload())?;
+                if let Err(e) = col.add(s.payload()) {
+                    // Let the peers see our Hello too, so that every process
+                    // reports the mismatch (not a timeout).
+                    let linger = Instant::now();
+                    while linger.elapsed() < HELLO_LINGER {
+                        let _ = publisher.update_connections();
+                        std::thread::sleep(Duration::from_millis(2));
+                    }
+                    return Err(e);
+                }
             }
             if let Some(p) = col.done() {
                 break p;
@@ -1354,5 +1425,109 @@ impl Transport for Iox {
 
     fn name(&self) -> &'static str {
         "iceoryx2"
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn w(s: &str) -> WaitStrategy {
+        s.parse().unwrap_or_else(|e| panic!("{s}: {e}"))
+    }
+
+    #[test]
+    fn wait_strategy_syntax() {
+        assert_eq!(w(DEFAULT_WAIT), WaitStrategy::default());
+        let y = w("yield");
+        assert_eq!((y.spins, y.yield_phase, y.block), (0, true, false));
+        let sy = w("spin:20,yield");
+        assert_eq!((sy.spins, sy.yields), (20, u64::MAX));
+        let s = w("spin");
+        assert_eq!((s.spins, s.yield_phase, s.block), (0, false, false));
+        let b = w("spin:5,yield:7,block");
+        assert_eq!((b.spins, b.yields, b.block), (5, 7, true));
+        assert!(w("block").block);
+        for bad in [
+            "",
+            "yield,spin",
+            "spin:5",
+            "wait",
+            "block:3",
+            "spin:x,yield",
+        ] {
+            assert!(bad.parse::<WaitStrategy>().is_err(), "{bad}");
+        }
+        for s in [
+            "yield",
+            "spin:20,yield",
+            "spin",
+            "block",
+            "spin:5,yield:7,block",
+        ] {
+            assert_eq!(w(&w(s).to_string()), w(s), "{s}");
+        }
+    }
+
+    #[test]
+    fn domains() {
+        assert!(validate_domain("run-1_a.b").is_ok());
+        for bad in ["", "a/b", "a b", &"x".repeat(65)] {
+            assert!(validate_domain(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn hello_collector_refuses_duplicates_and_mismatches() {
+        let mut me = Hello::zeroed();
+        me.protocol = PROTOCOL_VERSION;
+        me.role = Role::Plant as u32;
+        me.pid = 10;
+        me.fingerprint = 42;
+        let mut c = HelloCollector::new(&me, "d");
+        assert!(c.add(&me).is_ok()); // our own
+        let mut ctrl = me;
+        ctrl.role = Role::Ctrl as u32;
+        ctrl.pid = 11;
+        assert!(c.add(&ctrl).is_ok());
+        assert_eq!(c.missing(), "hysteresis-proc");
+        let mut other_plant = me;
+        other_plant.pid = 12;
+        assert!(matches!(
+            c.add(&other_plant),
+            Err(IpcError::DomainBusy { .. })
+        ));
+        let mut act = me;
+        act.role = Role::Actuator as u32;
+        act.pid = 13;
+        act.fingerprint = 43;
+        let e = c.add(&act).expect_err("mismatch");
+        assert!(e.to_string().starts_with("scenario mismatch"), "{e}");
+    }
+
+    #[test]
+    fn abort_flags_carry_the_fault() {
+        let e = IpcError::PeerDied {
+            peer: Role::Actuator,
+            pid: 1,
+            what: "x",
+            k: 3,
+        };
+        let fl = e.abort_flags(Role::Plant);
+        let back = IpcError::from_abort(Role::Plant, 3, fl);
+        assert_eq!(back.fault(Role::Ctrl), Role::Actuator);
+        assert!(
+            back.to_string().contains("hysteresis-proc failed"),
+            "{back}"
+        );
+        let i = IpcError::Interrupted(2).abort_flags(Role::Ctrl);
+        assert!(matches!(
+            IpcError::from_abort(Role::Ctrl, 0, i),
+            IpcError::PeerAborted {
+                interrupted: true,
+                fault: Some(Role::Ctrl),
+                ..
+            }
+        ));
     }
 }

@@ -279,3 +279,24 @@ fn bad_input_is_one_line_and_non_zero() {
     assert_eq!(of(&r, Proc::Ctrl).code(), Some(2));
     assert!(!of(&r, Proc::Ctrl).stderr.contains("panicked"));
 }
+
+#[test]
+fn scenario_mismatch_over_unix_sockets_too() {
+    let _g = serial();
+    let mut spec = fault_spec(1);
+    spec.extra = vec!["--transport".into(), "uds".into()];
+    let mut other = spec.clone();
+    other.noise_scale = Some(0.5);
+    let children = vec![
+        (Proc::Plant, spawn(Proc::Plant, &spec.args(Proc::Plant))),
+        (Proc::Ctrl, spawn(Proc::Ctrl, &spec.args(Proc::Ctrl))),
+        (Proc::Act, spawn(Proc::Act, &other.args(Proc::Act))),
+    ];
+    let r = wait_all(children, Duration::from_secs_f64(TIMEOUT) + SLACK);
+    for p in Proc::ALL {
+        let e = of(&r, p);
+        nonzero(e, p.name());
+        one_line_error(e, p.name(), "scenario mismatch");
+    }
+    assert_eq!(rows(&trace(&spec)), 0);
+}

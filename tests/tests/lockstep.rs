@@ -124,3 +124,40 @@ fn every_wait_strategy_gives_the_same_trace() {
         assert_same_trace(&trace(&spec), &want, wait);
     }
 }
+
+#[test]
+fn divergence_on_v_or_u_stops_at_the_same_row_as_in_process() {
+    let _g = serial();
+    // example2 with a divergence limit its controller exceeds (|v| reaches
+    // ~390 in the first seconds): the run stops on v_k or u_k, not on x_k.
+    let text = shared_types::scenario::BUILTIN
+        .iter()
+        .find(|(n, _)| *n == "example2")
+        .expect("example2 is built in")
+        .1
+        .replace("[sim]\n", "[sim]\ndivergence_limit = 50.0\n");
+    let dir = cosim_tests::scratch("limit");
+    let path = dir.join("example2-limit50.toml");
+    std::fs::write(&path, text).expect("write scenario");
+    let spec = Spec::new(path.to_str().expect("utf-8 path"), 1, 10.0);
+    let want = reference(&spec);
+    let r = run_three(&spec);
+    let plant = of(&r, Proc::Plant);
+    assert_eq!(plant.code(), Some(3), "plant: {}", plant.stderr);
+    for p in [Proc::Ctrl, Proc::Act] {
+        assert_eq!(
+            of(&r, p).code(),
+            Some(0),
+            "{}: {}",
+            p.name(),
+            of(&r, p).stderr
+        );
+    }
+    let got = trace(&spec);
+    assert_same_trace(&got, &want, "limit 50");
+    let s = summary(&spec);
+    assert_eq!(s["diverged"], true);
+    let sig = s["diverged_signal"].as_str().unwrap_or("");
+    assert!(sig == "v" || sig == "u", "diverged on {sig}");
+    assert!(rows(&got) > 0);
+}

@@ -264,7 +264,15 @@ impl Transport for Uds {
                 }
             }
             while let Some(h) = recv_dontwait::<Hello>(&sock, SVC)? {
-                col.add(&h)?;
+                if let Err(e) = col.add(&h) {
+                    // Make sure the peers get our Hello and refuse too.
+                    for (i, p) in peers.iter().enumerate() {
+                        if !sent[i] {
+                            let _ = sock.send_to(me.as_bytes(), self.path("hello", *p));
+                        }
+                    }
+                    return Err(e);
+                }
             }
             if let (Some(p), [true, true]) = (col.done(), sent) {
                 break p;
