@@ -116,24 +116,29 @@ fn mc(a: &McArgs) -> Result<bool> {
         progress: !a.quiet,
     };
     let report = cosim::mc::run(&cfg)?;
-    let files = cosim::mc::write(&report, &out)?;
-    println!("{}", report.human());
-    println!(
+    cosim::mc::write(&report, &out)?;
+    say(&report.human());
+    say(&format!(
         "wrote {} (mc.json, mc_timecourse.csv, mc_paths.csv, mc_timing.json, mc.svg/png)",
         out.display()
-    );
-    let _ = files;
+    ));
     Ok(true)
 }
 
 fn plot(a: &PlotArgs) -> Result<bool> {
     let files = cosim::plot::plot_dir(&a.dir)?;
-    println!(
+    say(&format!(
         "wrote {} figure files (SVG + PNG) in {}",
         files.len(),
         a.dir.display()
-    );
+    ));
     Ok(true)
+}
+
+/// Print a line to stdout; a closed pipe (`| head`) is not an error.
+fn say(text: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stdout().lock(), "{text}");
 }
 
 fn sim(a: &SimArgs) -> Result<bool> {
@@ -150,11 +155,11 @@ fn sim(a: &SimArgs) -> Result<bool> {
     }
     if a.plot {
         let files = cosim::plot::plot_dir(&out)?;
-        println!(
+        say(&format!(
             "wrote {} figure files (SVG + PNG) in {}",
             files.len(),
             out.display()
-        );
+        ));
     }
     Ok(outcome.divergence.is_none())
 }

@@ -764,6 +764,59 @@ pub fn write(report: &McReport, dir: &Path) -> Result<Vec<PathBuf>> {
     Ok(files)
 }
 
+/// Redraw `mc.svg`/`mc.png` of a Monte Carlo folder from its `mc.json` and
+/// `mc_timecourse.csv` (what `cosim plot DIR` does for such a folder).
+pub fn replot(dir: &Path) -> Result<Vec<PathBuf>> {
+    let jp = dir.join("mc.json");
+    let json: Value = serde_json::from_str(
+        &std::fs::read_to_string(&jp).with_context(|| format!("cannot read {}", jp.display()))?,
+    )
+    .with_context(|| format!("{} is not valid JSON", jp.display()))?;
+    let cp = dir.join("mc_timecourse.csv");
+    let text =
+        std::fs::read_to_string(&cp).with_context(|| format!("cannot read {}", cp.display()))?;
+    let mut lines = text.lines();
+    let header = "t,alive,e_sum_z4,z1_mean,z1_std,z1_q05,z1_q50,z1_q95";
+    if lines.next().map(str::trim_end) != Some(header) {
+        bail!("{}: header is not \"{header}\"", cp.display());
+    }
+    let mut timecourse = Vec::new();
+    for (i, line) in lines.enumerate() {
+        let f: Vec<&str> = line.trim_end().split(',').collect();
+        let bad = || anyhow::anyhow!("{} line {}: malformed row", cp.display(), i + 2);
+        if f.len() != 8 {
+            return Err(bad());
+        }
+        let opt = |s: &str| -> Result<Option<f64>> {
+            if s.is_empty() {
+                Ok(None)
+            } else {
+                s.parse().map(Some).map_err(|_| bad())
+            }
+        };
+        timecourse.push(GridRow {
+            t: f[0].parse().map_err(|_| bad())?,
+            alive: f[1].parse().map_err(|_| bad())?,
+            e_sum_z4: opt(f[2])?,
+            z1_mean: opt(f[3])?,
+            z1_std: opt(f[4])?,
+            z1_q05: opt(f[5])?,
+            z1_q50: opt(f[6])?,
+            z1_q95: opt(f[7])?,
+        });
+    }
+    let report = McReport {
+        paths: json["paths"].as_u64().unwrap_or(0),
+        diverged: json["diverged"]["count"].as_u64().unwrap_or(0),
+        json,
+        paths_csv: String::new(),
+        timecourse,
+        wall_s: 0.0,
+        threads: 0,
+    };
+    plot::save(&figure(&report, &report.json), dir, "mc")
+}
+
 /// The Monte Carlo figure: z1 quantile band, E[Σ z_j⁴], surviving fraction.
 fn figure(report: &McReport, json: &Value) -> Figure {
     let tc = &report.timecourse;

@@ -503,11 +503,62 @@ pub fn save(fig: &Figure, dir: &Path, name: &str) -> Result<Vec<PathBuf>> {
         let root = SVGBackend::new(&svg, fig.size).into_drawing_area();
         render(&root, fig).with_context(|| format!("cannot draw {}", svg.display()))?;
     }
+    let (w, h) = fig.size;
+    let mut rgb = vec![0u8; w as usize * h as usize * 3];
     {
-        let root = BitMapBackend::new(&png, fig.size).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut rgb, fig.size).into_drawing_area();
         render(&root, fig).with_context(|| format!("cannot draw {}", png.display()))?;
     }
+    write_png(&png, &rgb, fig.size).with_context(|| format!("cannot write {}", png.display()))?;
     Ok(vec![svg, png])
+}
+
+/// Encode an RGB buffer as PNG with an 8-bit palette when the figure has at
+/// most 256 colours (a plot almost always does after anti-aliasing is
+/// counted... if not, plain RGB), best compression: figures stay small.
+fn write_png(path: &Path, rgb: &[u8], (w, h): (u32, u32)) -> Result<()> {
+    let file = std::fs::File::create(path)?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
+    enc.set_compression(png::Compression::Best);
+    enc.set_filter(png::FilterType::NoFilter);
+    // Try a palette.
+    let mut palette: Vec<[u8; 3]> = Vec::new();
+    let mut lookup: std::collections::HashMap<[u8; 3], u8> = std::collections::HashMap::new();
+    let mut indices = Vec::with_capacity(rgb.len() / 3);
+    let mut fits = true;
+    for px in rgb.chunks_exact(3) {
+        let c = [px[0], px[1], px[2]];
+        let i = match lookup.get(&c) {
+            Some(&i) => i,
+            None => {
+                if palette.len() == 256 {
+                    fits = false;
+                    break;
+                }
+                let i = palette.len() as u8;
+                palette.push(c);
+                lookup.insert(c, i);
+                i
+            }
+        };
+        indices.push(i);
+    }
+    if fits {
+        enc.set_color(png::ColorType::Indexed);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_palette(palette.concat());
+        let mut wr = enc.write_header()?;
+        wr.write_image_data(&indices)?;
+        wr.finish()?;
+    } else {
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_filter(png::FilterType::Paeth);
+        let mut wr = enc.write_header()?;
+        wr.write_image_data(rgb)?;
+        wr.finish()?;
+    }
+    Ok(())
 }
 
 type DrawResult<T> = std::result::Result<T, String>;
@@ -783,12 +834,17 @@ pub fn color(i: usize) -> RGBColor {
 // ---------------------------------------------------------------------------
 
 /// Write every figure of the run folder `dir`; returns the files written.
+/// A Monte Carlo folder (`mc_timecourse.csv`, no trace) gets its `mc`
+/// figure redrawn.
 pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
     if !dir.is_dir() {
         bail!("{} is not a folder", dir.display());
     }
     let trace_path = dir.join("trace.csv");
     if !trace_path.is_file() {
+        if dir.join("mc_timecourse.csv").is_file() {
+            return crate::mc::replot(dir);
+        }
         bail!("{} not found", trace_path.display());
     }
     let info = read_run_info(dir)?;

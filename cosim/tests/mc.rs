@@ -42,6 +42,10 @@ fn results_do_not_depend_on_thread_count() {
         );
     }
     assert_figure(d1.path(), "mc");
+    // `cosim plot` on a Monte Carlo folder redraws the figure.
+    std::fs::remove_file(d1.path().join("mc.png")).expect("rm");
+    cosim::plot::plot_dir(d1.path()).expect("replot");
+    assert_figure(d1.path(), "mc");
     let j: serde_json::Value =
         serde_json::from_slice(&read(&d1.path().join("mc.json"))).expect("json");
     assert_eq!(j["paths"], 7);
