@@ -138,12 +138,16 @@ fn run(a: &ProcArgs) -> Result<ExitCode> {
         End::Failed(e) => (None, Some(e.to_string())),
         End::Io(e) => (None, Some(format!("{e:#}"))),
     };
+    let interrupted = match &m.end {
+        End::Failed(e) => is_interrupt(e),
+        _ => false,
+    };
     extra.insert(
         "ended_by".into(),
         serde_json::json!(match &m.end {
             End::Completed => "completed",
             End::Diverged(_) => "diverged",
-            End::Failed(IpcError::Interrupted(_)) => "interrupted",
+            End::Failed(_) if interrupted => "interrupted",
             End::Failed(_) | End::Io(_) => "error",
         }),
     );
@@ -162,29 +166,34 @@ fn run(a: &ProcArgs) -> Result<ExitCode> {
             eprintln!("plant-proc: {d}");
             ExitCode::from(exit_code::DIVERGED)
         }
-        End::Failed(IpcError::Interrupted(sig)) => {
-            eprintln!(
-                "plant-proc: interrupted by signal {sig}; trace kept up to step {}",
-                summary.steps
-            );
-            ExitCode::from(exit_code::INTERRUPTED)
-        }
         End::Failed(e) => {
             eprintln!(
-                "plant-proc: {e}; trace kept up to step {} (last completed)",
+                "plant-proc: {e}; trace kept up to step {} (the last completed)",
                 summary.steps
             );
-            if ipc::stop_requested().is_some() {
-                ExitCode::from(exit_code::INTERRUPTED)
+            ExitCode::from(if interrupted {
+                exit_code::INTERRUPTED
             } else {
-                ExitCode::from(exit_code::FAILURE)
-            }
+                exit_code::FAILURE
+            })
         }
         End::Io(e) => {
             eprintln!("plant-proc: {e:#}");
             ExitCode::from(exit_code::FAILURE)
         }
     })
+}
+
+/// Whether the run was stopped by a signal (ours or a peer's).
+fn is_interrupt(e: &IpcError) -> bool {
+    matches!(
+        e,
+        IpcError::Interrupted(_)
+            | IpcError::PeerAborted {
+                interrupted: true,
+                ..
+            }
+    ) || ipc::stop_requested().is_some()
 }
 
 fn failed_before_start(e: IpcError, transport: &'static str) -> Measured {
