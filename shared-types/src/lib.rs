@@ -3,7 +3,9 @@
 //! - [`scenario`]: the TOML scenario format and its validation.
 //! - [`trace`]: `trace.csv` / `summary.json`, written the same way by every recorder.
 //! - [`rt`]: monotonic clock, deadline pacer, latency histograms, real-time hygiene.
+//! - [`alloc_count`]: a counting global allocator (zero allocations in the loops).
 
+pub mod alloc_count;
 pub mod rt;
 pub mod scenario;
 pub mod trace;

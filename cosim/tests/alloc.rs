@@ -1,0 +1,64 @@
+//! Zero allocations in our own per-step code after warm-up: the three
+//! models composed (plant, controller, actuator, noise, switching), the
+//! latency histograms and the trace statistics, under a counting global
+//! allocator.
+
+use cosim::{Simulation, StepEnd};
+use shared_types::alloc_count::{ipc_scope, AllocSnapshot, CountingAlloc};
+use shared_types::rt::{mono_ns, LatencyHist};
+use shared_types::{Overrides, TraceStats};
+
+#[global_allocator]
+static ALLOC: CountingAlloc = CountingAlloc;
+
+#[test]
+fn counting_allocator_counts_and_attributes() {
+    let before = AllocSnapshot::now();
+    let v: Vec<u64> = Vec::with_capacity(16);
+    drop(v);
+    let w = ipc_scope(|| Box::new(5u64));
+    drop(w);
+    let d = AllocSnapshot::since(before);
+    assert!(d.ours >= 1, "{d:?}");
+    assert!(d.ipc >= 1, "{d:?}");
+}
+
+#[test]
+fn model_loop_allocates_nothing_after_warm_up() {
+    for name in ["example2", "example1-noise0.1"] {
+        let s = cosim::load_scenario(
+            name,
+            &Overrides {
+                duration: Some(if name == "example2" { 20.0 } else { 2.0 }),
+                ..Default::default()
+            },
+        )
+        .expect("scenario");
+        let mut sim = Simulation::new(&s).expect("builds");
+        let mut lat = LatencyHist::new();
+        let mut stats = TraceStats::new(s.sim.duration);
+        // warm-up: the first 1000 steps
+        for _ in 0..1000 {
+            if let StepEnd::Row(r) = sim.step() {
+                stats.add(&r);
+            }
+        }
+        let before = AllocSnapshot::now();
+        let mut rows = 0u64;
+        loop {
+            let t0 = mono_ns();
+            match sim.step() {
+                StepEnd::Row(r) => {
+                    stats.add(&r);
+                    rows += 1;
+                }
+                StepEnd::Done => break,
+                StepEnd::Diverged(d) => panic!("{name} diverged: {d}"),
+            }
+            lat.record_correct(mono_ns() - t0, 1_000);
+        }
+        let d = AllocSnapshot::since(before);
+        assert!(rows > 10_000, "{name}: {rows}");
+        assert_eq!(d.ours, 0, "{name}: allocations in the loop: {d:?}");
+    }
+}
