@@ -29,6 +29,8 @@ pub enum BuildError {
 }
 
 /// What ended one step.
+// Row is the hot path and returned by value: boxing it would allocate per step.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum StepEnd {
     /// Row k is complete.
