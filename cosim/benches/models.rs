@@ -107,14 +107,9 @@ fn bench_sim(name: &str, steps: u64, reps: usize) -> (f64, u64) {
         let mut sim = Simulation::new(&s).expect("scenario");
         let start = Instant::now();
         let mut rows = 0u64;
-        loop {
-            match sim.step() {
-                StepEnd::Row(r) => {
-                    black_box(&r);
-                    rows += 1;
-                }
-                StepEnd::Done | StepEnd::Diverged(_) => break,
-            }
+        while let StepEnd::Row(r) = sim.step() {
+            black_box(&r);
+            rows += 1;
         }
         rates.push(rows as f64 / start.elapsed().as_secs_f64());
         done = rows;
