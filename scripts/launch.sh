@@ -6,12 +6,16 @@
 #                     [--duration S] [--noise-scale S] [--switching SPEC]
 #                     [--out DIR] [--domain NAME]
 #                     [--wait STRATEGY] [--timeout S] [--transport iceoryx2|uds]
-#                     [--pin P:C:A] [--no-build]
+#                     [--pin P:C:A] [--plant-wait STRATEGY] [--fifo PRIO]
+#                     [--no-build]
 #
 # Same flags and meanings as `cosim sim`. Defaults: example2, lockstep, a
 # domain unique to this launch, out = runs/<scenario>-seed<seed>-lockstep.
 # --pin P:C:A pins plant, controller, actuator to CPU lists P, C, A
-# (e.g. 0:1:1); --wait and --transport are passed to all three.
+# (e.g. 0:1:1); --wait and --transport are passed to all three,
+# --plant-wait overrides --wait for the plant (e.g. `spin` when it is pinned
+# alone on a CPU). --fifo PRIO runs all three SCHED_FIFO (chrt; needs
+# CAP_SYS_NICE): the fastest lockstep on a loaded machine.
 #
 # Builds the release binaries first (a no-op when they are fresh; skipped
 # with --no-build or when cargo is absent). If one process fails, the others
@@ -25,7 +29,7 @@ TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
 BIN="$TARGET_DIR/release"
 
 usage() {
-  sed -n '2,19p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
+  sed -n '2,24p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
 }
 
 die() {
@@ -41,6 +45,9 @@ build=1
 common=()   # flags given to all three processes
 out=""
 pin=""
+plant_wait=""
+fifo=""
+wait_s=""
 
 need() { [ $# -ge 2 ] || die "$1 needs a value (see --help)"; }
 
@@ -48,12 +55,15 @@ while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) need "$@"; scenario="$2"; shift 2 ;;
     --mode) need "$@"; mode="$2"; shift 2 ;;
-    --seed|--duration|--noise-scale|--switching|--wait|--transport)
+    --wait) need "$@"; wait_s="$2"; shift 2 ;;
+    --seed|--duration|--noise-scale|--switching|--transport)
       need "$@"; common+=("$1" "$2"); shift 2 ;;
     --timeout) need "$@"; timeout="$2"; shift 2 ;;
     --out) need "$@"; out="$2"; shift 2 ;;
     --domain) need "$@"; domain="$2"; shift 2 ;;
     --pin) need "$@"; pin="$2"; shift 2 ;;
+    --plant-wait) need "$@"; plant_wait="$2"; shift 2 ;;
+    --fifo) need "$@"; fifo="$2"; shift 2 ;;
     --no-build) build=0; shift ;;
     -h|--help) usage; exit 0 ;;
     *) die "unknown argument \`$1\` (see --help)" ;;
@@ -78,6 +88,16 @@ done
 common+=(--scenario "$scenario" --mode "$mode" --domain "$domain" --timeout "$timeout")
 plant_extra=()
 [ -n "$out" ] && plant_extra=(--out "$out")
+peer_wait=()
+[ -n "$wait_s" ] && peer_wait=(--wait "$wait_s")
+[ -n "$plant_wait" ] || plant_wait="$wait_s"
+[ -n "$plant_wait" ] && plant_extra+=(--wait "$plant_wait")
+pre=()
+if [ -n "$fifo" ]; then
+  command -v chrt >/dev/null 2>&1 || die "--fifo needs chrt (util-linux)"
+  chrt -f "$fifo" true 2>/dev/null || die "--fifo $fifo: cannot set SCHED_FIFO (needs CAP_SYS_NICE)"
+  pre=(chrt -f "$fifo")
+fi
 pin_plant=(); pin_ctrl=(); pin_act=()
 if [ -n "$pin" ]; then
   IFS=: read -r p_cpu c_cpu a_cpu <<<"$pin"
@@ -105,11 +125,11 @@ on_signal() {
 }
 trap on_signal INT TERM
 
-"$BIN/ctrl-proc" "${common[@]}" "${pin_ctrl[@]}" &
+"${pre[@]}" "$BIN/ctrl-proc" "${common[@]}" "${peer_wait[@]}" "${pin_ctrl[@]}" &
 pids[1]=$!
-"$BIN/hysteresis-proc" "${common[@]}" "${pin_act[@]}" &
+"${pre[@]}" "$BIN/hysteresis-proc" "${common[@]}" "${peer_wait[@]}" "${pin_act[@]}" &
 pids[2]=$!
-"$BIN/plant-proc" "${common[@]}" "${plant_extra[@]}" "${pin_plant[@]}" &
+"${pre[@]}" "$BIN/plant-proc" "${common[@]}" "${plant_extra[@]}" "${pin_plant[@]}" &
 pids[0]=$!
 
 first_fail=""

@@ -87,9 +87,20 @@ struct Measured {
     end: End,
     cap_hits: u64,
     round_trip: LatencyHist,
+    /// plant→ctrl, ctrl compute, ctrl→act, act compute, act→plant.
+    segments: [LatencyHist; 5],
     wall_s: f64,
     transport: &'static str,
 }
+
+/// Names of [`Measured::segments`] in summary.json.
+const SEGMENTS: [&str; 5] = [
+    "plant_to_ctrl",
+    "ctrl_compute",
+    "ctrl_to_act",
+    "act_compute",
+    "act_to_plant",
+];
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -132,6 +143,12 @@ fn run(a: &ProcArgs) -> Result<ExitCode> {
     extra.insert("domain".into(), serde_json::json!(opts.domain));
     extra.insert("actuator_cap_hits".into(), serde_json::json!(m.cap_hits));
     extra.insert("round_trip_ns".into(), m.round_trip.stats_json());
+    let segments: serde_json::Map<String, serde_json::Value> = SEGMENTS
+        .iter()
+        .zip(&m.segments)
+        .map(|(n, h)| (n.to_string(), h.stats_json()))
+        .collect();
+    extra.insert("segments_ns".into(), serde_json::Value::Object(segments));
     let (divergence, error) = match &m.end {
         End::Completed => (None, None),
         End::Diverged(d) => (Some(d.clone()), None),
@@ -201,6 +218,7 @@ fn failed_before_start(e: IpcError, transport: &'static str) -> Measured {
         end: End::Failed(e),
         cap_hits: 0,
         round_trip: LatencyHist::new(),
+        segments: Default::default(),
         wall_s: 0.0,
         transport,
     }
@@ -219,6 +237,7 @@ fn run_loop<Tr: Transport>(
         end: End::Completed,
         cap_hits: 0,
         round_trip: LatencyHist::new(),
+        segments: Default::default(),
         wall_s: 0.0,
         transport,
     };
@@ -333,8 +352,20 @@ fn run_loop<Tr: Transport>(
             break End::Diverged(d);
         }
         m.cap_hits = a.cap_hits;
+        let st = &a.header.stamps;
         m.round_trip
-            .record(recv_ns.saturating_sub(a.header.stamps.plant_send_ns));
+            .record(recv_ns.saturating_sub(st.plant_send_ns));
+        let marks = [
+            st.plant_send_ns,
+            st.ctrl_recv_ns,
+            st.ctrl_send_ns,
+            st.act_recv_ns,
+            st.act_send_ns,
+            recv_ns,
+        ];
+        for (h, w) in m.segments.iter_mut().zip(marks.windows(2)) {
+            h.record(w[1].saturating_sub(w[0]));
+        }
         let dw = w.noise.next_dw();
         pending = Some(StepRecord {
             k,
