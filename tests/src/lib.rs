@@ -382,6 +382,14 @@ pub fn summary(spec: &Spec) -> serde_json::Value {
     serde_json::from_str(&text).expect("summary.json is JSON")
 }
 
+/// Remove the spec's scratch folder (call at the end of a passing test;
+/// a failing test keeps it for inspection).
+pub fn done(spec: &Spec) {
+    if let Some(dir) = spec.out.parent() {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
+
 /// Rows of a trace (lines minus the header).
 pub fn rows(trace: &[u8]) -> usize {
     trace

@@ -16,7 +16,7 @@ use std::process::Child;
 use std::time::{Duration, Instant};
 
 /// Peer timeout used by the fault tests [s].
-const TIMEOUT: f64 = 2.0;
+const TIMEOUT: f64 = 3.0;
 /// Slack on top of the timeout before a test calls it a hang.
 const SLACK: Duration = Duration::from_secs(20);
 
@@ -33,6 +33,7 @@ fn fresh_run_succeeds(domain: &str) {
     let r = run_three(&spec);
     assert_all_ok(&r);
     assert_same_trace(&trace(&spec), &reference(&spec), "fresh run after a fault");
+    cosim_tests::done(&spec);
 }
 
 fn one_line_error(e: &Ended, name: &str, needle: &str) {

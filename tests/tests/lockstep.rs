@@ -27,6 +27,7 @@ fn check_equal(scenario: &str, seed: u64, duration: f64, min_rows: usize) {
     assert_eq!(s["mode"], "lockstep");
     assert_eq!(s["steps"].as_u64(), Some(rows(&got) as u64));
     assert_eq!(s["seed"].as_u64(), Some(seed));
+    cosim_tests::done(&spec);
 }
 
 #[test]
@@ -78,6 +79,8 @@ fn two_lockstep_runs_are_identical() {
     assert_all_ok(&run_three(&b));
     assert_same_trace(&trace(&a), &trace(&b), "run 1 vs run 2");
     assert_same_trace(&trace(&a), &reference(&a), "run vs reference");
+    cosim_tests::done(&a);
+    cosim_tests::done(&b);
 }
 
 #[test]
@@ -99,6 +102,8 @@ fn concurrent_runs_in_different_domains_both_match() {
     assert_all_ok(&r);
     assert_same_trace(&trace(&a), &reference(&a), "domain a");
     assert_same_trace(&trace(&b), &reference(&b), "domain b");
+    cosim_tests::done(&a);
+    cosim_tests::done(&b);
 }
 
 #[test]
@@ -122,6 +127,7 @@ fn every_wait_strategy_gives_the_same_trace() {
         let r = run_three(&spec);
         assert_all_ok(&r);
         assert_same_trace(&trace(&spec), &want, wait);
+        cosim_tests::done(&spec);
     }
 }
 
