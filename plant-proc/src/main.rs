@@ -185,7 +185,7 @@ fn run(a: &ProcArgs) -> Result<ExitCode> {
         }
         End::Failed(e) => {
             eprintln!(
-                "plant-proc: {e}; trace kept up to step {} (the last completed)",
+                "plant-proc: {e}; trace.csv keeps the {} completed steps",
                 summary.steps
             );
             ExitCode::from(if interrupted {
