@@ -294,6 +294,7 @@ struct Acc {
     z1_rms: Vec<f64>,
     paths: u64,
     next: u64,
+    steps_total: u64,
 }
 
 impl Acc {
@@ -313,6 +314,7 @@ impl Acc {
             z1_rms: Vec::new(),
             paths: 0,
             next: 0,
+            steps_total: 0,
         }
     }
 
@@ -386,6 +388,8 @@ pub struct McReport {
     pub paths: u64,
     /// Paths that diverged.
     pub diverged: u64,
+    /// Steps run over all paths (rows written, as `cosim sim` would).
+    pub steps_total: u64,
 }
 
 impl McReport {
@@ -523,7 +527,16 @@ pub fn run(cfg: &McConfig) -> Result<McReport> {
         for r in results {
             let r = r?;
             acc.add(&r);
+            acc.steps_total += r.stats.steps();
             paths_csv.add(&r);
+        }
+        // Without a terminal, a line per tenth of the run instead of a bar.
+        if cfg.progress && bar.is_hidden() && end * 10 / cfg.paths > first * 10 / cfg.paths {
+            eprintln!(
+                "cosim mc: {end}/{} paths ({:.0} s)",
+                cfg.paths,
+                start.elapsed().as_secs_f64()
+            );
         }
         first = end;
     }
@@ -705,6 +718,7 @@ fn report(
         threads,
         paths: cfg.paths,
         diverged,
+        steps_total: acc.steps_total,
     }
 }
 
@@ -754,7 +768,8 @@ pub fn write(report: &McReport, dir: &Path) -> Result<Vec<PathBuf>> {
         "threads": report.threads,
         "paths": report.paths,
         "paths_per_s": report.paths as f64 / report.wall_s.max(1e-9),
-        "steps_per_s": report.paths as f64 * json["steps_per_path"].as_f64().unwrap_or(0.0) / report.wall_s.max(1e-9),
+        "steps_total": report.steps_total,
+        "steps_per_s": report.steps_total as f64 / report.wall_s.max(1e-9),
     });
     std::fs::write(&p, serde_json::to_string_pretty(&timing)? + "\n")
         .with_context(|| format!("cannot write {}", p.display()))?;
@@ -811,6 +826,7 @@ pub fn replot(dir: &Path) -> Result<Vec<PathBuf>> {
         json,
         paths_csv: String::new(),
         timecourse,
+        steps_total: 0,
         wall_s: 0.0,
         threads: 0,
     };
