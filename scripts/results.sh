@@ -5,7 +5,7 @@
 #   3. copies the PNGs (and the Monte Carlo SVG/JSON/CSV) into docs/figures/.
 # Full outputs (traces, SVGs) stay under $OUT (default runs/results, not committed).
 #
-#   scripts/results.sh                 # 1,000 paths each, full 40 s runs (~1 h on 2 cores)
+#   scripts/results.sh                 # 1,000 paths each, full 40 s runs (~22 min on 2 shared cores)
 #   PATHS=100 scripts/results.sh       # quicker
 #   THREADS=1 scripts/results.sh       # results are identical for any thread count
 set -euo pipefail
