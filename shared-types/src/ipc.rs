@@ -178,7 +178,7 @@ pub enum IpcError {
         timeout: Duration,
     },
     /// A peer process is gone.
-    #[error("{peer} (pid {pid}) died while waiting for its {what} of step {k}")]
+    #[error("{peer} (pid {pid}) died before sending its {what} of step {k}")]
     PeerDied {
         /// The dead peer.
         peer: Role,
