@@ -148,8 +148,8 @@ fn sim(a: &SimArgs) -> Result<bool> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/{}-seed{}-in-process", s.name, s.sim.seed)));
     let outcome = cosim::run_in_process(&s, &out)?;
-    println!("{}", outcome.summary.human());
-    println!("wrote {}/trace.csv and summary.json", out.display());
+    say(&outcome.summary.human());
+    say(&format!("wrote {}/trace.csv and summary.json", out.display()));
     if let Some(d) = &outcome.divergence {
         eprintln!("cosim: {d}");
     }
