@@ -97,24 +97,47 @@ fn bench_plant(s: &Scenario, iters: usize, reps: usize) -> f64 {
     median(times)
 }
 
-/// Steps/s of the whole in-process loop (models only, no trace I/O).
-fn bench_sim(name: &str, steps: u64, reps: usize) -> (f64, u64) {
+/// Steps/s of the whole in-process loop (models only, no trace I/O), and
+/// the share of the actuator: the same v sequence replayed through a fresh
+/// Bouc–Wen model alone. Returns (steps/s, rows, RK4 pieces per sample,
+/// actuator ns per sample).
+fn bench_sim(name: &str, steps: u64, reps: usize) -> (f64, u64, f64, f64) {
     let mut s = Scenario::load(name).expect("built-in").scenario;
     s.sim.duration = steps as f64 * s.sim.dt;
     let mut rates = Vec::with_capacity(reps);
     let mut done = 0;
-    for _ in 0..reps {
+    let mut vs = Vec::with_capacity(steps as usize);
+    let mut pieces = 0u64;
+    for rep in 0..reps {
         let mut sim = Simulation::new(&s).expect("scenario");
         let start = Instant::now();
         let mut rows = 0u64;
         while let StepEnd::Row(r) = sim.step() {
             black_box(&r);
             rows += 1;
+            if rep == 0 {
+                vs.push(r.v);
+                pieces += u64::from(sim.actuator().last_pieces());
+            }
         }
         rates.push(rows as f64 / start.elapsed().as_secs_f64());
         done = rows;
     }
-    (median(rates), done)
+    let mut act_ns = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        let mut bw = hysteresis_proc::BoucWen::from_scenario(&s).expect("actuator");
+        let start = Instant::now();
+        for v in &vs {
+            black_box(bw.step(black_box(*v)).ok());
+        }
+        act_ns.push(start.elapsed().as_nanos() as f64 / vs.len().max(1) as f64);
+    }
+    (
+        median(rates),
+        done,
+        pieces as f64 / done.max(1) as f64,
+        median(act_ns),
+    )
 }
 
 fn main() {
@@ -131,9 +154,13 @@ fn main() {
     println!();
     let steps = if quick { 20_000 } else { 200_000 };
     println!("# in-process loop (plant + controller + actuator + noise + switching, no trace I/O)");
-    println!("{:<10} {:>8} {:>14}", "scenario", "steps", "steps/s");
-    for name in ["example2", "example1"] {
-        let (rate, rows) = bench_sim(name, steps, reps);
-        println!("{name:<10} {rows:>8} {rate:>14.0}");
+    println!("# actuator = the run's v sequence replayed through Bouc-Wen alone");
+    println!(
+        "{:<18} {:>8} {:>12} {:>12} {:>14}",
+        "scenario", "steps", "steps/s", "RK4 pieces", "actuator ns"
+    );
+    for name in ["example2", "example1-noise0.1", "example1"] {
+        let (rate, rows, pieces, act) = bench_sim(name, steps, reps);
+        println!("{name:<18} {rows:>8} {rate:>12.0} {pieces:>12.1} {act:>14.1}");
     }
 }

@@ -136,6 +136,11 @@ impl Simulation {
         self.steps
     }
 
+    /// The actuator model (its piece counts, its state).
+    pub fn actuator(&self) -> &BoucWen {
+        &self.act
+    }
+
     /// Samples whose Bouc–Wen increment hit the piece cap.
     pub fn actuator_cap_hits(&self) -> u64 {
         self.act.cap_hits()
