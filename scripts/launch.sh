@@ -2,20 +2,28 @@
 # Start the three-process co-simulation (plant-proc, ctrl-proc, hysteresis-proc)
 # wired over iceoryx2, wait for it, and print the summary.
 #
-#   scripts/launch.sh [--scenario NAME|PATH] [--mode lockstep] [--seed N]
+#   scripts/launch.sh [--scenario NAME|PATH] [--mode realtime|lockstep] [--seed N]
 #                     [--duration S] [--noise-scale S] [--switching SPEC]
 #                     [--out DIR] [--domain NAME]
 #                     [--wait STRATEGY] [--timeout S] [--transport iceoryx2|uds]
 #                     [--pin P:C:A] [--plant-wait STRATEGY] [--fifo PRIO]
+#                     [--rate-scale S] [--spin-us US] [--grace S] [--no-mlockall]
 #                     [--no-build]
 #
-# Same flags and meanings as `cosim sim`. Defaults: example2, lockstep, a
-# domain unique to this launch, out = runs/<scenario>-seed<seed>-lockstep.
+# Same flags and meanings as `cosim sim`. Defaults: example2, realtime, a
+# domain unique to this launch, out = runs/<scenario>-seed<seed>-<mode>.
+# --mode realtime (default): the plant ticks every dt of wall time (wall
+# period dt / --rate-scale), a late u_k is a counted deadline miss; prints the
+# latency/jitter table and writes DIR/*.hgrm. --mode lockstep: deterministic,
+# as fast as possible. --spin-us: the plant sleeps until this long before each
+# tick, then spins; --grace: seconds of silence after which the plant names
+# the silent peer and stops.
 # --pin P:C:A pins plant, controller, actuator to CPU lists P, C, A
 # (e.g. 0:1:1); --wait and --transport are passed to all three,
 # --plant-wait overrides --wait for the plant (e.g. `spin` when it is pinned
-# alone on a CPU). --fifo PRIO runs all three SCHED_FIFO (chrt; needs
-# CAP_SYS_NICE): the fastest lockstep on a loaded machine.
+# alone on a CPU). --fifo PRIO runs all three SCHED_FIFO (each process warns
+# and carries on where not permitted); mlockall is on in realtime unless
+# --no-mlockall.
 #
 # Builds the release binaries first (a no-op when they are fresh; skipped
 # with --no-build or when cargo is absent). If one process fails, the others
@@ -29,7 +37,7 @@ TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
 BIN="$TARGET_DIR/release"
 
 usage() {
-  sed -n '2,24p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
+  sed -n '2,33p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'
 }
 
 die() {
@@ -38,7 +46,7 @@ die() {
 }
 
 scenario="example2"
-mode="lockstep"
+mode="realtime"
 domain=""
 timeout="3"
 build=1
@@ -56,7 +64,7 @@ while [ $# -gt 0 ]; do
     --scenario) need "$@"; scenario="$2"; shift 2 ;;
     --mode) need "$@"; mode="$2"; shift 2 ;;
     --wait) need "$@"; wait_s="$2"; shift 2 ;;
-    --seed|--duration|--noise-scale|--switching|--transport)
+    --seed|--duration|--noise-scale|--switching|--transport|--rate-scale|--spin-us|--grace)
       need "$@"; common+=("$1" "$2"); shift 2 ;;
     --timeout) need "$@"; timeout="$2"; shift 2 ;;
     --out) need "$@"; out="$2"; shift 2 ;;
@@ -64,13 +72,17 @@ while [ $# -gt 0 ]; do
     --pin) need "$@"; pin="$2"; shift 2 ;;
     --plant-wait) need "$@"; plant_wait="$2"; shift 2 ;;
     --fifo) need "$@"; fifo="$2"; shift 2 ;;
+    --no-mlockall) common+=("$1"); shift ;;
     --no-build) build=0; shift ;;
     -h|--help) usage; exit 0 ;;
     *) die "unknown argument \`$1\` (see --help)" ;;
   esac
 done
 
-[ "$mode" = "lockstep" ] || die "--mode $mode: only lockstep is supported"
+case "$mode" in
+  realtime|lockstep) ;;
+  *) die "--mode $mode: expected realtime or lockstep" ;;
+esac
 generated=0
 if [ -z "$domain" ]; then
   domain="run-$$-$(date +%s%N)"
@@ -93,11 +105,11 @@ peer_wait=()
 [ -n "$plant_wait" ] || plant_wait="$wait_s"
 [ -n "$plant_wait" ] && plant_extra+=(--wait "$plant_wait")
 pre=()
-if [ -n "$fifo" ]; then
-  command -v chrt >/dev/null 2>&1 || die "--fifo needs chrt (util-linux)"
-  chrt -f "$fifo" true 2>/dev/null || die "--fifo $fifo: cannot set SCHED_FIFO (needs CAP_SYS_NICE)"
-  pre=(chrt -f "$fifo")
-fi
+[ -n "$fifo" ] && common+=(--fifo "$fifo")
+# A process that waits with `block` needs its publisher to notify events.
+case "$wait_s,$plant_wait" in
+  *block*) common+=(--events) ;;
+esac
 pin_plant=(); pin_ctrl=(); pin_act=()
 if [ -n "$pin" ]; then
   IFS=: read -r p_cpu c_cpu a_cpu <<<"$pin"

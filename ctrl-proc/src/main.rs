@@ -2,18 +2,30 @@
 //! v_k (and z, θ̂, ι, v̄ for the record) and publishes a ControlSample k to
 //! the actuator and the plant. An END from the plant is forwarded to the
 //! actuator, then the process exits 0.
+//!
+//! In real time (`--mode realtime`) it reacts to each PlantSample as it
+//! comes: a step skipped because the plant's sample was overwritten (we were
+//! too slow) is counted, not an error. At exit it reports on stderr how
+//! many allocations its loop made after warm-up (ours, and iceoryx2's).
 
 use anyhow::Result;
 use clap::Parser;
 use ctrl_proc::Controller;
+use shared_types::alloc_count::{AllocSnapshot, CountingAlloc};
 use shared_types::ipc::{
-    self, exit_code, hello_for, Expect, Iox, IpcError, IpcOptions, ProcArgs, Rx, Transport,
+    self, exit_code, hello_for, Expect, Iox, IpcError, IpcOptions, Mode, ProcArgs, Rx, Transport,
     TransportKind, Tx, Waiter,
 };
 use shared_types::services::{Role, LINKS};
 use shared_types::wire::{flags, monotonic_ns, ControlSample, PlantSample};
 use shared_types::Scenario;
 use std::process::ExitCode;
+
+#[global_allocator]
+static ALLOC: CountingAlloc = CountingAlloc;
+
+/// Samples after which the loop counts as warmed up (allocation report).
+const WARMUP: u64 = 1000;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -53,6 +65,9 @@ fn main() -> ExitCode {
 fn run(a: &ProcArgs) -> Result<()> {
     let opts = a.ipc_options(Role::Ctrl)?;
     a.pin()?;
+    for w in a.rt_config().apply() {
+        eprintln!("ctrl-proc: warning: {w}");
+    }
     let s = a.scenario()?;
     let ctrl = Controller::from_scenario(&s)?;
     match a.transport {
@@ -78,6 +93,9 @@ fn run_loop<Tr: Transport>(
     let n = s.order();
     let mut k: u64 = 0;
     let mut forwarded = false;
+    let mut handled: u64 = 0;
+    let mut skipped: u64 = 0;
+    let mut warm: Option<AllocSnapshot> = None;
     let res = loop {
         let p = match waiter.recv(
             &mut rx,
@@ -107,6 +125,11 @@ fn run_loop<Tr: Transport>(
             }
             break Ok(());
         }
+        if opts.mode == Mode::Realtime && p.header.k > k {
+            // Older samples were overwritten while we were busy.
+            skipped += p.header.k - k;
+            k = p.header.k;
+        }
         if p.header.k != k {
             break Err(IpcError::Sequence {
                 peer: Role::Plant,
@@ -117,12 +140,14 @@ fn run_loop<Tr: Transport>(
         }
         let recv_ns = monotonic_ns();
         let c = ctrl.step(p.header.t, &p.x[..n]);
+        let compute_ns = monotonic_ns().saturating_sub(recv_ns);
         let sent = tx.send_with(|o| {
             o.header.k = k;
             o.header.t = p.header.t;
             o.header.n = n as u32;
             o.header.stamps.plant_send_ns = p.header.stamps.plant_send_ns;
             o.header.stamps.ctrl_recv_ns = recv_ns;
+            o.header.stamps.ctrl_compute_ns = compute_ns;
             o.v = c.v;
             o.yd = c.yd;
             o.iota = c.iota;
@@ -135,7 +160,12 @@ fn run_loop<Tr: Transport>(
             break Err(e);
         }
         k += 1;
+        handled += 1;
+        if handled == WARMUP {
+            warm = Some(AllocSnapshot::now());
+        }
     };
+    report_allocs(warm, handled, skipped, opts.mode);
     if let (Err(e), false) = (&res, forwarded) {
         // Tell the others the run is aborted (best effort).
         let fl = e.abort_flags(Role::Ctrl);
@@ -146,4 +176,21 @@ fn run_loop<Tr: Transport>(
         });
     }
     res
+}
+
+/// One stderr line: the loop's allocations after warm-up (ours must be 0)
+/// and, in real time, the steps skipped.
+fn report_allocs(warm: Option<AllocSnapshot>, handled: u64, skipped: u64, mode: Mode) {
+    if let Some(w) = warm {
+        let d = AllocSnapshot::since(w);
+        eprintln!(
+            "ctrl-proc: allocations after warm-up ({} samples): ours {}, iceoryx2 {}",
+            handled - WARMUP,
+            d.ours,
+            d.ipc
+        );
+    }
+    if mode == Mode::Realtime && skipped > 0 {
+        eprintln!("ctrl-proc: {skipped} plant samples skipped (overwritten before read)");
+    }
 }

@@ -4,18 +4,30 @@
 //! [`flags::ACTUATOR_ERROR`] (the plant's check of v_k stops the run, as in
 //! the in-process run). An END from the controller is forwarded to the
 //! plant (its acknowledgement), then the process exits 0.
+//!
+//! In real time (`--mode realtime`) it reacts to each ControlSample as it
+//! comes: ς follows the v of the samples it actually received (a skipped
+//! step is counted). At exit it reports on stderr how many allocations its
+//! loop made after warm-up (ours, and iceoryx2's).
 
 use anyhow::Result;
 use clap::Parser;
 use hysteresis_proc::{BoucWen, BoucWenParams};
+use shared_types::alloc_count::{AllocSnapshot, CountingAlloc};
 use shared_types::ipc::{
-    self, exit_code, hello_for, Expect, Iox, IpcError, IpcOptions, ProcArgs, Rx, Transport,
+    self, exit_code, hello_for, Expect, Iox, IpcError, IpcOptions, Mode, ProcArgs, Rx, Transport,
     TransportKind, Tx, Waiter,
 };
 use shared_types::services::{Role, LINKS};
 use shared_types::wire::{flags, monotonic_ns, ActuatorSample, ControlSample};
 use shared_types::Scenario;
 use std::process::ExitCode;
+
+#[global_allocator]
+static ALLOC: CountingAlloc = CountingAlloc;
+
+/// Samples after which the loop counts as warmed up (allocation report).
+const WARMUP: u64 = 1000;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -55,6 +67,9 @@ fn main() -> ExitCode {
 fn run(a: &ProcArgs) -> Result<()> {
     let opts = a.ipc_options(Role::Actuator)?;
     a.pin()?;
+    for w in a.rt_config().apply() {
+        eprintln!("hysteresis-proc: warning: {w}");
+    }
     let s = a.scenario()?;
     let act = BoucWen::new(BoucWenParams::from_scenario(&s))?;
     match a.transport {
@@ -80,6 +95,9 @@ fn run_loop<Tr: Transport>(
     let n = s.order() as u32;
     let mut k: u64 = 0;
     let mut forwarded = false;
+    let mut handled: u64 = 0;
+    let mut skipped: u64 = 0;
+    let mut warm: Option<AllocSnapshot> = None;
     let res = loop {
         let c = match waiter.recv(
             &mut rx,
@@ -108,6 +126,10 @@ fn run_loop<Tr: Transport>(
             }
             break Ok(());
         }
+        if opts.mode == Mode::Realtime && c.header.k > k {
+            skipped += c.header.k - k;
+            k = c.header.k;
+        }
         if c.header.k != k {
             break Err(IpcError::Sequence {
                 peer: Role::Ctrl,
@@ -128,6 +150,7 @@ fn run_loop<Tr: Transport>(
             ),
         };
         let cap_hits = act.cap_hits();
+        let compute_ns = monotonic_ns().saturating_sub(recv_ns);
         let sent = tx.send_with(|a| {
             a.header.k = k;
             a.header.t = c.header.t;
@@ -135,6 +158,7 @@ fn run_loop<Tr: Transport>(
             a.header.flags = fl;
             a.header.stamps = c.header.stamps;
             a.header.stamps.act_recv_ns = recv_ns;
+            a.header.stamps.act_compute_ns = compute_ns;
             a.u = out.u;
             a.varsigma = out.varsigma;
             a.cap_hits = cap_hits;
@@ -144,7 +168,12 @@ fn run_loop<Tr: Transport>(
             break Err(e);
         }
         k += 1;
+        handled += 1;
+        if handled == WARMUP {
+            warm = Some(AllocSnapshot::now());
+        }
     };
+    report_allocs(warm, handled, skipped, opts.mode);
     if let (Err(e), false) = (&res, forwarded) {
         let fl = e.abort_flags(Role::Actuator);
         let _ = tx.send_with(|a| {
@@ -154,4 +183,21 @@ fn run_loop<Tr: Transport>(
         });
     }
     res
+}
+
+/// One stderr line: the loop's allocations after warm-up (ours must be 0)
+/// and, in real time, the steps skipped.
+fn report_allocs(warm: Option<AllocSnapshot>, handled: u64, skipped: u64, mode: Mode) {
+    if let Some(w) = warm {
+        let d = AllocSnapshot::since(w);
+        eprintln!(
+            "hysteresis-proc: allocations after warm-up ({} samples): ours {}, iceoryx2 {}",
+            handled - WARMUP,
+            d.ours,
+            d.ipc
+        );
+    }
+    if mode == Mode::Realtime && skipped > 0 {
+        eprintln!("hysteresis-proc: {skipped} control samples skipped (overwritten before read)");
+    }
 }

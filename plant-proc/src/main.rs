@@ -8,12 +8,18 @@
 //! x_{k+1} = EM(x_k, u_k, σ_k, ΔW_k). Row k is written to the trace right
 //! after PlantSample k+1 is sent, while the peers compute (same bytes, less
 //! time on the critical path).
+//!
+//! `--mode realtime` runs the fixed-rate loop of [`realtime`] instead
+//! (summary mode "realtime", latency histograms, `.hgrm` files).
+
+mod realtime;
 
 use anyhow::{Context, Result};
 use clap::Parser;
 use plant_proc::{NoiseStream, Plant, Switching};
+use shared_types::alloc_count::CountingAlloc;
 use shared_types::ipc::{
-    self, exit_code, hello_for, Expect, Iox, IpcError, IpcOptions, ProcArgs, Rx, Transport,
+    self, exit_code, hello_for, Expect, Iox, IpcError, IpcOptions, Mode, ProcArgs, Rx, Transport,
     TransportKind, Tx, Waiter,
 };
 use shared_types::rt::LatencyHist;
@@ -27,6 +33,9 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
+
+#[global_allocator]
+static ALLOC: CountingAlloc = CountingAlloc;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -118,37 +127,76 @@ fn run(a: &ProcArgs) -> Result<ExitCode> {
     let opts = a.ipc_options(Role::Plant)?;
     a.pin()?;
     let s = a.scenario()?;
+    if a.mode == Mode::Realtime {
+        realtime::check_flags(a, &s, opts.timeout)?;
+    }
+    for w in a.rt_config().apply() {
+        eprintln!("plant-proc: warning: {w}");
+    }
     let mut world = World::new(&s)?;
     let out = a
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("runs/{}-seed{}-lockstep", s.name, s.sim.seed)));
+        .unwrap_or_else(|| PathBuf::from(format!("runs/{}-seed{}-{}", s.name, s.sim.seed, a.mode)));
     let mut rec = Recorder::create(&out, &s)
         .with_context(|| format!("cannot create trace in {}", out.display()))?;
 
-    let m = match a.transport {
-        TransportKind::Iceoryx2 => match Iox::open(&opts) {
-            Ok(tr) => run_loop(tr, &opts, &s, &mut world, &mut rec),
-            Err(e) => failed_before_start(e, "iceoryx2"),
-        },
-        TransportKind::Uds => match ipc::uds::Uds::open(&opts) {
-            Ok(tr) => run_loop(tr, &opts, &s, &mut world, &mut rec),
-            Err(e) => failed_before_start(e, "uds"),
-        },
+    let (m, mut extra) = match a.mode {
+        Mode::Lockstep => {
+            let m = match a.transport {
+                TransportKind::Iceoryx2 => match Iox::open(&opts) {
+                    Ok(tr) => run_loop(tr, &opts, &s, &mut world, &mut rec),
+                    Err(e) => failed_before_start(e, "iceoryx2"),
+                },
+                TransportKind::Uds => match ipc::uds::Uds::open(&opts) {
+                    Ok(tr) => run_loop(tr, &opts, &s, &mut world, &mut rec),
+                    Err(e) => failed_before_start(e, "uds"),
+                },
+            };
+            let mut extra = BTreeMap::new();
+            extra.insert("round_trip_ns".into(), m.round_trip.stats_json());
+            let segments: serde_json::Map<String, serde_json::Value> = SEGMENTS
+                .iter()
+                .zip(&m.segments)
+                .map(|(n, h)| (n.to_string(), h.stats_json()))
+                .collect();
+            extra.insert("segments_ns".into(), serde_json::Value::Object(segments));
+            (m, extra)
+        }
+        Mode::Realtime => {
+            let mut cap_hits = 0;
+            let (o, transport) = match a.transport {
+                TransportKind::Iceoryx2 => match Iox::open(&opts) {
+                    Ok(tr) => (
+                        realtime::run(tr, a, &opts, &s, &mut world, &mut rec, &mut cap_hits),
+                        "iceoryx2",
+                    ),
+                    Err(e) => (realtime::failed(e), "iceoryx2"),
+                },
+                TransportKind::Uds => match ipc::uds::Uds::open(&opts) {
+                    Ok(tr) => (
+                        realtime::run(tr, a, &opts, &s, &mut world, &mut rec, &mut cap_hits),
+                        "uds",
+                    ),
+                    Err(e) => (realtime::failed(e), "uds"),
+                },
+            };
+            let m = Measured {
+                end: o.end,
+                cap_hits,
+                round_trip: LatencyHist::new(),
+                segments: Default::default(),
+                wall_s: o.wall_s,
+                transport,
+            };
+            (m, o.extra)
+        }
     };
 
-    let mut extra = BTreeMap::new();
     extra.insert("transport".into(), serde_json::json!(m.transport));
     extra.insert("wait".into(), serde_json::json!(opts.wait.to_string()));
     extra.insert("domain".into(), serde_json::json!(opts.domain));
     extra.insert("actuator_cap_hits".into(), serde_json::json!(m.cap_hits));
-    extra.insert("round_trip_ns".into(), m.round_trip.stats_json());
-    let segments: serde_json::Map<String, serde_json::Value> = SEGMENTS
-        .iter()
-        .zip(&m.segments)
-        .map(|(n, h)| (n.to_string(), h.stats_json()))
-        .collect();
-    extra.insert("segments_ns".into(), serde_json::Value::Object(segments));
     let (divergence, error) = match &m.end {
         End::Completed => (None, None),
         End::Diverged(d) => (Some(d.clone()), None),
@@ -172,9 +220,13 @@ fn run(a: &ProcArgs) -> Result<ExitCode> {
         extra.insert("error".into(), serde_json::json!(e));
     }
     let summary = rec
-        .finish(&s, "lockstep", divergence.as_ref(), m.wall_s, extra)
+        .finish(&s, a.mode.name(), divergence.as_ref(), m.wall_s, extra)
         .with_context(|| format!("cannot write summary in {}", out.display()))?;
     println!("{}", summary.human());
+    if a.mode == Mode::Realtime {
+        println!("{}", realtime::table(&summary.extra));
+        println!("{}", realtime::hgrm_note(&out));
+    }
     println!("wrote {}/trace.csv and summary.json", out.display());
 
     Ok(match m.end {
@@ -441,7 +493,7 @@ fn check_seq(h: &Header, peer: Role, what: &'static str, k: u64) -> Result<(), I
 }
 
 /// Receive until the peer's END (or its death, or the timeout).
-fn drain_until_end<T: ipc::Wire + HasHeader, R: Rx<T>>(
+pub(crate) fn drain_until_end<T: ipc::Wire + HasHeader, R: Rx<T>>(
     waiter: &Waiter,
     rx: &mut R,
     peer: Role,

@@ -18,6 +18,14 @@
 //! back, which implies every peer consumed step k. The second buffer slot
 //! only ever holds the END message behind an unread sample of a dead peer.
 //!
+//! # Real-time configuration (iceoryx2, `--mode realtime`)
+//!
+//! Safe overflow **on**, a subscriber buffer of [`RT_BUFFER`], and a
+//! publisher that never waits (`DiscardData`): a slow or dead peer loses its
+//! oldest samples and never blocks the plant's tick. Every sample carries its
+//! step k, so a late sample of an old step is recognised and discarded by
+//! the receiver, never taken for the current one.
+//!
 //! # Domains
 //!
 //! `--domain NAME` sets the iceoryx2 `global.prefix` to `cosim_NAME_`: the
@@ -45,6 +53,7 @@
 //! sample (see `port/details/chunk_mut_shared_state.rs`). Error values
 //! allocate, but only once, on the way out.
 
+use crate::alloc_count::ipc_scope;
 use crate::scenario::{Overrides, Scenario, ScenarioError};
 use crate::services::{self, Link, Role, PROTOCOL_VERSION};
 use crate::wire::{Hello, Pod, Zeroed};
@@ -585,9 +594,10 @@ pub struct ProcArgs {
     /// processes of one run must use the same domain.
     #[arg(long, default_value = "default")]
     pub domain: String,
-    /// Co-simulation mode (only `lockstep` so far).
+    /// Co-simulation mode: `lockstep` (each step waits for the whole ring)
+    /// or `realtime` (the plant ticks every dt of wall time; SPEC §4).
     #[arg(long, default_value = "lockstep")]
-    pub mode: String,
+    pub mode: Mode,
     /// Wait strategy: spin[:N],yield[:N],block (see the README).
     #[arg(long, default_value = DEFAULT_WAIT)]
     pub wait: WaitStrategy,
@@ -601,6 +611,76 @@ pub struct ProcArgs {
     /// `0,1`); default: no pinning.
     #[arg(long, value_delimiter = ',')]
     pub cpu: Vec<usize>,
+    /// Real time: wall period = dt / rate-scale (1 = real time; 0.5 = half
+    /// speed, an easy rate for tests).
+    #[arg(long, default_value_t = 1.0)]
+    pub rate_scale: f64,
+    /// Real time (plant): sleep until this long before each tick, then spin
+    /// (yielding) to the deadline [µs].
+    #[arg(long, default_value_t = DEFAULT_SPIN_US)]
+    pub spin_us: u64,
+    /// Real time (plant): seconds without any ActuatorSample after which the
+    /// silent peer is reported and the run stops (the plant holds u meanwhile).
+    #[arg(long, default_value_t = 0.5)]
+    pub grace: f64,
+    /// Run SCHED_FIFO at this priority (1..=99); a warning and SCHED_OTHER
+    /// where not permitted. Default: SCHED_OTHER.
+    #[arg(long)]
+    pub fifo: Option<i32>,
+    /// Do not lock memory (mlockall is on by default in real-time mode; a
+    /// warning where not permitted).
+    #[arg(long)]
+    pub no_mlockall: bool,
+    /// Create event notifiers on our publishers even if our own --wait does
+    /// not block (needed when a peer waits with `block`; launch.sh sets it).
+    #[arg(long)]
+    pub events: bool,
+    /// Real time (plant): the trace is buffered in memory during the run;
+    /// refuse runs longer than this many steps.
+    #[arg(long, default_value_t = 5_000_000)]
+    pub max_trace_rows: u64,
+}
+
+/// Default `--spin-us` (chosen by measurement, see BENCHMARKS.md).
+pub const DEFAULT_SPIN_US: u64 = 50;
+
+/// The co-simulation mode (SPEC §4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Mode {
+    /// Each step waits for the whole ring: deterministic, as fast as possible.
+    #[default]
+    Lockstep,
+    /// The plant ticks every dt of wall time; a late u_k is a deadline miss.
+    Realtime,
+}
+
+impl Mode {
+    /// `lockstep` / `realtime`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Lockstep => "lockstep",
+            Mode::Realtime => "realtime",
+        }
+    }
+}
+
+impl std::fmt::Display for Mode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Mode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "lockstep" => Ok(Mode::Lockstep),
+            "realtime" | "real-time" => Ok(Mode::Realtime),
+            _ => Err(format!(
+                "`{s}` is not a mode (expected realtime or lockstep)"
+            )),
+        }
+    }
 }
 
 impl ProcArgs {
@@ -625,11 +705,29 @@ impl ProcArgs {
     /// Check the IPC flags; returns the timeout.
     pub fn check(&self) -> Result<Duration, IpcError> {
         validate_domain(&self.domain)?;
-        if self.mode != "lockstep" {
-            return Err(IpcError::Flag {
-                flag: "--mode",
-                message: format!("`{}` is not supported (expected lockstep)", self.mode),
-            });
+        let flag = |flag: &'static str, message: String| IpcError::Flag { flag, message };
+        if !(self.rate_scale.is_finite() && self.rate_scale > 0.0 && self.rate_scale <= 1e6) {
+            return Err(flag(
+                "--rate-scale",
+                format!("{} must be a number in (0, 1e6]", self.rate_scale),
+            ));
+        }
+        if !(self.grace.is_finite() && self.grace > 0.0 && self.grace <= 86_400.0) {
+            return Err(flag(
+                "--grace",
+                format!("{} must be a number of seconds in (0, 86400]", self.grace),
+            ));
+        }
+        if let Some(p) = self.fifo {
+            if !(1..=99).contains(&p) {
+                return Err(flag("--fifo", format!("{p} must be a priority in 1..=99")));
+            }
+        }
+        if self.spin_us > 1_000_000 {
+            return Err(flag(
+                "--spin-us",
+                format!("{} must be at most 1000000", self.spin_us),
+            ));
         }
         if !(self.timeout.is_finite() && self.timeout > 0.0 && self.timeout <= 86_400.0) {
             return Err(IpcError::Flag {
@@ -653,7 +751,24 @@ impl ProcArgs {
             domain: self.domain.clone(),
             wait: self.wait,
             timeout,
+            mode: self.mode,
+            events: self.events || self.wait.needs_events(),
         })
+    }
+
+    /// The real-time hygiene of the flags (mlockall by default in real
+    /// time; pinning is applied by [`Self::pin`]).
+    pub fn rt_config(&self) -> crate::rt::RtConfig {
+        crate::rt::RtConfig {
+            cpu: None,
+            fifo_priority: self.fifo,
+            mlockall: self.mode == Mode::Realtime && !self.no_mlockall,
+        }
+    }
+
+    /// The wall period of one step in real time: dt / rate-scale [ns].
+    pub fn period_ns(&self, dt: f64) -> u64 {
+        ((dt / self.rate_scale) * 1e9).round().max(1.0) as u64
     }
 }
 
@@ -698,6 +813,11 @@ pub struct IpcOptions {
     pub wait: WaitStrategy,
     /// Timeout for the handshake, connections and every sample.
     pub timeout: Duration,
+    /// Lockstep or real time (the buffer and overflow settings differ).
+    pub mode: Mode,
+    /// Whether our publishers notify an event after each sample (a peer
+    /// may block on it).
+    pub events: bool,
 }
 
 /// Build our Hello for a validated scenario.
@@ -1037,6 +1157,19 @@ pub(crate) fn poll_until<F: FnMut() -> Result<bool, IpcError>>(
 // ---------------------------------------------------------------------------
 
 type IoxService = ipc::Service;
+
+/// Subscriber buffer of the data services: 2 in lockstep (one sample in
+/// flight plus an END), [`RT_BUFFER`] in real time.
+fn buffer_size(mode: Mode) -> usize {
+    match mode {
+        Mode::Lockstep => 2,
+        Mode::Realtime => RT_BUFFER,
+    }
+}
+
+/// Subscriber buffer in real time, with safe overflow: a slow peer loses its
+/// oldest samples (they are stale anyway) and never blocks the sender.
+pub const RT_BUFFER: usize = 4;
 type PsFactory<T> =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<IoxService, T, ()>;
 type EvFactory = iceoryx2::service::port_factory::event::PortFactory<IoxService>;
@@ -1112,12 +1245,13 @@ impl Iox {
 
     fn data_service<T: Wire>(&self, link: &'static Link) -> Result<PsFactory<T>, IpcError> {
         let name = service_name(link.service, &self.opts.domain)?;
+        let realtime = self.opts.mode == Mode::Realtime;
         self.node
             .service_builder(&name)
             .publish_subscribe::<T>()
-            .enable_safe_overflow(false)
+            .enable_safe_overflow(realtime)
             .history_size(0)
-            .subscriber_max_buffer_size(2)
+            .subscriber_max_buffer_size(buffer_size(self.opts.mode))
             .subscriber_max_borrowed_samples(1)
             .max_publishers(1)
             .max_subscribers(link.subscribers.len())
@@ -1170,17 +1304,22 @@ impl<T: Wire> Tx<T> for IoxTx<T> {
             service,
             reason,
         };
-        let mut sample = self
-            .publisher
-            .loan_uninit()
-            .map_err(|e| err("loan", format!("{e:?}")))?;
+        let publisher = &self.publisher;
+        let mut sample = match ipc_scope(|| publisher.loan_uninit()) {
+            Ok(s) => s,
+            Err(e) => return Err(err("loan", format!("{e:?}"))),
+        };
         let slot = sample.payload_mut().write(T::zeroed());
         fill(slot);
         // SAFETY: the payload was fully written by `write` above.
         let sample = unsafe { sample.assume_init() };
-        sample.send().map_err(|e| err("send", format!("{e:?}")))?;
+        if let Err(e) = ipc_scope(|| sample.send()) {
+            return Err(err("send", format!("{e:?}")));
+        }
         if let Some(n) = &self.notifier {
-            n.notify().map_err(|e| err("notify", format!("{e:?}")))?;
+            if let Err(e) = ipc_scope(|| n.notify()) {
+                return Err(err("notify", format!("{e:?}")));
+            }
         }
         Ok(())
     }
@@ -1211,8 +1350,9 @@ impl<T: Wire> Tx<T> for IoxTx<T> {
 impl<T: Wire> Rx<T> for IoxRx<T> {
     #[inline]
     fn try_recv(&mut self) -> Result<Option<T>, IpcError> {
-        match self.subscriber.receive() {
-            Ok(Some(s)) => Ok(Some(*s.payload())),
+        let subscriber = &self.subscriber;
+        match ipc_scope(|| subscriber.receive().map(|o| o.map(|s| *s.payload()))) {
+            Ok(Some(v)) => Ok(Some(v)),
             Ok(None) => Ok(None),
             Err(e) => Err(IpcError::Transport {
                 op: "receive",
@@ -1261,10 +1401,16 @@ impl Transport for Iox {
     fn publisher<T: Wire>(&mut self, link: &'static Link) -> Result<IoxTx<T>, IpcError> {
         let service = self.data_service::<T>(link)?;
         let timeout = self.opts.timeout;
+        let strategy = match self.opts.mode {
+            Mode::Lockstep => iceoryx2::prelude::BackpressureStrategy::RetryUntilDelivered,
+            // Never wait for a slow subscriber: safe overflow replaces its
+            // oldest sample (the strategy only applies without overflow).
+            Mode::Realtime => iceoryx2::prelude::BackpressureStrategy::DiscardData,
+        };
         let publisher = service
             .publisher_builder()
             .max_loaned_samples(1)
-            .backpressure_strategy(iceoryx2::prelude::BackpressureStrategy::RetryUntilDelivered)
+            .backpressure_strategy(strategy)
             .set_backpressure_handler(move |info: &iceoryx2::port::BackpressureInfo| {
                 if info.elapsed_time >= timeout {
                     iceoryx2::port::BackpressureAction::DiscardDataAndFail
@@ -1283,7 +1429,7 @@ impl Transport for Iox {
                 }
                 e => self.open_err("publisher", link.service, format!("{e:?}")),
             })?;
-        let (notifier, event) = if self.opts.wait.needs_events() {
+        let (notifier, event) = if self.opts.events {
             let ev = self.event_service(link)?;
             let n = ev
                 .notifier_builder()
@@ -1306,7 +1452,7 @@ impl Transport for Iox {
         let service = self.data_service::<T>(link)?;
         let subscriber = service
             .subscriber_builder()
-            .buffer_size(2)
+            .buffer_size(buffer_size(self.opts.mode))
             .create()
             .map_err(|e| match e {
                 iceoryx2::port::subscriber::SubscriberCreateError::ExceedsMaxSupportedSubscribers => {

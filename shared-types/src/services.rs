@@ -9,16 +9,21 @@
 /// Version of the wire protocol (layouts of [`crate::wire`] and the order of
 /// messages). Peers with a different version refuse to start. Bump it with
 /// the `.vN` of the wire type names.
-pub const PROTOCOL_VERSION: u32 = 1;
+///
+/// v2: [`crate::wire::Stamps`] carries the compute time of the controller
+/// and the actuator (real-time mode).
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// Start-up handshake: every process publishes one [`crate::wire::Hello`].
+/// Its name does not change with the protocol version (see
+/// [`crate::wire::Hello`]).
 pub const HELLO: &str = "cosim/v1/hello";
 /// plant → controller: [`crate::wire::PlantSample`].
-pub const PLANT_STATE: &str = "cosim/v1/plant/state";
+pub const PLANT_STATE: &str = "cosim/v2/plant/state";
 /// controller → actuator and plant: [`crate::wire::ControlSample`].
-pub const CONTROL: &str = "cosim/v1/ctrl/control";
+pub const CONTROL: &str = "cosim/v2/ctrl/control";
 /// actuator → plant: [`crate::wire::ActuatorSample`].
-pub const ACTUATOR: &str = "cosim/v1/act/output";
+pub const ACTUATOR: &str = "cosim/v2/act/output";
 
 /// Prefix of the iceoryx2 file names of a domain: `cosim_<domain>_`.
 pub const DOMAIN_PREFIX: &str = "cosim_";

@@ -15,7 +15,7 @@
 //!   datagram transport of the benchmark uses.
 //! - Vectors are `[f64; MAX_ORDER]` (16): only the first n entries are used,
 //!   the rest are zero.
-//! - The iceoryx2 type name carries a version (`…v1`): a process built with a
+//! - The iceoryx2 type name carries a version (`…v2`): a process built with a
 //!   different layout cannot open the same service (iceoryx2 compares type
 //!   name, size and alignment), on top of the [`crate::services::PROTOCOL_VERSION`]
 //!   check of the start-up handshake.
@@ -69,7 +69,7 @@ pub mod flags {
 /// deadline accounting.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
-#[type_name("cosim::Stamps.v1")]
+#[type_name("cosim::Stamps.v2")]
 pub struct Stamps {
     /// Plant: just before publishing the PlantSample.
     pub plant_send_ns: u64,
@@ -83,12 +83,17 @@ pub struct Stamps {
     pub act_send_ns: u64,
     /// Plant: ActuatorSample received (filled by the plant locally).
     pub plant_recv_ns: u64,
+    /// Controller: time spent in the controller step itself (model only,
+    /// without the IPC) [ns].
+    pub ctrl_compute_ns: u64,
+    /// Actuator: time spent in the Bouc–Wen step itself [ns].
+    pub act_compute_ns: u64,
 }
 
 /// The common header of every sample.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("cosim::Header.v1")]
+#[type_name("cosim::Header.v2")]
 pub struct Header {
     /// Step index k (for an END sample: the number of completed steps).
     pub k: u64,
@@ -113,7 +118,7 @@ impl Header {
 /// plant → controller: the state at step k.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("cosim::PlantSample.v1")]
+#[type_name("cosim::PlantSample.v2")]
 pub struct PlantSample {
     /// k, t_k, flags, stamps.
     pub header: Header,
@@ -128,7 +133,7 @@ pub struct PlantSample {
 /// controller → actuator and plant: v_k and the controller's record.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("cosim::ControlSample.v1")]
+#[type_name("cosim::ControlSample.v2")]
 pub struct ControlSample {
     /// k, t_k, flags, stamps.
     pub header: Header,
@@ -149,7 +154,7 @@ pub struct ControlSample {
 /// actuator → plant: u_k and ς_k.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("cosim::ActuatorSample.v1")]
+#[type_name("cosim::ActuatorSample.v2")]
 pub struct ActuatorSample {
     /// k, t_k, flags, stamps.
     pub header: Header,
@@ -195,6 +200,9 @@ pub const HELLO_NAME_LEN: usize = 48;
 /// what it was asked to run; peers refuse to start on any difference.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+// The Hello layout and name stay v1 across protocol versions, so builds of
+// different versions still meet in the handshake and refuse each other
+// with the protocol-mismatch error (not a timeout).
 #[type_name("cosim::Hello.v1")]
 pub struct Hello {
     /// [`crate::services::PROTOCOL_VERSION`] of the sender's build.
@@ -232,13 +240,13 @@ impl Hello {
     }
 }
 
-const _: () = assert!(core::mem::size_of::<Stamps>() == 48);
-const _: () = assert!(core::mem::size_of::<Header>() == 72);
-const _: () = assert!(core::mem::size_of::<PlantSample>() == 72 + 8 + 8 * MAX_ORDER);
-const _: () = assert!(core::mem::size_of::<PlantSample>() == 208);
-const _: () = assert!(core::mem::size_of::<ControlSample>() == 72 + 32 + 16 * MAX_ORDER);
-const _: () = assert!(core::mem::size_of::<ControlSample>() == 360);
-const _: () = assert!(core::mem::size_of::<ActuatorSample>() == 96);
+const _: () = assert!(core::mem::size_of::<Stamps>() == 64);
+const _: () = assert!(core::mem::size_of::<Header>() == 88);
+const _: () = assert!(core::mem::size_of::<PlantSample>() == 88 + 8 + 8 * MAX_ORDER);
+const _: () = assert!(core::mem::size_of::<PlantSample>() == 224);
+const _: () = assert!(core::mem::size_of::<ControlSample>() == 88 + 32 + 16 * MAX_ORDER);
+const _: () = assert!(core::mem::size_of::<ControlSample>() == 376);
+const _: () = assert!(core::mem::size_of::<ActuatorSample>() == 112);
 const _: () = assert!(core::mem::size_of::<Hello>() == 40 + HELLO_NAME_LEN);
 const _: () = assert!(core::mem::align_of::<ControlSample>() == 8);
 
@@ -317,7 +325,7 @@ mod tests {
         c.v = -1.5;
         c.z[3] = 2.0;
         let b = c.as_bytes().to_vec();
-        assert_eq!(b.len(), 360);
+        assert_eq!(b.len(), 376);
         assert_eq!(ControlSample::from_bytes(&b), Some(c));
         assert_eq!(ControlSample::from_bytes(&b[1..]), None);
     }
@@ -339,11 +347,13 @@ mod tests {
                 <PlantSample as ZeroCopySend>::type_name(),
                 <ControlSample as ZeroCopySend>::type_name(),
                 <ActuatorSample as ZeroCopySend>::type_name(),
-                <Hello as ZeroCopySend>::type_name(),
             ]
         };
         for n in names {
-            assert!(n.starts_with("cosim::") && n.ends_with(".v1"), "{n}");
+            assert!(n.starts_with("cosim::") && n.ends_with(".v2"), "{n}");
         }
+        // SAFETY: as above.
+        let hello = unsafe { <Hello as ZeroCopySend>::type_name() };
+        assert_eq!(hello, "cosim::Hello.v1");
     }
 }
