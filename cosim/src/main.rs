@@ -149,7 +149,10 @@ fn sim(a: &SimArgs) -> Result<bool> {
         .unwrap_or_else(|| PathBuf::from(format!("runs/{}-seed{}-in-process", s.name, s.sim.seed)));
     let outcome = cosim::run_in_process(&s, &out)?;
     say(&outcome.summary.human());
-    say(&format!("wrote {}/trace.csv and summary.json", out.display()));
+    say(&format!(
+        "wrote {}/trace.csv and summary.json",
+        out.display()
+    ));
     if let Some(d) = &outcome.divergence {
         eprintln!("cosim: {d}");
     }
