@@ -75,10 +75,10 @@ for cfg in "${configs[@]}"; do
     for _ in $(seq "$repeats"); do
       "${pre[@]}" "$BIN/cosim" sim --scenario "$scen" --duration "$dur" --out "$tmp/ip" >/dev/null
       ip+=("$(rate "$tmp/ip/summary.json")")
-      "$ROOT/scripts/launch.sh" --no-build --scenario "$scen" --duration "$dur" --out "$tmp/ix" \
+      "$ROOT/scripts/launch.sh" --no-build --mode lockstep --scenario "$scen" --duration "$dur" --out "$tmp/ix" \
         "${flags[@]}" >/dev/null
       ix+=("$(rate "$tmp/ix/summary.json")"); ixr+=("$(p50 "$tmp/ix/summary.json")")
-      "$ROOT/scripts/launch.sh" --no-build --scenario "$scen" --duration "$dur" --out "$tmp/ud" \
+      "$ROOT/scripts/launch.sh" --no-build --mode lockstep --scenario "$scen" --duration "$dur" --out "$tmp/ud" \
         "${flags[@]}" --transport uds >/dev/null
       ud+=("$(rate "$tmp/ud/summary.json")"); udr+=("$(p50 "$tmp/ud/summary.json")")
       steps="$(field steps "$tmp/ix/summary.json")"
