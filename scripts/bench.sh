@@ -6,6 +6,8 @@
 #
 #   iceoryx2-1khz   three processes over iceoryx2, real time, example2 (dt 1e-3)
 #   uds-1khz        the same over Unix datagram sockets
+#   *-1khz-wake100  the same two with the low-latency peer wait
+#                   (--wait yield --wake-ahead-us 100); extra keys
 #   timer-1khz      timer-only loop (timer-floor), no IPC: the wake-up floor
 #   iceoryx2-10khz  example1-noise0.1 (dt 1e-4) over iceoryx2, real time
 #   uds-10khz       the same over Unix datagram sockets
@@ -51,6 +53,9 @@ if [ "$build" = 1 ]; then
 fi
 
 sw=(--switching random:0.05)
+# The plant's default --spin-us (shared_types::ipc::DEFAULT_SPIN_US), used for
+# the timer-only floor too so that both wake up the same way.
+spin=0
 log="$out/bench.log"
 : >"$log"
 echo "bench.sh: $seconds s per real-time run; folders and logs in $out" >&2
@@ -60,12 +65,12 @@ rt() { # rt KEY SCENARIO [launch flags...]
   local key="$1" scen="$2"; shift 2
   echo "bench.sh: $key" >&2
   scripts/launch.sh --no-build --mode realtime --scenario "$scen" --duration "$seconds" \
-    "${sw[@]}" --out "$out/$key" "$@" >>"$log" 2>&1 \
+    --spin-us "$spin" "${sw[@]}" --out "$out/$key" "$@" >>"$log" 2>&1 \
     || echo "bench.sh: WARNING: $key exited non-zero (see $log)" >&2
 }
 timer() { # timer KEY RATE
   echo "bench.sh: $1" >&2
-  "$BIN/timer-floor" --rate "$2" --seconds "$seconds" --json "$out/$1.json" >>"$log" 2>&1
+  "$BIN/timer-floor" --rate "$2" --seconds "$seconds" --spin-us "$spin" --json "$out/$1.json" >>"$log" 2>&1
 }
 lockstep() { # lockstep KEY [launch flags...]
   local key="$1"; shift
@@ -77,6 +82,10 @@ lockstep() { # lockstep KEY [launch flags...]
 
 rt iceoryx2-1khz example2
 rt uds-1khz example2 --transport uds
+# Low-latency variant: peers yield-poll, but only from 100 µs before the next
+# sample is due (they sleep through the rest of the period).
+rt iceoryx2-1khz-wake100 example2 --wait yield --wake-ahead-us 100
+rt uds-1khz-wake100 example2 --transport uds --wait yield --wake-ahead-us 100
 timer timer-1khz 1000
 rt iceoryx2-10khz scenarios/example1-noise0.1.toml
 rt uds-10khz scenarios/example1-noise0.1.toml --transport uds
@@ -90,7 +99,7 @@ q4='{p50, p99, p999, max}'
 {
   echo '{'
   first=1
-  for key in iceoryx2-1khz uds-1khz iceoryx2-10khz uds-10khz; do
+  for key in iceoryx2-1khz uds-1khz iceoryx2-1khz-wake100 uds-1khz-wake100 iceoryx2-10khz uds-10khz; do
     f="$out/$key/summary.json"
     [ -f "$f" ] || continue
     [ $first = 1 ] || echo ','
@@ -136,7 +145,8 @@ row() { # row KEY
 table="$(
   echo '| configuration     | loop p50 | loop p99 | p99.9    | loop max  | tick p50 | tick p99 | p99.9    | tick max  | miss rate | steps/s    |'
   echo '|-------------------|---------:|---------:|---------:|----------:|---------:|---------:|---------:|----------:|----------:|-----------:|'
-  for k in iceoryx2-1khz uds-1khz timer-1khz iceoryx2-10khz uds-10khz timer-10khz \
+  for k in iceoryx2-1khz uds-1khz iceoryx2-1khz-wake100 uds-1khz-wake100 timer-1khz \
+           iceoryx2-10khz uds-10khz timer-10khz \
            lockstep-iceoryx2 lockstep-uds in-process; do
     row "$k"
   done
@@ -145,6 +155,7 @@ table="$(
 ratio() { jq -r "($1) as \$a | ($2) as \$b | if (\$a and \$b and \$b > 0) then (\$a / \$b * 100 | round / 100) else \"n/a\" end" "$out/bench.json"; }
 r_p50_1k="$(ratio '."iceoryx2-1khz".loop_latency_ns.p50' '."uds-1khz".loop_latency_ns.p50')"
 r_p50_10k="$(ratio '."iceoryx2-10khz".loop_latency_ns.p50' '."uds-10khz".loop_latency_ns.p50')"
+r_p50_wake="$(ratio '."iceoryx2-1khz-wake100".loop_latency_ns.p50' '."uds-1khz-wake100".loop_latency_ns.p50')"
 r_tick_1k="$(ratio '."iceoryx2-1khz".tick_lateness_ns.p99' '."timer-1khz".tick_lateness_ns.p99')"
 r_tick_10k="$(ratio '."iceoryx2-10khz".tick_lateness_ns.p99' '."timer-10khz".tick_lateness_ns.p99')"
 miss10k="$(jq -r '."iceoryx2-10khz".miss_rate // "n/a"' "$out/bench.json")"
@@ -156,6 +167,7 @@ targets="$(
   echo '|---|---:|---|'
   echo "| iceoryx2 loop p50 ≤ 0.6 × UDS p50 (1 kHz) | ${r_p50_1k} × | $(verdict "$r_p50_1k" 0.6) |"
   echo "| iceoryx2 loop p50 ≤ 0.6 × UDS p50 (10 kHz) | ${r_p50_10k} × | $(verdict "$r_p50_10k" 0.6) |"
+  echo "| same, low-latency variant (--wait yield --wake-ahead-us 100, 1 kHz) | ${r_p50_wake} × | $(verdict "$r_p50_wake" 0.6) |"
   echo "| tick lateness p99 ≤ 1.5 × timer floor p99 (1 kHz) | ${r_tick_1k} × | $(verdict "$r_tick_1k" 1.5) |"
   echo "| tick lateness p99 ≤ 1.5 × timer floor p99 (10 kHz) | ${r_tick_10k} × | $(verdict "$r_tick_10k" 1.5) |"
   echo "| 10 kHz deadline-miss rate ≤ 1e-4 (iceoryx2) | ${miss10k} | $(verdict "$miss10k" 0.0001) |"

@@ -64,7 +64,7 @@ while [ $# -gt 0 ]; do
     --scenario) need "$@"; scenario="$2"; shift 2 ;;
     --mode) need "$@"; mode="$2"; shift 2 ;;
     --wait) need "$@"; wait_s="$2"; shift 2 ;;
-    --seed|--duration|--noise-scale|--switching|--transport|--rate-scale|--spin-us|--grace)
+    --seed|--duration|--noise-scale|--switching|--transport|--rate-scale|--spin-us|--grace|--wake-ahead-us)
       need "$@"; common+=("$1" "$2"); shift 2 ;;
     --timeout) need "$@"; timeout="$2"; shift 2 ;;
     --out) need "$@"; out="$2"; shift 2 ;;
@@ -98,6 +98,13 @@ for b in plant-proc ctrl-proc hysteresis-proc; do
 done
 
 common+=(--scenario "$scenario" --mode "$mode" --domain "$domain" --timeout "$timeout")
+# Real-time default waits (measured, see BENCHMARKS.md): the controller and
+# the actuator block on events (a spinning or yielding peer steals the CPU
+# the plant's timer needs); the plant yields while it awaits u_k.
+if [ "$mode" = realtime ] && [ -z "$wait_s" ]; then
+  wait_s="block"
+  [ -n "$plant_wait" ] || plant_wait="yield"
+fi
 plant_extra=()
 [ -n "$out" ] && plant_extra=(--out "$out")
 peer_wait=()

@@ -16,6 +16,7 @@ use shared_types::ipc::{
     self, exit_code, hello_for, Expect, Iox, IpcError, IpcOptions, Mode, ProcArgs, Rx, Transport,
     TransportKind, Tx, Waiter,
 };
+use shared_types::rt::sleep_until;
 use shared_types::services::{Role, LINKS};
 use shared_types::wire::{flags, monotonic_ns, ControlSample, PlantSample};
 use shared_types::Scenario;
@@ -70,9 +71,14 @@ fn run(a: &ProcArgs) -> Result<()> {
     }
     let s = a.scenario()?;
     let ctrl = Controller::from_scenario(&s)?;
+    // (wake-ahead, period) [ns]: the real-time sleep between samples.
+    let wake = match opts.mode {
+        Mode::Realtime => (a.wake_ahead_us * 1000, a.period_ns(s.sim.dt)),
+        Mode::Lockstep => (0, 0),
+    };
     match a.transport {
-        TransportKind::Iceoryx2 => run_loop(Iox::open(&opts)?, &opts, &s, ctrl)?,
-        TransportKind::Uds => run_loop(ipc::uds::Uds::open(&opts)?, &opts, &s, ctrl)?,
+        TransportKind::Iceoryx2 => run_loop(Iox::open(&opts)?, &opts, &s, wake, ctrl)?,
+        TransportKind::Uds => run_loop(ipc::uds::Uds::open(&opts)?, &opts, &s, wake, ctrl)?,
     }
     Ok(())
 }
@@ -81,6 +87,7 @@ fn run_loop<Tr: Transport>(
     mut tr: Tr,
     opts: &IpcOptions,
     s: &Scenario,
+    wake: (u64, u64),
     mut ctrl: Controller,
 ) -> Result<(), IpcError> {
     let mut rx = tr.subscriber::<PlantSample>(&LINKS[0])?;
@@ -96,7 +103,16 @@ fn run_loop<Tr: Transport>(
     let mut handled: u64 = 0;
     let mut skipped: u64 = 0;
     let mut warm: Option<AllocSnapshot> = None;
+    let (wake_ahead, period) = wake;
+    let mut last_stamp: u64 = 0;
     let res = loop {
+        if wake_ahead > 0 && last_stamp > 0 {
+            // Sleep through most of the period instead of polling it away.
+            let at = (last_stamp + period).saturating_sub(wake_ahead);
+            if monotonic_ns() < at {
+                sleep_until(at);
+            }
+        }
         let p = match waiter.recv(
             &mut rx,
             Expect {
@@ -109,6 +125,19 @@ fn run_loop<Tr: Transport>(
             Ok(p) => p,
             Err(e) => break Err(e),
         };
+        if p.header.is_ping() {
+            // Warm-up: echo at once, no step.
+            let (kk, fl, st) = (p.header.k, p.header.flags, p.header.stamps);
+            if let Err(e) = tx.send_with(|c| {
+                c.header.k = kk;
+                c.header.n = n as u32;
+                c.header.flags = fl;
+                c.header.stamps = st;
+            }) {
+                break Err(e);
+            }
+            continue;
+        }
         if p.header.is_end() {
             // The run is over: forward the END (the actuator learns it from
             // us) — it is also our acknowledgement to the plant.
@@ -139,6 +168,7 @@ fn run_loop<Tr: Transport>(
             });
         }
         let recv_ns = monotonic_ns();
+        last_stamp = p.header.stamps.plant_send_ns;
         let c = ctrl.step(p.header.t, &p.x[..n]);
         let compute_ns = monotonic_ns().saturating_sub(recv_ns);
         let sent = tx.send_with(|o| {

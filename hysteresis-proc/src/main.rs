@@ -18,6 +18,7 @@ use shared_types::ipc::{
     self, exit_code, hello_for, Expect, Iox, IpcError, IpcOptions, Mode, ProcArgs, Rx, Transport,
     TransportKind, Tx, Waiter,
 };
+use shared_types::rt::sleep_until;
 use shared_types::services::{Role, LINKS};
 use shared_types::wire::{flags, monotonic_ns, ActuatorSample, ControlSample};
 use shared_types::Scenario;
@@ -72,9 +73,14 @@ fn run(a: &ProcArgs) -> Result<()> {
     }
     let s = a.scenario()?;
     let act = BoucWen::new(BoucWenParams::from_scenario(&s))?;
+    // (wake-ahead, period) [ns]: the real-time sleep between samples.
+    let wake = match opts.mode {
+        Mode::Realtime => (a.wake_ahead_us * 1000, a.period_ns(s.sim.dt)),
+        Mode::Lockstep => (0, 0),
+    };
     match a.transport {
-        TransportKind::Iceoryx2 => run_loop(Iox::open(&opts)?, &opts, &s, act)?,
-        TransportKind::Uds => run_loop(ipc::uds::Uds::open(&opts)?, &opts, &s, act)?,
+        TransportKind::Iceoryx2 => run_loop(Iox::open(&opts)?, &opts, &s, wake, act)?,
+        TransportKind::Uds => run_loop(ipc::uds::Uds::open(&opts)?, &opts, &s, wake, act)?,
     }
     Ok(())
 }
@@ -83,6 +89,7 @@ fn run_loop<Tr: Transport>(
     mut tr: Tr,
     opts: &IpcOptions,
     s: &Scenario,
+    wake: (u64, u64),
     mut act: BoucWen,
 ) -> Result<(), IpcError> {
     let mut rx = tr.subscriber::<ControlSample>(&LINKS[1])?;
@@ -98,7 +105,16 @@ fn run_loop<Tr: Transport>(
     let mut handled: u64 = 0;
     let mut skipped: u64 = 0;
     let mut warm: Option<AllocSnapshot> = None;
+    let (wake_ahead, period) = wake;
+    let mut last_stamp: u64 = 0;
     let res = loop {
+        if wake_ahead > 0 && last_stamp > 0 {
+            // Sleep through most of the period instead of polling it away.
+            let at = (last_stamp + period).saturating_sub(wake_ahead);
+            if monotonic_ns() < at {
+                sleep_until(at);
+            }
+        }
         let c = match waiter.recv(
             &mut rx,
             Expect {
@@ -111,6 +127,19 @@ fn run_loop<Tr: Transport>(
             Ok(c) => c,
             Err(e) => break Err(e),
         };
+        if c.header.is_ping() {
+            // Warm-up: echo at once, no step.
+            let (kk, fl, st) = (c.header.k, c.header.flags, c.header.stamps);
+            if let Err(e) = tx.send_with(|a| {
+                a.header.k = kk;
+                a.header.n = n;
+                a.header.flags = fl;
+                a.header.stamps = st;
+            }) {
+                break Err(e);
+            }
+            continue;
+        }
         if c.header.is_end() {
             let fl = c.header.flags;
             let kk = c.header.k;
@@ -139,6 +168,7 @@ fn run_loop<Tr: Transport>(
             });
         }
         let recv_ns = monotonic_ns();
+        last_stamp = c.header.stamps.plant_send_ns;
         let (out, fl) = match act.step(c.v) {
             Ok(o) => (o, 0),
             Err(_) => (

@@ -13,6 +13,10 @@
 //! pre-sized for K steps (written after the loop), latencies to pre-sized
 //! histograms, the list of missed steps to a pre-sized vector.
 //!
+//! Before tick 0 the plant sends [`PINGS`] warm-up pings around the ring
+//! (echoed without stepping the models), so the clock starts with all
+//! three processes in their loops.
+//!
 //! If no ActuatorSample at all arrives for `--grace` seconds, the plant
 //! names the silent (or dead) peer, stops, and writes what it recorded.
 
@@ -36,8 +40,10 @@ pub const WARMUP: u64 = 1000;
 pub const AFTER_SWITCH_S: f64 = 0.005;
 /// How many missed step indices summary.json lists (the count is exact).
 pub const MISSED_LIST: usize = 10_000;
-/// Delay from the end of the handshake to tick 0 [ns].
-const LEAD_NS: u64 = 50_000_000;
+/// Delay from the end of the warm-up to tick 0 [ns].
+const LEAD_NS: u64 = 2_000_000;
+/// Warm-up pings around the ring before tick 0 (see [`flags::PING`]).
+pub const PINGS: u64 = 200;
 
 /// The histograms of a real-time run, by name (also the `.hgrm` file names).
 pub const HISTS: [&str; 14] = [
@@ -266,6 +272,10 @@ pub fn run<Tr: Transport>(
     let mut prev_actual: u64 = 0;
     let after_switch_steps = (AFTER_SWITCH_S / w.dt).round() as u64;
 
+    if let Err(e) = warm_up(&mut tx, &mut rx_ctrl, &mut rx_act, opts, act_pid, n) {
+        out.end = End::Failed(e);
+        return out;
+    }
     let t0 = mono_ns() + LEAD_NS;
     c.last_act_seen = t0;
     c.last_ctrl_seen = t0;
@@ -533,6 +543,9 @@ fn await_step<RC: Rx<ControlSample>, RA: Rx<ActuatorSample>>(
         while let Some(cs) = rx_ctrl.try_recv()? {
             c.last_ctrl_seen = mono_ns();
             check_end(&cs.header, Role::Ctrl, k)?;
+            if cs.header.is_ping() {
+                continue;
+            }
             if cs.header.k == k {
                 got.ctrl = Some(cs);
             }
@@ -541,6 +554,9 @@ fn await_step<RC: Rx<ControlSample>, RA: Rx<ActuatorSample>>(
             let now = mono_ns();
             c.last_act_seen = now;
             check_end(&act.header, Role::Actuator, k)?;
+            if act.header.is_ping() {
+                continue;
+            }
             if act.header.k == k {
                 got.act = Some(act);
                 got.recv_ns = now;
@@ -573,6 +589,46 @@ fn await_step<RC: Rx<ControlSample>, RA: Rx<ActuatorSample>>(
             std::hint::spin_loop();
         }
     }
+}
+
+/// Send [`PINGS`] pings around the ring, one at a time, each awaited (with
+/// the peer timeout): afterwards all three processes are in their loops
+/// with warm caches and page tables. The models are not stepped.
+fn warm_up<TX: Tx<PlantSample>, RC: Rx<ControlSample>, RA: Rx<ActuatorSample>>(
+    tx: &mut TX,
+    rx_ctrl: &mut RC,
+    rx_act: &mut RA,
+    opts: &IpcOptions,
+    act_pid: u32,
+    n: usize,
+) -> Result<(), IpcError> {
+    let waiter = Waiter::new(opts);
+    for i in 0..PINGS {
+        tx.send_with(|p| {
+            p.header.k = i;
+            p.header.n = n as u32;
+            p.header.flags = flags::PING;
+        })?;
+        loop {
+            let a = waiter.recv(
+                rx_act,
+                ipc::Expect {
+                    peer: Role::Actuator,
+                    pid: act_pid,
+                    what: "warm-up ActuatorSample",
+                    k: i,
+                },
+            )?;
+            check_end(&a.header, Role::Actuator, 0)?;
+            if a.header.is_ping() && a.header.k == i {
+                break;
+            }
+        }
+        while let Some(c) = rx_ctrl.try_recv()? {
+            check_end(&c.header, Role::Ctrl, 0)?;
+        }
+    }
+    Ok(())
 }
 
 /// An END from a peer aborts the run.

@@ -627,6 +627,11 @@ pub struct ProcArgs {
     /// where not permitted. Default: SCHED_OTHER.
     #[arg(long)]
     pub fifo: Option<i32>,
+    /// Real time (controller, actuator): after each sample, sleep until this
+    /// long before the next one is due (its plant stamp + one period), then
+    /// wait with --wait. 0 = off (wait with --wait at once) [µs].
+    #[arg(long, default_value_t = 0)]
+    pub wake_ahead_us: u64,
     /// Do not lock memory (mlockall is on by default in real-time mode; a
     /// warning where not permitted).
     #[arg(long)]
@@ -641,8 +646,13 @@ pub struct ProcArgs {
     pub max_trace_rows: u64,
 }
 
-/// Default `--spin-us` (chosen by measurement, see BENCHMARKS.md).
-pub const DEFAULT_SPIN_US: u64 = 50;
+/// Default `--spin-us`: 0, i.e. one absolute clock_nanosleep per tick.
+/// Measured with `timer-floor --rate 10000` on the 2-core VM under
+/// background load (p50 / p99 tick lateness): spin 0 ≈ 21 µs / 3.0 ms,
+/// 10 ≈ 11-20 µs / 5-9 ms, 20 ≈ 30-130 µs / 3.2-3.6 ms, 50 ≈ 730-780 µs /
+/// 3.8 ms: the spin phase yields, and a yield on a busy machine gives the
+/// CPU away for milliseconds.
+pub const DEFAULT_SPIN_US: u64 = 0;
 
 /// The co-simulation mode (SPEC §4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

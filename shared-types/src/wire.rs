@@ -41,6 +41,10 @@ pub mod flags {
     /// NaN. The plant's divergence check on v_k then stops the run exactly
     /// as the in-process run does.
     pub const ACTUATOR_ERROR: u32 = 1 << 3;
+    /// A warm-up ping (real time, before tick 0): the controller and the
+    /// actuator echo it at once without stepping their models, so the ring
+    /// is hot and every process is in its loop when the clock starts.
+    pub const PING: u32 = 1 << 4;
 
     /// Bits 8..15 of an ABORT: the role (`services::Role as u32`) whose
     /// failure caused it (the peer that died or stopped answering, or the
@@ -112,6 +116,12 @@ impl Header {
     #[inline]
     pub fn is_end(&self) -> bool {
         self.flags & flags::END != 0
+    }
+
+    /// Whether [`flags::PING`] is set.
+    #[inline]
+    pub fn is_ping(&self) -> bool {
+        self.flags & flags::PING != 0
     }
 }
 

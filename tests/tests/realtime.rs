@@ -96,9 +96,9 @@ fn check_misses(got: &[u8], want: &[u8], s: &serde_json::Value) {
     }
     let first = listed.first().map_or(rows(got), |&k| k as usize);
     // Lines 0..=first: the header and rows 0..first-1.
-    for i in 0..=first.min(g.len() - 1) {
+    for (i, line) in g.iter().enumerate().take(first + 1) {
         assert_eq!(
-            Some(&g[i]),
+            Some(line),
             w.get(i),
             "line {i} (before the first miss, at step {first})"
         );
