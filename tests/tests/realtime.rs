@@ -13,15 +13,25 @@ use cosim_tests::{
 use std::process::Child;
 use std::time::{Duration, Instant};
 
-/// A real-time spec: `rate_scale` 0.5 is an easy rate (example2: 500 Hz).
+/// A real-time spec at an easy wall rate (500 Hz: rate-scale 0.5 for
+/// example2's dt = 1e-3, 0.05 for example1's 1e-4), peers waiting on events
+/// (the real-time default of launch.sh).
 fn rt_spec(scenario: &str, seed: u64, duration: f64, transport: &str) -> Spec {
     let mut s = Spec::new(scenario, seed, duration);
     s.out = s.out.with_file_name(format!("realtime-{transport}"));
+    let scale = if scenario == "example1" {
+        "0.05"
+    } else {
+        "0.5"
+    };
     s.extra = vec![
         "--mode".into(),
         "realtime".into(),
         "--rate-scale".into(),
-        "0.5".into(),
+        scale.into(),
+        "--wait".into(),
+        "block".into(),
+        "--events".into(),
         "--transport".into(),
         transport.into(),
     ];
@@ -110,13 +120,19 @@ fn realtime_vs_lockstep(scenario: &str, seed: u64, duration: f64, transport: &st
     let spec = rt_spec(scenario, seed, duration, transport);
     let want = lockstep_trace(&spec);
     let r = run_three(&spec);
-    assert_all_ok(&r);
     let got = trace(&spec);
     let s = summary(&spec);
     assert_eq!(s["mode"], "realtime");
     assert_eq!(s["steps"].as_u64(), Some(rows(&got) as u64));
-    assert_eq!(rows(&got), rows(&want), "a real-time run does every step");
     let misses = s["deadline_misses"].as_u64().expect("deadline_misses");
+    if misses > 0 && s["ended_by"] == "diverged" {
+        // Held inputs changed the physics and the path left its bound:
+        // legitimate in real time; the plant exits 3.
+        assert_eq!(of(&r, Proc::Plant).code(), Some(3));
+    } else {
+        assert_all_ok(&r);
+        assert_eq!(rows(&got), rows(&want), "a real-time run does every step");
+    }
     if misses == 0 {
         assert_same_trace(&got, &want, &format!("{scenario} seed {seed} realtime"));
     } else {
