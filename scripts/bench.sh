@@ -8,8 +8,11 @@
 #   uds-1khz        the same over Unix datagram sockets
 #   *-1khz-wake100  the same two with the low-latency peer wait
 #                   (--wait yield --wake-ahead-us 100); extra keys
+#   *-10khz-pinned  10 kHz with the plant alone on CPU 0 never sleeping and
+#                   the peers yield-polling on CPU 1; extra keys
 #   timer-1khz      timer-only loop (timer-floor), no IPC: the wake-up floor
-#   iceoryx2-10khz  example1-noise0.1 (dt 1e-4) over iceoryx2, real time
+#   iceoryx2-10khz  example2 at --rate-scale 10 (100 µs wall per step) over
+#                   iceoryx2, real time (see below for why not example1)
 #   uds-10khz       the same over Unix datagram sockets
 #   timer-10khz     timer-only loop at 10 kHz
 #   lockstep-iceoryx2, lockstep-uds   lockstep maximum rate (example2)
@@ -61,11 +64,13 @@ log="$out/bench.log"
 echo "bench.sh: $seconds s per real-time run; folders and logs in $out" >&2
 load_before="$(cut -d' ' -f1-3 /proc/loadavg)"
 
-rt() { # rt KEY SCENARIO [launch flags...]
-  local key="$1" scen="$2"; shift 2
+rt() { # rt KEY SCENARIO SIM_SECONDS [launch flags...] (a --spin-us among them overrides $spin)
+  local key="$1" scen="$2" dur="$3"; shift 3
+  local sp=(--spin-us "$spin")
+  case " $* " in *" --spin-us "*) sp=() ;; esac
   echo "bench.sh: $key" >&2
-  scripts/launch.sh --no-build --mode realtime --scenario "$scen" --duration "$seconds" \
-    --spin-us "$spin" "${sw[@]}" --out "$out/$key" "$@" >>"$log" 2>&1 \
+  scripts/launch.sh --no-build --mode realtime --scenario "$scen" --duration "$dur" \
+    "${sp[@]}" "${sw[@]}" --out "$out/$key" "$@" >>"$log" 2>&1 \
     || echo "bench.sh: WARNING: $key exited non-zero (see $log)" >&2
 }
 timer() { # timer KEY RATE
@@ -80,15 +85,25 @@ lockstep() { # lockstep KEY [launch flags...]
     || echo "bench.sh: WARNING: $key exited non-zero (see $log)" >&2
 }
 
-rt iceoryx2-1khz example2
-rt uds-1khz example2 --transport uds
+# 10 kHz: example2 at --rate-scale 10 (dt = 1e-3 of simulated time every
+# 100 µs of wall time). Example 1 (dt = 1e-4, even example1-noise0.1) leaves
+# its divergence bound within a few dozen steps once inputs are held after
+# deadline misses, which ends the run before it measured anything.
+sim10=$(awk -v s="$seconds" 'BEGIN { print s * 10 }')
+r10=(--rate-scale 10)
+rt iceoryx2-1khz example2 "$seconds"
+rt uds-1khz example2 "$seconds" --transport uds
 # Low-latency variant: peers yield-poll, but only from 100 µs before the next
 # sample is due (they sleep through the rest of the period).
-rt iceoryx2-1khz-wake100 example2 --wait yield --wake-ahead-us 100
-rt uds-1khz-wake100 example2 --transport uds --wait yield --wake-ahead-us 100
+rt iceoryx2-1khz-wake100 example2 "$seconds" --wait yield --wake-ahead-us 100
+rt uds-1khz-wake100 example2 "$seconds" --transport uds --wait yield --wake-ahead-us 100
 timer timer-1khz 1000
-rt iceoryx2-10khz scenarios/example1-noise0.1.toml
-rt uds-10khz scenarios/example1-noise0.1.toml --transport uds
+rt iceoryx2-10khz example2 "$sim10" "${r10[@]}"
+rt uds-10khz example2 "$sim10" "${r10[@]}" --transport uds
+# Pinned variant at 10 kHz: the plant alone on CPU 0, never sleeping (spin
+# longer than the period), controller and actuator yield-polling on CPU 1.
+rt iceoryx2-10khz-pinned example2 "$sim10" "${r10[@]}" --pin 0:1:1 --spin-us 100000 --plant-wait yield --wait yield
+rt uds-10khz-pinned example2 "$sim10" "${r10[@]}" --transport uds --pin 0:1:1 --spin-us 100000 --plant-wait yield --wait yield
 timer timer-10khz 10000
 lockstep lockstep-iceoryx2
 lockstep lockstep-uds --transport uds
@@ -99,7 +114,8 @@ q4='{p50, p99, p999, max}'
 {
   echo '{'
   first=1
-  for key in iceoryx2-1khz uds-1khz iceoryx2-1khz-wake100 uds-1khz-wake100 iceoryx2-10khz uds-10khz; do
+  for key in iceoryx2-1khz uds-1khz iceoryx2-1khz-wake100 uds-1khz-wake100 iceoryx2-10khz uds-10khz \
+             iceoryx2-10khz-pinned uds-10khz-pinned; do
     f="$out/$key/summary.json"
     [ -f "$f" ] || continue
     [ $first = 1 ] || echo ','
@@ -134,19 +150,20 @@ q4='{p50, p99, p999, max}'
 us() { jq -r "$1 // empty | . / 1000 | . * 10 | round / 10" "$out/bench.json"; }
 row() { # row KEY
   local k="$1"
-  printf '| %-17s | %8s | %8s | %8s | %9s | %8s | %8s | %8s | %9s | %9s | %10s |\n' "$k" \
+  printf '| %-21s | %8s | %8s | %8s | %9s | %8s | %8s | %8s | %9s | %9s | %10s | %-18s |\n' "$k" \
     "$(us ".\"$k\".loop_latency_ns.p50")" "$(us ".\"$k\".loop_latency_ns.p99")" \
     "$(us ".\"$k\".loop_latency_ns.p999")" "$(us ".\"$k\".loop_latency_ns.max")" \
     "$(us ".\"$k\".tick_lateness_ns.p50")" "$(us ".\"$k\".tick_lateness_ns.p99")" \
     "$(us ".\"$k\".tick_lateness_ns.p999")" "$(us ".\"$k\".tick_lateness_ns.max")" \
     "$(jq -r ".\"$k\".miss_rate // \"-\" | if type == \"number\" then (. * 1e6 | round / 1e6) else . end" "$out/bench.json")" \
-    "$(jq -r ".\"$k\".steps_per_s // empty | round" "$out/bench.json")"
+    "$(jq -r ".\"$k\".steps_per_s // empty | round" "$out/bench.json")" \
+    "$(jq -r ".\"$k\" | if .ended_by == null then \"\" else \"\\(.ended_by) (\\(.steps) steps)\" end" "$out/bench.json")"
 }
 table="$(
-  echo '| configuration     | loop p50 | loop p99 | p99.9    | loop max  | tick p50 | tick p99 | p99.9    | tick max  | miss rate | steps/s    |'
-  echo '|-------------------|---------:|---------:|---------:|----------:|---------:|---------:|---------:|----------:|----------:|-----------:|'
+  echo '| configuration         | loop p50 | loop p99 | p99.9    | loop max  | tick p50 | tick p99 | p99.9    | tick max  | miss rate | steps/s    | run                |'
+  echo '|-----------------------|---------:|---------:|---------:|----------:|---------:|---------:|---------:|----------:|----------:|-----------:|--------------------|'
   for k in iceoryx2-1khz uds-1khz iceoryx2-1khz-wake100 uds-1khz-wake100 timer-1khz \
-           iceoryx2-10khz uds-10khz timer-10khz \
+           iceoryx2-10khz uds-10khz iceoryx2-10khz-pinned uds-10khz-pinned timer-10khz \
            lockstep-iceoryx2 lockstep-uds in-process; do
     row "$k"
   done
@@ -156,6 +173,8 @@ ratio() { jq -r "($1) as \$a | ($2) as \$b | if (\$a and \$b and \$b > 0) then (
 r_p50_1k="$(ratio '."iceoryx2-1khz".loop_latency_ns.p50' '."uds-1khz".loop_latency_ns.p50')"
 r_p50_10k="$(ratio '."iceoryx2-10khz".loop_latency_ns.p50' '."uds-10khz".loop_latency_ns.p50')"
 r_p50_wake="$(ratio '."iceoryx2-1khz-wake100".loop_latency_ns.p50' '."uds-1khz-wake100".loop_latency_ns.p50')"
+r_p50_pin="$(ratio '."iceoryx2-10khz-pinned".loop_latency_ns.p50' '."uds-10khz-pinned".loop_latency_ns.p50')"
+miss10kp="$(jq -r '."iceoryx2-10khz-pinned".miss_rate // "n/a"' "$out/bench.json")"
 r_tick_1k="$(ratio '."iceoryx2-1khz".tick_lateness_ns.p99' '."timer-1khz".tick_lateness_ns.p99')"
 r_tick_10k="$(ratio '."iceoryx2-10khz".tick_lateness_ns.p99' '."timer-10khz".tick_lateness_ns.p99')"
 miss10k="$(jq -r '."iceoryx2-10khz".miss_rate // "n/a"' "$out/bench.json")"
@@ -167,9 +186,11 @@ targets="$(
   echo '|---|---:|---|'
   echo "| iceoryx2 loop p50 ≤ 0.6 × UDS p50 (1 kHz) | ${r_p50_1k} × | $(verdict "$r_p50_1k" 0.6) |"
   echo "| iceoryx2 loop p50 ≤ 0.6 × UDS p50 (10 kHz) | ${r_p50_10k} × | $(verdict "$r_p50_10k" 0.6) |"
-  echo "| same, low-latency variant (--wait yield --wake-ahead-us 100, 1 kHz) | ${r_p50_wake} × | $(verdict "$r_p50_wake" 0.6) |"
+  echo "| iceoryx2 loop p50 ≤ 0.6 × UDS p50 (1 kHz, --wait yield --wake-ahead-us 100) | ${r_p50_wake} × | $(verdict "$r_p50_wake" 0.6) |"
   echo "| tick lateness p99 ≤ 1.5 × timer floor p99 (1 kHz) | ${r_tick_1k} × | $(verdict "$r_tick_1k" 1.5) |"
   echo "| tick lateness p99 ≤ 1.5 × timer floor p99 (10 kHz) | ${r_tick_10k} × | $(verdict "$r_tick_10k" 1.5) |"
+  echo "| iceoryx2 loop p50 ≤ 0.6 × UDS p50 (10 kHz, pinned variant) | ${r_p50_pin} × | $(verdict "$r_p50_pin" 0.6) |"
+  echo "| 10 kHz deadline-miss rate ≤ 1e-4 (iceoryx2, pinned variant) | ${miss10kp} | $(verdict "$miss10kp" 0.0001) |"
   echo "| 10 kHz deadline-miss rate ≤ 1e-4 (iceoryx2) | ${miss10k} | $(verdict "$miss10k" 0.0001) |"
 )"
 
@@ -177,7 +198,7 @@ targets="$(
 marker='<!-- notes: kept by scripts/bench.sh -->'
 notes=""
 if [ -f "$ROOT/BENCHMARKS.md" ] && grep -qF "$marker" "$ROOT/BENCHMARKS.md"; then
-  notes="$(sed -n "/^$marker\$/,\$p" "$ROOT/BENCHMARKS.md" | tail -n +2)"
+  notes="$(awk -v m="$marker" 'found { print } $0 == m { found = 1 }' "$ROOT/BENCHMARKS.md")"
 fi
 
 cpu="$(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -1)"
