@@ -8,7 +8,7 @@
 #                     [--wait STRATEGY] [--timeout S] [--transport iceoryx2|uds]
 #                     [--pin P:C:A] [--plant-wait STRATEGY] [--fifo PRIO]
 #                     [--rate-scale S] [--spin-us US] [--grace S] [--no-mlockall]
-#                     [--no-build]
+#                     [--plot] [--no-build]
 #
 # Same flags and meanings as `cosim sim`. Defaults: example2, realtime, a
 # domain unique to this launch, out = runs/<scenario>-seed<seed>-<mode>.
@@ -24,6 +24,9 @@
 # alone on a CPU). --fifo PRIO runs all three SCHED_FIFO (each process warns
 # and carries on where not permitted); mlockall is on in realtime unless
 # --no-mlockall.
+#
+# --plot draws the run's figures at the end (`cosim plot DIR`: SVG + PNG in
+# the run folder, diverged runs included).
 #
 # Builds the release binaries first (a no-op when they are fresh; skipped
 # with --no-build or when cargo is absent). If one process fails, the others
@@ -50,6 +53,7 @@ mode="realtime"
 domain=""
 timeout="3"
 build=1
+plot=0
 common=()   # flags given to all three processes
 out=""
 pin=""
@@ -74,6 +78,7 @@ while [ $# -gt 0 ]; do
     --fifo) need "$@"; fifo="$2"; shift 2 ;;
     --no-mlockall) common+=("$1"); shift ;;
     --no-build) build=0; shift ;;
+    --plot) plot=1; shift ;;
     -h|--help) usage; exit 0 ;;
     *) die "unknown argument \`$1\` (see --help)" ;;
   esac
@@ -90,10 +95,14 @@ if [ -z "$domain" ]; then
 fi
 
 if [ "$build" = 1 ] && command -v cargo >/dev/null 2>&1; then
-  (cd "$ROOT" && cargo build --release --quiet -p plant-proc -p ctrl-proc -p hysteresis-proc) \
+  pkgs=(-p plant-proc -p ctrl-proc -p hysteresis-proc)
+  [ "$plot" = 1 ] && pkgs+=(-p cosim)
+  (cd "$ROOT" && cargo build --release --quiet "${pkgs[@]}") \
     || die "cargo build failed"
 fi
-for b in plant-proc ctrl-proc hysteresis-proc; do
+bins=(plant-proc ctrl-proc hysteresis-proc)
+[ "$plot" = 1 ] && bins+=(cosim)
+for b in "${bins[@]}"; do
   [ -x "$BIN/$b" ] || die "missing $BIN/$b (run: cargo build --release)"
 done
 
@@ -148,7 +157,14 @@ trap on_signal INT TERM
 pids[1]=$!
 "${pre[@]}" "$BIN/hysteresis-proc" "${common[@]}" "${peer_wait[@]}" "${pin_act[@]}" &
 pids[2]=$!
-"${pre[@]}" "$BIN/plant-proc" "${common[@]}" "${plant_extra[@]}" "${pin_plant[@]}" &
+plant_log=""
+if [ "$plot" = 1 ]; then
+  # the plant names its output folder on stdout ("wrote DIR/trace.csv ...")
+  plant_log=$(mktemp)
+  "${pre[@]}" "$BIN/plant-proc" "${common[@]}" "${plant_extra[@]}" "${pin_plant[@]}" > >(tee "$plant_log") &
+else
+  "${pre[@]}" "$BIN/plant-proc" "${common[@]}" "${plant_extra[@]}" "${pin_plant[@]}" &
+fi
 pids[0]=$!
 
 first_fail=""
@@ -195,6 +211,17 @@ done
 # process left; a domain made for this launch is never reused, so drop it.
 if [ "$generated" = 1 ]; then
   rm -f /dev/shm/cosim_"${domain}"_* 2>/dev/null || true
+fi
+
+if [ "$plot" = 1 ] && [ "$interrupted" = 0 ]; then
+  sleep 0.1  # let tee finish
+  run_dir=$(sed -n 's|^wrote \(.*\)/trace\.csv and summary\.json$|\1|p' "$plant_log" | tail -n 1)
+  rm -f "$plant_log"
+  if [ -n "$run_dir" ] && [ -f "$run_dir/trace.csv" ]; then
+    "$BIN/cosim" plot "$run_dir" || echo "launch.sh: plotting $run_dir failed" >&2
+  else
+    echo "launch.sh: --plot: the plant wrote no trace to plot" >&2
+  fi
 fi
 
 if [ "$interrupted" = 1 ]; then
