@@ -330,19 +330,37 @@ pub fn stop_requested() -> Option<i32> {
 }
 
 /// Whether process `pid` is still alive (not gone, not a zombie). Reads
-/// `/proc/<pid>/stat`; used only on the slow path of a wait.
+/// `/proc/<pid>/stat` into stack buffers (no allocation: it may run inside
+/// a real-time loop once a wait has stalled); used only on the slow path of
+/// a wait.
 pub fn process_alive(pid: u32) -> bool {
+    use std::io::{Read, Write};
+    use std::os::unix::ffi::OsStrExt;
     if pid == 0 {
         return true;
     }
-    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
-        Ok(s) => !matches!(
-            s.rfind(')')
-                .and_then(|i| s[i + 1..].trim_start().chars().next()),
-            Some('Z') | Some('X') | Some('x')
-        ),
-        Err(_) => false,
-    }
+    let mut path = [0u8; 32];
+    let len = {
+        let mut w = &mut path[..];
+        if write!(w, "/proc/{pid}/stat").is_err() {
+            return true;
+        }
+        32 - w.len()
+    };
+    let p = std::path::Path::new(std::ffi::OsStr::from_bytes(&path[..len]));
+    let Ok(mut f) = std::fs::File::open(p) else {
+        return false;
+    };
+    // "pid (comm) S ...": the state follows the last ')' of the first line;
+    // the fields after it are numbers, so 512 bytes always contain it.
+    let mut buf = [0u8; 512];
+    let n = f.read(&mut buf).unwrap_or(0);
+    let line = &buf[..n];
+    let state = line
+        .iter()
+        .rposition(|&b| b == b')')
+        .and_then(|i| line[i + 1..].iter().find(|b| !b.is_ascii_whitespace()));
+    !matches!(state, Some(b'Z') | Some(b'X') | Some(b'x'))
 }
 
 // ---------------------------------------------------------------------------
@@ -1587,6 +1605,14 @@ impl Transport for Iox {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn process_alive_sees_itself_and_not_a_missing_pid() {
+        assert!(process_alive(std::process::id()));
+        assert!(process_alive(0));
+        // pid_max is at most 2^22 on Linux: this pid cannot exist
+        assert!(!process_alive(4_194_304 + 17));
+    }
 
     fn w(s: &str) -> WaitStrategy {
         s.parse().unwrap_or_else(|e| panic!("{s}: {e}"))
