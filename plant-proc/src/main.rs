@@ -276,6 +276,33 @@ fn failed_before_start(e: IpcError, transport: &'static str) -> Measured {
     }
 }
 
+/// The plant's ports, connected: data ports first, then the handshake (a
+/// peer's Hello implies its ports exist), then the connection counts, so
+/// nothing is sent before both peers listen. Shared by both loops.
+#[allow(clippy::type_complexity)]
+pub(crate) fn connect<Tr: Transport>(
+    tr: &mut Tr,
+    opts: &IpcOptions,
+    s: &Scenario,
+) -> Result<
+    (
+        Tr::Tx<PlantSample>,
+        Tr::Rx<ControlSample>,
+        Tr::Rx<ActuatorSample>,
+        ipc::Peers,
+    ),
+    IpcError,
+> {
+    let mut tx = tr.publisher::<PlantSample>(&LINKS[0])?;
+    let mut rx_ctrl = tr.subscriber::<ControlSample>(&LINKS[1])?;
+    let mut rx_act = tr.subscriber::<ActuatorSample>(&LINKS[2])?;
+    let peers = tr.handshake(&hello_for(Role::Plant, s))?;
+    tx.wait_connected(opts.timeout)?;
+    rx_ctrl.wait_connected(opts.timeout)?;
+    rx_act.wait_connected(opts.timeout)?;
+    Ok((tx, rx_ctrl, rx_act, peers))
+}
+
 /// Open the ports, shake hands, run the steps, tell the peers it is over.
 fn run_loop<Tr: Transport>(
     mut tr: Tr,
@@ -293,28 +320,8 @@ fn run_loop<Tr: Transport>(
         wall_s: 0.0,
         transport,
     };
-    // Data ports first, then the handshake (see ipc: a peer's Hello implies
-    // its ports exist), then wait for the connections.
-    let ports = (|| -> Result<_, IpcError> {
-        let tx = tr.publisher::<PlantSample>(&LINKS[0])?;
-        let rx_ctrl = tr.subscriber::<ControlSample>(&LINKS[1])?;
-        let rx_act = tr.subscriber::<ActuatorSample>(&LINKS[2])?;
-        Ok((tx, rx_ctrl, rx_act))
-    })();
-    let (mut tx, mut rx_ctrl, mut rx_act) = match ports {
-        Ok(p) => p,
-        Err(e) => {
-            m.end = End::Failed(e);
-            return m;
-        }
-    };
-    let peers = match tr.handshake(&hello_for(Role::Plant, s)).and_then(|p| {
-        tx.wait_connected(opts.timeout)?;
-        rx_ctrl.wait_connected(opts.timeout)?;
-        rx_act.wait_connected(opts.timeout)?;
-        Ok(p)
-    }) {
-        Ok(p) => p,
+    let (mut tx, mut rx_ctrl, mut rx_act, peers) = match connect(&mut tr, opts, s) {
+        Ok(c) => c,
         Err(e) => {
             m.end = End::Failed(e);
             return m;

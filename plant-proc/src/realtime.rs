@@ -20,13 +20,13 @@
 //! If no ActuatorSample at all arrives for `--grace` seconds, the plant
 //! names the silent (or dead) peer, stops, and writes what it recorded.
 
-use crate::{drain_until_end, End, World};
+use crate::{connect, drain_until_end, End, World};
 use shared_types::alloc_count::AllocSnapshot;
 use shared_types::ipc::{
-    self, hello_for, process_alive, IpcError, IpcOptions, ProcArgs, Rx, Transport, Tx, Waiter,
+    self, process_alive, IpcError, IpcOptions, ProcArgs, Rx, Transport, Tx, Waiter,
 };
 use shared_types::rt::{mono_ns, LatencyHist, Pacer};
-use shared_types::services::{Role, LINKS};
+use shared_types::services::Role;
 use shared_types::trace::{check_actuator, check_control, check_state};
 use shared_types::wire::{flags, ActuatorSample, ControlSample, Header, PlantSample, Zeroed};
 use shared_types::{Divergence, Recorder, Scenario, StepRecord};
@@ -94,6 +94,8 @@ struct RowBuf {
     width: usize,
     data: Vec<f64>,
     rows: usize,
+    /// Rows recorded before their ControlSample came (filled in when it does).
+    ctrl_missing: Vec<bool>,
 }
 
 impl RowBuf {
@@ -106,7 +108,31 @@ impl RowBuf {
             width,
             data,
             rows: 0,
+            ctrl_missing: vec![false; rows],
         }
+    }
+
+    /// Fill in the controller's record of an earlier row whose
+    /// ControlSample arrived after the row was taken (its ActuatorSample came
+    /// first: the two travel separately). Returns whether a row was filled.
+    #[inline]
+    fn fill_ctrl(&mut self, cs: &ControlSample) -> bool {
+        let (n, i) = (self.n, cs.header.k as usize);
+        if i >= self.rows || !self.ctrl_missing.get(i).copied().unwrap_or(false) {
+            return false;
+        }
+        let Some(row) = self.data.get_mut(i * self.width..(i + 1) * self.width) else {
+            return false;
+        };
+        row[1 + n] = cs.yd;
+        row[2 + n..2 + 2 * n].copy_from_slice(&cs.z[..n]);
+        row[2 + 2 * n..2 + 3 * n].copy_from_slice(&cs.theta[..n]);
+        let tail = &mut row[2 + 3 * n..];
+        tail[0] = cs.iota;
+        tail[1] = cs.vbar;
+        tail[2] = cs.v;
+        self.ctrl_missing[i] = false;
+        true
     }
 
     #[inline]
@@ -228,26 +254,8 @@ pub fn run<Tr: Transport>(
         wall_s: 0.0,
         extra: BTreeMap::new(),
     };
-    let ports = (|| -> Result<_, IpcError> {
-        let tx = tr.publisher::<PlantSample>(&LINKS[0])?;
-        let rx_ctrl = tr.subscriber::<ControlSample>(&LINKS[1])?;
-        let rx_act = tr.subscriber::<ActuatorSample>(&LINKS[2])?;
-        Ok((tx, rx_ctrl, rx_act))
-    })();
-    let (mut tx, mut rx_ctrl, mut rx_act) = match ports {
-        Ok(p) => p,
-        Err(e) => {
-            out.end = End::Failed(e);
-            return out;
-        }
-    };
-    let peers = match tr.handshake(&hello_for(Role::Plant, s)).and_then(|p| {
-        tx.wait_connected(opts.timeout)?;
-        rx_ctrl.wait_connected(opts.timeout)?;
-        rx_act.wait_connected(opts.timeout)?;
-        Ok(p)
-    }) {
-        Ok(p) => p,
+    let (mut tx, mut rx_ctrl, mut rx_act, peers) = match connect(&mut tr, opts, s) {
+        Ok(c) => c,
         Err(e) => {
             out.end = End::Failed(e);
             return out;
@@ -327,6 +335,7 @@ pub fn run<Tr: Transport>(
             strategy,
             &mut c,
             &mut h[LOOP],
+            &mut rows,
         ) {
             Ok(g) => g,
             Err(e) => break End::Failed(e),
@@ -336,10 +345,7 @@ pub fn run<Tr: Transport>(
             Some(act) => {
                 let cs = match got.ctrl {
                     Some(cs) => cs,
-                    None => {
-                        c.ctrl_record_missing += 1;
-                        last_ctrl
-                    }
+                    None => last_ctrl,
                 };
                 if got.ctrl.is_some() {
                     if let Err(d) = check_control(k, t, cs.v, w.limit) {
@@ -407,6 +413,14 @@ pub fn run<Tr: Transport>(
             u,
             dw,
         });
+        if got.ctrl.is_none() {
+            // Recorded with the last ControlSample for now; filled in if
+            // ControlSample k still comes (see `RowBuf::fill_ctrl`).
+            if let Some(m) = rows.ctrl_missing.get_mut(k as usize) {
+                *m = true;
+            }
+            c.ctrl_record_missing += 1;
+        }
         w.plant.step(&mut w.x[..n], u, sigma, dw);
         h[P_COMP].record(mono_ns().saturating_sub(compute_start));
         k += 1;
@@ -524,6 +538,7 @@ pub fn run<Tr: Transport>(
 /// or until `until` (tick k+1). Late samples of older steps are discarded;
 /// the latency of a late ActuatorSample is still recorded in `late_hist`.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 fn await_step<RC: Rx<ControlSample>, RA: Rx<ActuatorSample>>(
     rx_ctrl: &mut RC,
     rx_act: &mut RA,
@@ -532,6 +547,7 @@ fn await_step<RC: Rx<ControlSample>, RA: Rx<ActuatorSample>>(
     strategy: ipc::WaitStrategy,
     c: &mut Counters,
     late_hist: &mut LatencyHist,
+    rows: &mut RowBuf,
 ) -> Result<Await, IpcError> {
     let mut got = Await {
         ctrl: None,
@@ -548,6 +564,8 @@ fn await_step<RC: Rx<ControlSample>, RA: Rx<ActuatorSample>>(
             }
             if cs.header.k == k {
                 got.ctrl = Some(cs);
+            } else if cs.header.k < k && rows.fill_ctrl(&cs) {
+                c.ctrl_record_missing -= 1;
             }
         }
         while let Some(act) = rx_act.try_recv()? {
