@@ -152,9 +152,12 @@ fn realtime_vs_lockstep(scenario: &str, seed: u64, duration: f64, transport: &st
         }
         assert!(spec.out.join(format!("{name}.hgrm")).exists());
     }
+    // One tick per row; a run that diverged also ticked the step whose
+    // check failed (that row is not written).
+    let ticks = rows(&got) as u64 + u64::from(s["ended_by"] == "diverged");
     assert_eq!(
         s["latency"]["tick_lateness_ns"]["count"].as_u64(),
-        Some(rows(&got) as u64)
+        Some(ticks)
     );
     assert!(s["real_time_factor"].as_f64().is_some_and(|f| f > 0.0));
     cosim_tests::done(&spec);
