@@ -46,14 +46,9 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("ctrl-proc: {e:#}");
-            let interrupted = matches!(
-                e.downcast_ref::<IpcError>(),
-                Some(IpcError::Interrupted(_))
-                    | Some(IpcError::PeerAborted {
-                        interrupted: true,
-                        ..
-                    })
-            ) || ipc::stop_requested().is_some();
+            let interrupted = e
+                .downcast_ref::<IpcError>()
+                .map_or(ipc::stop_requested().is_some(), IpcError::is_interrupt);
             ExitCode::from(if interrupted {
                 exit_code::INTERRUPTED
             } else {

@@ -204,7 +204,7 @@ fn run(a: &ProcArgs) -> Result<ExitCode> {
         End::Io(e) => (None, Some(format!("{e:#}"))),
     };
     let interrupted = match &m.end {
-        End::Failed(e) => is_interrupt(e),
+        End::Failed(e) => e.is_interrupt(),
         _ => false,
     };
     extra.insert(
@@ -254,17 +254,6 @@ fn run(a: &ProcArgs) -> Result<ExitCode> {
 }
 
 /// Whether the run was stopped by a signal (ours or a peer's).
-fn is_interrupt(e: &IpcError) -> bool {
-    matches!(
-        e,
-        IpcError::Interrupted(_)
-            | IpcError::PeerAborted {
-                interrupted: true,
-                ..
-            }
-    ) || ipc::stop_requested().is_some()
-}
-
 fn failed_before_start(e: IpcError, transport: &'static str) -> Measured {
     Measured {
         end: End::Failed(e),

@@ -250,6 +250,19 @@ pub mod exit_code {
 }
 
 impl IpcError {
+    /// Whether this error means the run was interrupted (SIGINT/SIGTERM
+    /// here, or a peer that reported one): exit code 130, not 1.
+    pub fn is_interrupt(&self) -> bool {
+        matches!(
+            self,
+            IpcError::Interrupted(_)
+                | IpcError::PeerAborted {
+                    interrupted: true,
+                    ..
+                }
+        ) || stop_requested().is_some()
+    }
+
     /// The process at fault for this error, seen from `me`: the silent,
     /// dead or misbehaving peer, the origin of a forwarded abort, or `me`.
     pub fn fault(&self, me: Role) -> Role {
