@@ -40,7 +40,10 @@
 //! [`Hello`] (protocol version, scenario fingerprint incl. seed, pid) on the
 //! hello service (history 1) and collects the Hellos of both peers. Seeing a
 //! peer's Hello therefore implies the peer's data ports exist. A protocol or
-//! fingerprint difference is refused with one line naming both sides. Then
+//! fingerprint difference is refused with one line naming both sides; the
+//! refusing process keeps its Hello visible until both peers have it (or
+//! the timeout passes), so a peer that starts after two mismatched ones
+//! have already met reports the mismatch too, not a timeout. Then
 //! every publisher waits until its subscribers are registered, and only
 //! then does the plant send step 0: nothing is sent before all peers are
 //! connected.
@@ -980,6 +983,9 @@ pub(crate) struct HelloCollector {
     me: Hello,
     my_role: Role,
     seen: [Option<Hello>; 2],
+    /// A Hello of this peer arrived (matching or not): it has our Hello
+    /// or can still read it, so a refusing process need not wait for it.
+    heard: [bool; 2],
     domain: String,
 }
 
@@ -989,6 +995,7 @@ impl HelloCollector {
             me: *me,
             my_role: Role::from_u32(me.role).unwrap_or(Role::Plant),
             seen: [None, None],
+            heard: [false, false],
             domain: domain.to_string(),
         }
     }
@@ -1010,6 +1017,7 @@ impl HelloCollector {
         }
         let peers = self.my_role.peers();
         let i = if peers[0] == role { 0 } else { 1 };
+        self.heard[i] = true;
         if let Some(prev) = &self.seen[i] {
             if prev.pid != h.pid {
                 return Err(IpcError::DomainBusy {
@@ -1024,6 +1032,16 @@ impl HelloCollector {
         check_peer(&self.me, h)?;
         self.seen[i] = Some(*h);
         Ok(())
+    }
+
+    /// Both peers have been heard from (whatever they said).
+    pub(crate) fn heard_all(&self) -> bool {
+        self.heard == [true, true]
+    }
+
+    /// Peer `i` (index into `Role::peers`) has been heard from.
+    pub(crate) fn heard(&self, i: usize) -> bool {
+        self.heard[i]
     }
 
     pub(crate) fn done(&self) -> Option<[Hello; 2]> {
@@ -1570,7 +1588,21 @@ impl Transport for Iox {
             {
                 if let Err(e) = col.add(s.payload()) {
                     // Let the peers see our Hello too, so that every process
-                    // reports the mismatch (not a timeout).
+                    // reports the mismatch (not a timeout) -- including a
+                    // peer that has not started yet: wait (up to the
+                    // timeout) until both peers have been heard from, so
+                    // their subscribers exist and get our Hello's history.
+                    drop(s);
+                    while !col.heard_all() && start.elapsed() < timeout {
+                        if stop_requested().is_some() {
+                            break;
+                        }
+                        let _ = publisher.update_connections();
+                        while let Ok(Some(s)) = subscriber.receive() {
+                            let _ = col.add(s.payload());
+                        }
+                        std::thread::sleep(Duration::from_millis(2));
+                    }
                     let linger = Instant::now();
                     while linger.elapsed() < HELLO_LINGER {
                         let _ = publisher.update_connections();

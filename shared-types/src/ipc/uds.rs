@@ -265,11 +265,30 @@ impl Transport for Uds {
             }
             while let Some(h) = recv_dontwait::<Hello>(&sock, SVC)? {
                 if let Err(e) = col.add(&h) {
-                    // Make sure the peers get our Hello and refuse too.
-                    for (i, p) in peers.iter().enumerate() {
-                        if !sent[i] {
-                            let _ = sock.send_to(me.as_bytes(), self.path("hello", *p));
+                    // Make sure the peers get our Hello and refuse too,
+                    // including a peer that has not bound its socket yet:
+                    // keep trying (up to the timeout) until our Hello is in
+                    // both peers' sockets, where it waits for them.
+                    // A peer we have heard from whose socket is gone has
+                    // left: it needs nothing more.
+                    loop {
+                        while let Ok(Some(h)) = recv_dontwait::<Hello>(&sock, SVC) {
+                            let _ = col.add(&h);
                         }
+                        for (i, p) in peers.iter().enumerate() {
+                            if !sent[i] {
+                                let ok =
+                                    sock.send_to(me.as_bytes(), self.path("hello", *p)).is_ok();
+                                sent[i] = ok || col.heard(i);
+                            }
+                        }
+                        if sent == [true, true]
+                            || start.elapsed() >= timeout
+                            || super::stop_requested().is_some()
+                        {
+                            break;
+                        }
+                        std::thread::sleep(Duration::from_millis(1));
                     }
                     return Err(e);
                 }
