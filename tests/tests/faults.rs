@@ -281,41 +281,17 @@ fn bad_input_is_one_line_and_non_zero() {
     assert!(!of(&r, Proc::Ctrl).stderr.contains("panicked"));
 }
 
-#[test]
-fn scenario_mismatch_over_unix_sockets_too() {
-    let _g = serial();
-    let mut spec = fault_spec(1);
-    spec.extra = vec!["--transport".into(), "uds".into()];
-    let mut other = spec.clone();
-    other.noise_scale = Some(0.5);
-    let children = vec![
-        (Proc::Plant, spawn(Proc::Plant, &spec.args(Proc::Plant))),
-        (Proc::Ctrl, spawn(Proc::Ctrl, &spec.args(Proc::Ctrl))),
-        (Proc::Act, spawn(Proc::Act, &other.args(Proc::Act))),
-    ];
-    let r = wait_all(children, Duration::from_secs_f64(TIMEOUT) + SLACK);
-    for p in Proc::ALL {
-        let e = of(&r, p);
-        nonzero(e, p.name());
-        one_line_error(e, p.name(), "scenario mismatch");
-    }
-    assert_eq!(rows(&trace(&spec)), 0);
-}
-
-/// Two mismatched processes meet and refuse each other before the third
-/// has started: the third still hears of the mismatch (the refusers keep
-/// their Hello visible until both peers have it, up to the timeout) rather
-/// than timing out on an empty domain.
-fn mismatch_with_a_late_third(transport: &str) {
+/// The actuator runs a different noise scale than the other two; the plant
+/// starts `plant_after` after them. Every process must report the mismatch
+/// and the plant writes no row.
+fn actuator_mismatch(transport: &str, plant_after: Duration) {
     let mut spec = fault_spec(1);
     spec.extra = vec!["--transport".into(), transport.into()];
     let mut other = spec.clone();
     other.noise_scale = Some(0.5);
     let ctrl = spawn(Proc::Ctrl, &spec.args(Proc::Ctrl));
     let act = spawn(Proc::Act, &other.args(Proc::Act));
-    // Well inside the 3 s timeout; the outcome does not depend on whether
-    // the two have met by then.
-    std::thread::sleep(Duration::from_millis(800));
+    std::thread::sleep(plant_after);
     let plant = spawn(Proc::Plant, &spec.args(Proc::Plant));
     let children = vec![(Proc::Ctrl, ctrl), (Proc::Act, act), (Proc::Plant, plant)];
     let r = wait_all(children, Duration::from_secs_f64(TIMEOUT) + SLACK);
@@ -329,13 +305,24 @@ fn mismatch_with_a_late_third(transport: &str) {
 }
 
 #[test]
+fn scenario_mismatch_over_unix_sockets_too() {
+    let _g = serial();
+    actuator_mismatch("uds", Duration::ZERO);
+}
+
+/// Two mismatched processes meet and refuse each other before the third
+/// has started: the third still hears of the mismatch (the refusers keep
+/// their Hello visible until both peers have it, up to the timeout) rather
+/// than timing out on an empty domain. 0.8 s is well inside the 3 s
+/// timeout; the outcome does not depend on whether the two met by then.
+#[test]
 fn mismatch_reaches_a_late_third_process() {
     let _g = serial();
-    mismatch_with_a_late_third("iceoryx2");
+    actuator_mismatch("iceoryx2", Duration::from_millis(800));
 }
 
 #[test]
 fn mismatch_reaches_a_late_third_process_over_unix_sockets() {
     let _g = serial();
-    mismatch_with_a_late_third("uds");
+    actuator_mismatch("uds", Duration::from_millis(800));
 }
