@@ -9,26 +9,22 @@
 //! comes: ς follows the v of the samples it actually received (a skipped
 //! step is counted). At exit it reports on stderr how many allocations its
 //! loop made after warm-up (ours, and iceoryx2's).
+//!
+//! The receive → step → publish loop is [`shared_types::stage`]'s, shared
+//! with the other middle process; this file supplies the model step.
 
 use anyhow::Result;
 use clap::Parser;
-use hysteresis_proc::{BoucWen, BoucWenParams};
-use shared_types::alloc_count::{AllocSnapshot, CountingAlloc};
-use shared_types::ipc::{
-    self, exit_code, hello_for, Expect, Iox, IpcError, IpcOptions, Mode, ProcArgs, Rx, Transport,
-    TransportKind, Tx, Waiter,
-};
-use shared_types::rt::sleep_until;
-use shared_types::services::{Role, LINKS};
-use shared_types::wire::{flags, monotonic_ns, ActuatorSample, ControlSample};
-use shared_types::Scenario;
+use hysteresis_proc::{ActuatorOut, BoucWen, BoucWenParams};
+use shared_types::alloc_count::CountingAlloc;
+use shared_types::ipc::{self, exit_code, IpcError, ProcArgs};
+use shared_types::services::{Link, Role, LINKS};
+use shared_types::stage::{self, Stage};
+use shared_types::wire::{flags, ActuatorSample, ControlSample, Stamps};
 use std::process::ExitCode;
 
 #[global_allocator]
 static ALLOC: CountingAlloc = CountingAlloc;
-
-/// Samples after which the loop counts as warmed up (allocation report).
-const WARMUP: u64 = 1000;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -68,161 +64,66 @@ fn run(a: &ProcArgs) -> Result<()> {
     }
     let s = a.scenario()?;
     let act = BoucWen::new(BoucWenParams::from_scenario(&s))?;
-    // (wake-ahead, period) [ns]: the real-time sleep between samples.
-    let wake = match opts.mode {
-        Mode::Realtime => (a.wake_ahead_us * 1000, a.period_ns(s.sim.dt)),
-        Mode::Lockstep => (0, 0),
-    };
-    match a.transport {
-        TransportKind::Iceoryx2 => run_loop(Iox::open(&opts)?, &opts, &s, wake, act)?,
-        TransportKind::Uds => run_loop(ipc::uds::Uds::open(&opts)?, &opts, &s, wake, act)?,
-    }
+    stage::serve(a, &opts, &s, ActStage(act))?;
     Ok(())
 }
 
-fn run_loop<Tr: Transport>(
-    mut tr: Tr,
-    opts: &IpcOptions,
-    s: &Scenario,
-    wake: (u64, u64),
-    mut act: BoucWen,
-) -> Result<(), IpcError> {
-    let mut rx = tr.subscriber::<ControlSample>(&LINKS[1])?;
-    let mut tx = tr.publisher::<ActuatorSample>(&LINKS[2])?;
-    let peers = tr.handshake(&hello_for(Role::Actuator, s))?;
-    tx.wait_connected(opts.timeout)?;
-    rx.wait_connected(opts.timeout)?;
-    let waiter = Waiter::new(opts);
-    let ctrl_pid = peers.pid(Role::Ctrl);
-    let n = s.order() as u32;
-    let mut k: u64 = 0;
-    let mut forwarded = false;
-    let mut handled: u64 = 0;
-    let mut skipped: u64 = 0;
-    let mut warm: Option<AllocSnapshot> = None;
-    let (wake_ahead, period) = wake;
-    let mut last_stamp: u64 = 0;
-    let res = loop {
-        if wake_ahead > 0 && last_stamp > 0 {
-            // Sleep through most of the period instead of polling it away.
-            let at = (last_stamp + period).saturating_sub(wake_ahead);
-            if monotonic_ns() < at {
-                sleep_until(at);
-            }
-        }
-        let c = match waiter.recv(
-            &mut rx,
-            Expect {
-                peer: Role::Ctrl,
-                pid: ctrl_pid,
-                what: "ControlSample",
-                k,
-            },
-        ) {
-            Ok(c) => c,
-            Err(e) => break Err(e),
-        };
-        if c.header.is_ping() {
-            // Warm-up: echo at once, no step.
-            let (kk, fl, st) = (c.header.k, c.header.flags, c.header.stamps);
-            if let Err(e) = tx.send_with(|a| {
-                a.header.k = kk;
-                a.header.n = n;
-                a.header.flags = fl;
-                a.header.stamps = st;
-            }) {
-                break Err(e);
-            }
-            continue;
-        }
-        if c.header.is_end() {
-            let fl = c.header.flags;
-            let kk = c.header.k;
-            let _ = tx.send_with(|a| {
-                a.header.k = kk;
-                a.header.n = n;
-                a.header.flags = fl;
-            });
-            // END|ABORT: a peer failed; the survivors exit non-zero too.
-            if fl & flags::ABORT != 0 {
-                forwarded = true;
-                break Err(IpcError::from_abort(Role::Ctrl, kk, fl));
-            }
-            break Ok(());
-        }
-        if opts.mode == Mode::Realtime && c.header.k > k {
-            skipped += c.header.k - k;
-            k = c.header.k;
-        }
-        if c.header.k != k {
-            break Err(IpcError::Sequence {
-                peer: Role::Ctrl,
-                what: "ControlSample",
-                expected: k,
-                got: c.header.k,
-            });
-        }
-        let recv_ns = monotonic_ns();
-        last_stamp = c.header.stamps.plant_send_ns;
-        let (out, fl) = match act.step(c.v) {
+/// The actuator as the last middle stage of the ring: ControlSample k in,
+/// ActuatorSample k out (to the plant).
+struct ActStage(BoucWen);
+
+/// One actuator step: the output, the sample's flags (0, or
+/// [`flags::ACTUATOR_ERROR`] for a non-finite v_k), the cap-hit count.
+struct ActStep {
+    out: ActuatorOut,
+    flags: u32,
+    cap_hits: u64,
+}
+
+impl Stage for ActStage {
+    type In = ControlSample;
+    type Out = ActuatorSample;
+    type Step = ActStep;
+    const ROLE: Role = Role::Actuator;
+    const UPSTREAM: Role = Role::Ctrl;
+    const INPUT: &'static Link = &LINKS[1];
+    const OUTPUT: &'static Link = &LINKS[2];
+    const IN_NAME: &'static str = "ControlSample";
+    const SKIPPED: &'static str = "control samples";
+
+    #[inline]
+    fn step(&mut self, c: &ControlSample) -> ActStep {
+        let (out, flags) = match self.0.step(c.v) {
             Ok(o) => (o, 0),
             Err(_) => (
-                hysteresis_proc::ActuatorOut {
+                ActuatorOut {
                     u: f64::NAN,
                     varsigma: f64::NAN,
                 },
                 flags::ACTUATOR_ERROR,
             ),
         };
-        let cap_hits = act.cap_hits();
-        let compute_ns = monotonic_ns().saturating_sub(recv_ns);
-        let sent = tx.send_with(|a| {
-            a.header.k = k;
-            a.header.t = c.header.t;
-            a.header.n = n;
-            a.header.flags = fl;
-            a.header.stamps = c.header.stamps;
-            a.header.stamps.act_recv_ns = recv_ns;
-            a.header.stamps.act_compute_ns = compute_ns;
-            a.u = out.u;
-            a.varsigma = out.varsigma;
-            a.cap_hits = cap_hits;
-            a.header.stamps.act_send_ns = monotonic_ns();
-        });
-        if let Err(e) = sent {
-            break Err(e);
+        ActStep {
+            out,
+            flags,
+            cap_hits: self.0.cap_hits(),
         }
-        k += 1;
-        handled += 1;
-        if handled == WARMUP {
-            warm = Some(AllocSnapshot::now());
-        }
-    };
-    report_allocs(warm, handled, skipped, opts.mode);
-    if let (Err(e), false) = (&res, forwarded) {
-        let fl = e.abort_flags(Role::Actuator);
-        let _ = tx.send_with(|a| {
-            a.header.k = k;
-            a.header.n = n;
-            a.header.flags = fl;
-        });
     }
-    res
-}
 
-/// One stderr line: the loop's allocations after warm-up (ours must be 0)
-/// and, in real time, the steps skipped.
-fn report_allocs(warm: Option<AllocSnapshot>, handled: u64, skipped: u64, mode: Mode) {
-    if let Some(w) = warm {
-        let d = AllocSnapshot::since(w);
-        eprintln!(
-            "hysteresis-proc: allocations after warm-up ({} samples): ours {}, iceoryx2 {}",
-            handled - WARMUP,
-            d.ours,
-            d.ipc
-        );
+    #[inline]
+    fn fill(st: &ActStep, a: &mut ActuatorSample) {
+        a.header.flags = st.flags;
+        a.u = st.out.u;
+        a.varsigma = st.out.varsigma;
+        a.cap_hits = st.cap_hits;
     }
-    if mode == Mode::Realtime && skipped > 0 {
-        eprintln!("hysteresis-proc: {skipped} control samples skipped (overwritten before read)");
+
+    #[inline]
+    fn hop(st: &mut Stamps) -> (&mut u64, &mut u64, &mut u64) {
+        (
+            &mut st.act_recv_ns,
+            &mut st.act_compute_ns,
+            &mut st.act_send_ns,
+        )
     }
 }

@@ -180,12 +180,19 @@ pub struct ActuatorSample {
 pub trait HasHeader {
     /// The header.
     fn header(&self) -> &Header;
+    /// The header, to fill.
+    fn header_mut(&mut self) -> &mut Header;
 }
 
 impl HasHeader for PlantSample {
     #[inline]
     fn header(&self) -> &Header {
         &self.header
+    }
+
+    #[inline]
+    fn header_mut(&mut self) -> &mut Header {
+        &mut self.header
     }
 }
 
@@ -194,12 +201,22 @@ impl HasHeader for ControlSample {
     fn header(&self) -> &Header {
         &self.header
     }
+
+    #[inline]
+    fn header_mut(&mut self) -> &mut Header {
+        &mut self.header
+    }
 }
 
 impl HasHeader for ActuatorSample {
     #[inline]
     fn header(&self) -> &Header {
         &self.header
+    }
+
+    #[inline]
+    fn header_mut(&mut self) -> &mut Header {
+        &mut self.header
     }
 }
 
