@@ -1051,7 +1051,24 @@ impl HelloCollector {
         }
     }
 
-    pub(crate) fn missing(&self) -> String {
+    /// Between two polls of a handshake: a stop request or the timeout
+    /// (counted from `start`) ends it with its error, else pause 1 ms.
+    pub(crate) fn pause(&self, start: Instant, timeout: Duration) -> Result<(), IpcError> {
+        if let Some(sig) = stop_requested() {
+            return Err(IpcError::Interrupted(sig));
+        }
+        if start.elapsed() >= timeout {
+            return Err(IpcError::HandshakeTimeout {
+                missing: self.missing(),
+                domain: self.domain.clone(),
+                timeout,
+            });
+        }
+        std::thread::sleep(Duration::from_millis(1));
+        Ok(())
+    }
+
+    fn missing(&self) -> String {
         let peers = self.my_role.peers();
         let names: Vec<&str> = (0..2)
             .filter(|i| self.seen[*i].is_none())
@@ -1614,17 +1631,7 @@ impl Transport for Iox {
             if let Some(p) = col.done() {
                 break p;
             }
-            if let Some(sig) = stop_requested() {
-                return Err(IpcError::Interrupted(sig));
-            }
-            if start.elapsed() >= timeout {
-                return Err(IpcError::HandshakeTimeout {
-                    missing: col.missing(),
-                    domain: self.opts.domain.clone(),
-                    timeout,
-                });
-            }
-            std::thread::sleep(Duration::from_millis(1));
+            col.pause(start, timeout)?;
         };
         check_peers(me, &peers)?;
         // Both peers' subscribers exist now (they are created before their

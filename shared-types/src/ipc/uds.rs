@@ -296,17 +296,7 @@ impl Transport for Uds {
             if let (Some(p), [true, true]) = (col.done(), sent) {
                 break p;
             }
-            if let Some(sig) = super::stop_requested() {
-                return Err(IpcError::Interrupted(sig));
-            }
-            if start.elapsed() >= timeout {
-                return Err(IpcError::HandshakeTimeout {
-                    missing: col.missing(),
-                    domain: self.opts.domain.clone(),
-                    timeout,
-                });
-            }
-            std::thread::sleep(Duration::from_millis(1));
+            col.pause(start, timeout)?;
         };
         check_peers(me, &peers_hellos)?;
         self.hello = Some(sock);
