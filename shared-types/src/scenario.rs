@@ -205,7 +205,7 @@ pub struct ControllerSpec {
     pub k: Vec<f64>,
     /// a_i > 0: design constants of the fuzzy term θ̂ z³ S / (2a²).
     pub a: Vec<f64>,
-    /// λ_i > 0: adaptation gains of θ̂_i.
+    /// λ_i ≥ 0: adaptation gains of θ̂_i.
     pub lambda: Vec<f64>,
     /// γ_i ≥ 0: leakage (σ-modification) of θ̂_i.
     pub gamma_i: Vec<f64>,
