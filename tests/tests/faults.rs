@@ -190,14 +190,16 @@ fn plant_killed_mid_run() {
     kill_mid_run(Proc::Plant);
 }
 
-#[test]
-fn ctrl_c_stops_all_three_cleanly() {
-    let _g = serial();
-    let mut spec = fault_spec(4);
+/// Start a long run, send `sig` to the `targets`, and check that all three
+/// exit 130 and the trace is a prefix of the reference. Returns the spec.
+fn interrupt_long_run(seed: u64, targets: &[Proc], sig: i32) -> Spec {
+    let mut spec = fault_spec(seed);
     spec.duration = 100_000.0;
     let children = start_long_run(&spec);
-    for (_, c) in &children {
-        signal(c, libc::SIGINT);
+    for (p, c) in &children {
+        if targets.contains(p) {
+            signal(c, sig);
+        }
     }
     let r = wait_all(children, Duration::from_secs_f64(TIMEOUT) + SLACK);
     for p in Proc::ALL {
@@ -211,6 +213,13 @@ fn ctrl_c_stops_all_three_cleanly() {
     }
     let got = trace(&spec);
     assert_prefix(&got, &reference_covering(&spec, rows(&got)));
+    spec
+}
+
+#[test]
+fn ctrl_c_stops_all_three_cleanly() {
+    let _g = serial();
+    let spec = interrupt_long_run(4, &Proc::ALL, libc::SIGINT);
     assert_eq!(cosim_tests::summary(&spec)["ended_by"], "interrupted");
     cleanup_domain(&spec.domain);
     fresh_run_succeeds(&spec.domain);
@@ -219,22 +228,7 @@ fn ctrl_c_stops_all_three_cleanly() {
 #[test]
 fn sigterm_to_the_plant_alone_stops_the_peers() {
     let _g = serial();
-    let mut spec = fault_spec(5);
-    spec.duration = 100_000.0;
-    let children = start_long_run(&spec);
-    signal(&children[2].1, libc::SIGTERM); // the plant
-    let r = wait_all(children, Duration::from_secs_f64(TIMEOUT) + SLACK);
-    for p in Proc::ALL {
-        assert_eq!(
-            of(&r, p).code(),
-            Some(130),
-            "{}: {}",
-            p.name(),
-            of(&r, p).stderr
-        );
-    }
-    let got = trace(&spec);
-    assert_prefix(&got, &reference_covering(&spec, rows(&got)));
+    let spec = interrupt_long_run(5, &[Proc::Plant], libc::SIGTERM);
     cleanup_domain(&spec.domain);
 }
 
