@@ -1,21 +1,17 @@
-//! In-process work on the co-simulation: the reference run (`sim`).
+//! The user's command line over the co-simulation: the in-process run
+//! ([`sim`]), the supervisor of the three processes ([`launch`]), the
+//! benchmark ([`bench`]).
 
-pub mod mc;
-pub mod plot;
+pub mod bench;
+pub mod launch;
 pub mod sim;
 
-pub use sim::{run_in_process, BuildError, RunOutcome, Simulation, StepEnd};
+pub use sim::{run_in_process, BuildError, Next, RunOutcome, Simulation};
 
-use shared_types::{Overrides, Scenario};
+use shared_types::{Overrides, ScenarioError, Valid};
 
 /// Load a scenario by built-in name or path, apply the command-line
-/// overrides, and validate it: the one way every front end gets a scenario.
-pub fn load_scenario(
-    name_or_path: &str,
-    o: &Overrides,
-) -> Result<Scenario, shared_types::ScenarioError> {
-    let mut s = Scenario::load(name_or_path)?.scenario;
-    s.apply_overrides(o)?;
-    s.validate()?;
-    Ok(s)
+/// overrides, and validate it (shared_types' one way, re-exported).
+pub fn load_scenario(name_or_path: &str, o: &Overrides) -> Result<Valid, ScenarioError> {
+    shared_types::scenario::load(name_or_path, o)
 }

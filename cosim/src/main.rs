@@ -1,17 +1,20 @@
-//! `cosim`: the user CLI for in-process work.
+//! `cosim`: the user's command line. `sim` (the in-process run), `launch`
+//! (the three processes), `recover` (a record whose writer died), `plot`,
+//! `mc`, `mc-merge`, `sweep`, `bench`. Bad input is one line and exit 1;
+//! a flag that does not parse is clap's exit 2.
 
 use anyhow::Result;
-use clap::{Args, Parser, Subcommand};
-use shared_types::Overrides;
+use clap::parser::ValueSource;
+use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand};
+use cosim::launch::{self, Bins, LaunchSpec};
+use shared_types::runtime::args::{CommonArgs, PeerArgs, PlantArgs, ScenarioArgs};
+use shared_types::runtime::wait::WaitStrategy;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// The Wan & Li co-simulation: in-process runs, the three processes, figures, Monte Carlo.
 #[derive(Parser, Debug)]
-#[command(
-    name = "cosim",
-    version,
-    about = "In-process work on the Wan & Li co-simulation"
-)]
+#[command(name = "cosim", version)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -19,43 +22,12 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Cmd {
-    /// The in-process reference run: writes DIR/trace.csv and DIR/summary.json.
+    /// The in-process run: writes DIR/trace.csv, timing.csv and summary.json.
     Sim(SimArgs),
-    /// Figures of a run folder (SVG + PNG, written inside DIR).
-    Plot(PlotArgs),
-    /// Monte Carlo: N independent sample paths in parallel (path i uses seed S + i).
-    Mc(McArgs),
-}
-
-/// Scenario selection and overrides, shared by every subcommand.
-#[derive(Args, Debug, Clone)]
-struct ScenarioArgs {
-    /// Built-in scenario name (example1, example2, ...) or path to a TOML file.
-    #[arg(long, default_value = "example2")]
-    scenario: String,
-    /// Seed of the noise and switching streams (overrides sim.seed).
-    #[arg(long)]
-    seed: Option<u64>,
-    /// Run length in seconds (overrides sim.duration; a multiple of dt).
-    #[arg(long)]
-    duration: Option<f64>,
-    /// Noise scale s (overrides sim.noise_scale; 0 = deterministic).
-    #[arg(long)]
-    noise_scale: Option<f64>,
-    /// periodic:P | random:MEAN[:MIN] | markov:RATE | schedule:FILE
-    #[arg(long)]
-    switching: Option<String>,
-}
-
-impl ScenarioArgs {
-    fn overrides(&self) -> Overrides {
-        Overrides {
-            seed: self.seed,
-            duration: self.duration,
-            noise_scale: self.noise_scale,
-            switching: self.switching.clone(),
-        }
-    }
+    /// Start and supervise plant-proc, ctrl-proc and hysteresis-proc.
+    Launch(Box<LaunchArgs>),
+    /// Render the record of a run whose plant died (trace.csv, timing.csv, summary.json).
+    Recover(RecoverArgs),
 }
 
 #[derive(Args, Debug)]
@@ -65,74 +37,40 @@ struct SimArgs {
     /// Output folder (default runs/<scenario>-seed<seed>-in-process).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Also write the figures of the run into the output folder (as `cosim plot`).
-    #[arg(long)]
-    plot: bool,
+    /// When u acts: ideal (over the whole step) or arrival (from its arrival time).
+    #[arg(long, default_value = "ideal")]
+    actuation: String,
+    /// Latency model: none | const:DUR | uniform:MIN:MAX | hgrm:FILE | replay:DIR, optionally ,loss:P.
+    #[arg(long, default_value = "none")]
+    latency: String,
 }
 
 #[derive(Args, Debug)]
-struct PlotArgs {
-    /// Run folder holding trace.csv (and summary.json, *.hgrm).
-    dir: PathBuf,
-}
-
-#[derive(Args, Debug)]
-struct McArgs {
+struct LaunchArgs {
     #[command(flatten)]
-    scenario: ScenarioArgs,
-    /// Number of sample paths N (path i, 0-based, uses seed S + i).
+    common: CommonArgs,
+    #[command(flatten)]
+    plant: PlantArgs,
+    #[command(flatten)]
+    peer: PeerArgs,
+    /// The plant's wait strategy (default: --wait, else by mode).
     #[arg(long)]
-    paths: u64,
-    /// Worker threads (default: all cores). Results do not depend on it.
+    plant_wait: Option<WaitStrategy>,
+    /// CPUs of plant, controller and actuator, e.g. 0:1:1 (instead of the defaults).
     #[arg(long)]
-    threads: Option<usize>,
-    /// Time-course grid spacing [s], a multiple of dt (default 0.1).
+    pin: Option<String>,
+    /// No live status line.
     #[arg(long)]
-    grid: Option<f64>,
-    /// Output folder (default runs/<scenario>-mc-seed<S>-n<N>).
+    no_status: bool,
+    /// Folder of the three executables (default: next to cosim).
     #[arg(long)]
-    out: Option<PathBuf>,
-    /// No progress bar.
-    #[arg(long)]
-    quiet: bool,
+    bin_dir: Option<PathBuf>,
 }
 
-fn mc(a: &McArgs) -> Result<bool> {
-    let s = cosim::load_scenario(&a.scenario.scenario, &a.scenario.overrides())?;
-    if a.threads == Some(0) {
-        anyhow::bail!("--threads must be at least 1");
-    }
-    let out = a.out.clone().unwrap_or_else(|| {
-        PathBuf::from(format!(
-            "runs/{}-mc-seed{}-n{}",
-            s.name, s.sim.seed, a.paths
-        ))
-    });
-    let cfg = cosim::mc::McConfig {
-        scenario: s,
-        paths: a.paths,
-        grid: a.grid,
-        threads: a.threads,
-        progress: !a.quiet,
-    };
-    let report = cosim::mc::run(&cfg)?;
-    cosim::mc::write(&report, &out)?;
-    say(&report.human());
-    say(&format!(
-        "wrote {} (mc.json, mc_timecourse.csv, mc_paths.csv, mc_timing.json, mc.svg/png)",
-        out.display()
-    ));
-    Ok(true)
-}
-
-fn plot(a: &PlotArgs) -> Result<bool> {
-    let files = cosim::plot::plot_dir(&a.dir)?;
-    say(&format!(
-        "wrote {} figure files (SVG + PNG) in {}",
-        files.len(),
-        a.dir.display()
-    ));
-    Ok(true)
+#[derive(Args, Debug)]
+struct RecoverArgs {
+    /// The run folder holding record.bin.
+    dir: PathBuf,
 }
 
 /// Print a line to stdout; a closed pipe (`| head`) is not an error.
@@ -141,42 +79,106 @@ fn say(text: &str) {
     let _ = writeln!(std::io::stdout().lock(), "{text}");
 }
 
-fn sim(a: &SimArgs) -> Result<bool> {
-    let s = cosim::load_scenario(&a.scenario.scenario, &a.scenario.overrides())?;
+fn sim(a: &SimArgs) -> Result<u8> {
+    let s = a.scenario.load()?;
     let out = a
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/{}-seed{}-in-process", s.name, s.sim.seed)));
-    let outcome = cosim::run_in_process(&s, &out)?;
+    let cfg = plant_proc::WorldConfig {
+        actuation: a.actuation.parse().map_err(anyhow::Error::msg)?,
+        latency: a.latency.parse().map_err(anyhow::Error::msg)?,
+    };
+    let outcome = cosim::run_in_process(&s, &cfg, &out)?;
     say(&outcome.summary.human());
     say(&format!(
-        "wrote {}/trace.csv and summary.json",
+        "wrote {}/trace.csv, timing.csv and summary.json",
         out.display()
     ));
-    if let Some(d) = &outcome.divergence {
-        eprintln!("cosim: {d}");
+    match &outcome.divergence {
+        Some(d) => {
+            eprintln!("cosim: {d}");
+            Ok(3)
+        }
+        None => Ok(0),
     }
-    if a.plot {
-        let files = cosim::plot::plot_dir(&out)?;
-        say(&format!(
-            "wrote {} figure files (SVG + PNG) in {}",
-            files.len(),
-            out.display()
-        ));
+}
+
+fn launch_cmd(a: &LaunchArgs, domain_given: bool) -> Result<u8> {
+    let mut common = a.common.clone();
+    if !domain_given {
+        common.domain = launch::unique_domain();
     }
-    Ok(outcome.divergence.is_none())
+    common.check().map_err(anyhow::Error::msg)?;
+    common.scenario.load()?;
+    let spec = LaunchSpec {
+        common,
+        plant: a.plant.clone(),
+        peer: a.peer.clone(),
+        plant_wait: a.plant_wait,
+        pin: a.pin.as_deref().map(launch::parse_pin).transpose().map_err(anyhow::Error::msg)?,
+        generated_domain: !domain_given,
+        status: !a.no_status,
+    };
+    let bins = match &a.bin_dir {
+        Some(d) => Bins::in_dir(d),
+        None => Bins::beside_me().map_err(anyhow::Error::msg)?,
+    };
+    launch::catch_signals();
+    let running = spec.start(&bins).map_err(anyhow::Error::msg)?;
+    let o = running.wait();
+    for w in &o.warnings {
+        eprintln!("cosim launch: {w}");
+    }
+    for l in &o.proc(shared_types::services::Role::Plant).stdout {
+        say(l);
+    }
+    if let Some(f) = &o.fault {
+        eprintln!("cosim launch: {f}");
+    } else if o.exit == 3 {
+        if let Some(s) = &o.summary {
+            if let (Some(t), Some(sig)) = (s.diverged_at, s.diverged_signal) {
+                eprintln!("cosim launch: the run diverged at t = {t} s ({sig})");
+            }
+        }
+    } else if o.exit == 130 {
+        eprintln!("cosim launch: interrupted");
+    }
+    Ok(o.exit)
+}
+
+fn recover(a: &RecoverArgs) -> Result<u8> {
+    let r = launch::recover(&a.dir).map_err(anyhow::Error::msg)?;
+    say(&format!(
+        "{}: {} committed steps{}; wrote trace.csv, timing.csv and summary.json",
+        a.dir.display(),
+        launch::thousands(r.committed),
+        if r.finished {
+            ""
+        } else {
+            " — the run did not finish"
+        }
+    ));
+    Ok(0)
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let matches = Cli::command().get_matches();
+    let cli = match Cli::from_arg_matches(&matches) {
+        Ok(c) => c,
+        Err(e) => e.exit(),
+    };
+    let domain_given = matches
+        .subcommand_matches("launch")
+        .and_then(|m| m.value_source("domain"))
+        .is_some_and(|s| s != ValueSource::DefaultValue);
     let r = match &cli.cmd {
         Cmd::Sim(a) => sim(a),
-        Cmd::Plot(a) => plot(a),
-        Cmd::Mc(a) => mc(a),
+        Cmd::Launch(a) => launch_cmd(a, domain_given),
+        Cmd::Recover(a) => recover(a),
     };
     match r {
-        Ok(true) => ExitCode::SUCCESS,
-        Ok(false) => ExitCode::from(3),
+        Ok(code) => ExitCode::from(code),
         Err(e) => {
             eprintln!("cosim: {e:#}");
             ExitCode::FAILURE

@@ -1,150 +1,177 @@
-//! The in-process reference run: the three models composed in the order of
-//! SPEC §4 with no IPC. The three-process co-simulation must reproduce it bit
-//! for bit, so this loop is the contract of the data flow.
+//! The in-process run: the world step of `plant_proc::world` with the
+//! controller and the actuator called in place of the two processes, in the
+//! same order, with no IPC, recording through the same [`Recorder`]. The
+//! three-process co-simulation must reproduce it bit for bit, so equality
+//! between the two is a property of the transport alone.
+//!
+//! Data path: [`Simulation::step_into`] drives one step into any record
+//! sink: the crash-safe [`Recorder`] for `cosim sim` ([`run_in_process`]),
+//! or the in-memory row assembler behind [`Simulation::next_row`] for the
+//! Monte Carlo and the tests.
 
 use ctrl_proc::{Controller, CtrlError};
 use hysteresis_proc::{BoucWen, BoucWenError, BoucWenParams};
-use plant_proc::{NoiseStream, Plant, PlantError, Switching};
-use shared_types::trace::{check_actuator, check_control, check_state};
-use shared_types::{Divergence, Recorder, Scenario, StepRecord, Summary, MAX_ORDER};
-use std::collections::BTreeMap;
+use plant_proc::{Skip, World, WorldConfig, WorldError};
+use shared_types::record::summary::{EndedBy, RunFacts};
+use shared_types::record::{
+    ActuatorRecord, ControlRecord, Divergence, LogMeta, Missing, Recorder, RowAssembler, RunMode,
+    Sink, StepRecord, Summary,
+};
+use shared_types::Valid;
 use std::path::Path;
 use std::time::Instant;
 
 /// A model could not be built from the scenario.
 #[derive(Debug, thiserror::Error)]
 pub enum BuildError {
-    /// The scenario itself is invalid.
+    /// The world (plant expressions, latency model).
     #[error(transparent)]
-    Scenario(#[from] shared_types::ScenarioError),
-    /// The plant expressions do not compile.
-    #[error(transparent)]
-    Plant(#[from] PlantError),
-    /// Controller parameters are out of range.
+    World(#[from] WorldError),
+    /// Controller parameters.
     #[error(transparent)]
     Ctrl(#[from] CtrlError),
-    /// Actuator parameters are out of range.
+    /// Actuator parameters.
     #[error(transparent)]
     Actuator(#[from] BoucWenError),
 }
 
-/// What ended one step.
-// Row is the hot path and returned by value: boxing it would allocate per step.
-#[allow(clippy::large_enum_variant)]
+/// What [`Simulation::next_row`] hands out.
 #[derive(Debug, Clone, PartialEq)]
-pub enum StepEnd {
-    /// Row k is complete.
+#[allow(clippy::large_enum_variant)]
+pub enum Next {
+    /// The next row of the trace.
     Row(StepRecord),
-    /// All K steps are done.
-    Done,
-    /// The run diverged at this step (no row for it).
-    Diverged(Divergence),
+    /// No more rows: the run completed (None) or diverged.
+    End(Option<Divergence>),
 }
 
-/// The composed models and their state: one `step` is one row of the trace.
+/// The composed models and their state.
 #[derive(Debug)]
 pub struct Simulation {
-    plant: Plant,
+    world: World,
     ctrl: Controller,
     act: BoucWen,
-    noise: NoiseStream,
-    switching: Switching,
-    x: [f64; MAX_ORDER],
-    n: usize,
-    k: u64,
-    steps: u64,
-    dt: f64,
-    limit: f64,
+    rows: RowAssembler,
+    end: Option<Option<Divergence>>,
 }
 
 impl Simulation {
-    /// Build the three models from a scenario (validated here).
-    pub fn new(s: &Scenario) -> Result<Self, BuildError> {
-        s.validate()?;
-        let n = s.order();
-        let mut x = [0.0; MAX_ORDER];
-        x[..n].copy_from_slice(&s.plant.x0);
+    /// The three models of a validated scenario, zero latency, ideal actuation.
+    pub fn new(s: &Valid) -> Result<Self, BuildError> {
+        Self::with_config(s, &WorldConfig::default())
+    }
+
+    /// The three models with an actuation rule and a latency model.
+    pub fn with_config(s: &Valid, cfg: &WorldConfig) -> Result<Self, BuildError> {
+        let world = World::new(s, cfg)?;
         Ok(Simulation {
-            plant: Plant::from_scenario(s)?,
+            rows: RowAssembler::new(s.order(), s.sim.dt, world.dt_ns()),
+            world,
             ctrl: Controller::from_scenario(s)?,
             act: BoucWen::new(BoucWenParams::from_scenario(s))?,
-            noise: NoiseStream::new(s.sim.seed, s.sim.dt),
-            switching: Switching::new(&s.switching, s.modes(), s.sim.seed, s.sim.dt),
-            x,
-            n,
-            k: 0,
-            steps: s.steps(),
-            dt: s.sim.dt,
-            limit: s.sim.divergence_limit,
+            end: None,
         })
     }
 
-    /// Step k (SPEC §4): σ_k, check x_k, controller, check v_k, actuator,
-    /// check u_k, ΔW_k, record, then x_{k+1}.
+    /// One step into `sink`: begin, controller, actuator, finish. Ok(false)
+    /// when every step is done.
     #[inline]
-    pub fn step(&mut self) -> StepEnd {
-        if self.k >= self.steps {
-            return StepEnd::Done;
-        }
-        let (k, n, limit) = (self.k, self.n, self.limit);
-        let t = k as f64 * self.dt;
-        let sigma = self.switching.mode(k);
-        if let Err(d) = check_state(k, t, &self.x[..n], limit) {
-            return StepEnd::Diverged(d);
-        }
-        let c = self.ctrl.step(t, &self.x[..n]);
-        if let Err(d) = check_control(k, t, c.v, limit) {
-            return StepEnd::Diverged(d);
-        }
-        let a = match self.act.step(c.v) {
-            Ok(a) => a,
-            Err(_) => {
-                return StepEnd::Diverged(Divergence {
-                    k,
-                    t,
-                    signal: "v".into(),
-                    value: c.v,
-                })
-            }
-        };
-        if let Err(d) = check_actuator(k, t, a.u, limit) {
-            return StepEnd::Diverged(d);
-        }
-        let dw = self.noise.next_dw();
-        let row = StepRecord {
-            k,
-            t,
-            sigma,
-            x: self.x,
-            yd: c.yd,
-            z: c.z,
-            theta: c.theta,
-            iota: c.iota,
-            vbar: c.vbar,
-            v: c.v,
-            varsigma: a.varsigma,
-            u: a.u,
-            dw,
-        };
-        self.plant.step(&mut self.x[..n], a.u, sigma, dw);
-        self.k += 1;
-        StepEnd::Row(row)
+    pub fn step_into<S: Sink>(&mut self, sink: &mut S) -> Result<bool, Divergence> {
+        step_models(&mut self.world, &mut self.ctrl, &mut self.act, sink)
     }
 
-    /// Planned number of steps K.
+
+    /// The next row, in order (a late sample holds its row back until it
+    /// arrives), then the end.
+    pub fn next_row(&mut self) -> Next {
+        loop {
+            if let Some(r) = self.rows.pop() {
+                return Next::Row(r);
+            }
+            if let Some(end) = &self.end {
+                return Next::End(end.clone());
+            }
+            let r = step_models(&mut self.world, &mut self.ctrl, &mut self.act, &mut self.rows);
+            match r {
+                Ok(true) => {}
+                Ok(false) => {
+                    self.rows.finish();
+                    self.end = Some(None);
+                }
+                Err(d) => {
+                    self.rows.finish();
+                    self.end = Some(Some(d));
+                }
+            }
+        }
+    }
+
+    /// Steps this run makes.
     pub fn steps(&self) -> u64 {
-        self.steps
+        self.world.steps()
+    }
+
+    /// The world.
+    pub fn world(&self) -> &World {
+        &self.world
     }
 
     /// The actuator model (its piece counts, its state).
     pub fn actuator(&self) -> &BoucWen {
         &self.act
     }
+}
 
-    /// Samples whose Bouc–Wen increment hit the piece cap.
-    pub fn actuator_cap_hits(&self) -> u64 {
-        self.act.cap_hits()
-    }
+
+/// One step of the three models into `sink` (see [`Simulation::step_into`]).
+#[inline]
+fn step_models<S: Sink>(
+    world: &mut World,
+    ctrl: &mut Controller,
+    act: &mut BoucWen,
+    sink: &mut S,
+) -> Result<bool, Divergence> {
+        let Some(b) = world.begin()? else {
+            return Ok(false);
+        };
+        let (k, n) = (b.k, world.order());
+        if b.skip == Skip::Ctrl {
+            world.missing(k, Missing::CtrlSkipped, sink);
+        } else {
+            let c = ctrl.step(b.t, &b.x[..n]);
+            let rec = ControlRecord {
+                yd: c.yd,
+                z: c.z,
+                theta: c.theta,
+                iota: c.iota,
+                vbar: c.vbar,
+                v: c.v,
+            };
+            world.control(k, &rec, None, sink);
+            if b.skip == Skip::Act {
+                world.missing(k, Missing::ActSkipped, sink);
+            } else {
+                let (a, error) = match act.step(c.v) {
+                    Ok(a) => (
+                        ActuatorRecord {
+                            u: a.u,
+                            varsigma: a.varsigma,
+                        },
+                        false,
+                    ),
+                    Err(_) => (
+                        ActuatorRecord {
+                            u: f64::NAN,
+                            varsigma: f64::NAN,
+                        },
+                        true,
+                    ),
+                };
+                world.actuator(k, &a, c.v, error, None, sink);
+            }
+        }
+        world.finish(sink)?;
+        Ok(true)
 }
 
 /// The result of a recorded run.
@@ -156,32 +183,57 @@ pub struct RunOutcome {
     pub divergence: Option<Divergence>,
 }
 
-/// Run the whole scenario in-process and write `out/trace.csv` and
-/// `out/summary.json` (mode "in-process").
-pub fn run_in_process(s: &Scenario, out: &Path) -> anyhow::Result<RunOutcome> {
-    use anyhow::Context;
-    let mut sim = Simulation::new(s)?;
-    let mut rec = Recorder::create(out, s)
-        .with_context(|| format!("cannot create trace in {}", out.display()))?;
+/// Run the whole scenario in-process into `out` (record, then `trace.csv`,
+/// `timing.csv`, `summary.json`, mode "in-process").
+pub fn run_in_process(s: &Valid, cfg: &WorldConfig, out: &Path) -> anyhow::Result<RunOutcome> {
+    let mut sim = Simulation::with_config(s, cfg)?;
+    let meta = LogMeta {
+        n: s.order(),
+        steps: sim.steps(),
+        dt: s.sim.dt,
+        dt_ns: s.dt_ns(),
+        seed: s.sim.seed,
+        fingerprint: s.fingerprint(),
+        scenario: s.name.clone(),
+        mode: RunMode::InProcess,
+        rate_scale: 1.0,
+        period_ns: 0,
+    };
+    let mut rec = Recorder::create(out, &meta)?;
     let start = Instant::now();
     let divergence = loop {
-        match sim.step() {
-            StepEnd::Row(r) => rec
-                .record(&r)
-                .with_context(|| format!("cannot write trace in {}", out.display()))?,
-            StepEnd::Done => break None,
-            StepEnd::Diverged(d) => break Some(d),
+        match sim.step_into(&mut rec) {
+            Ok(true) => {}
+            Ok(false) => break None,
+            Err(d) => break Some(d),
+        }
+        if let Some(e) = rec.error() {
+            return Err(e.clone().into());
         }
     };
-    let wall = start.elapsed().as_secs_f64();
-    let mut extra = BTreeMap::new();
-    extra.insert(
-        "actuator_cap_hits".to_string(),
-        serde_json::json!(sim.actuator_cap_hits()),
+    let wall_s = start.elapsed().as_secs_f64();
+    let rendered = rec.finish()?;
+    let summary = Summary::assemble(
+        s,
+        &rendered,
+        divergence.as_ref(),
+        RunFacts {
+            mode: RunMode::InProcess,
+            wall_s,
+            cap_hits: sim.actuator().cap_hits(),
+            ended_by: if divergence.is_some() {
+                EndedBy::Diverged
+            } else {
+                EndedBy::Completed
+            },
+            error: None,
+            actuation: sim.world().actuation().name(),
+            latency: sim.world().latency_text(),
+        },
     );
-    let summary = rec
-        .finish(s, "in-process", divergence.as_ref(), wall, extra)
-        .with_context(|| format!("cannot write summary in {}", out.display()))?;
+    summary.write(out).map_err(|e| {
+        anyhow::anyhow!("cannot write {}: {e}", out.join("summary.json").display())
+    })?;
     Ok(RunOutcome {
         summary,
         divergence,

@@ -3,9 +3,10 @@
 //! latency histograms and the trace statistics, under a counting global
 //! allocator.
 
-use cosim::{Simulation, StepEnd};
-use shared_types::alloc_count::{ipc_scope, AllocSnapshot, CountingAlloc};
-use shared_types::rt::{mono_ns, LatencyHist};
+use cosim::{Next, Simulation};
+use shared_types::record::hist::LatencyHist;
+use shared_types::runtime::alloc_count::{ipc_scope, AllocSnapshot, CountingAlloc};
+use shared_types::runtime::clock::mono_ns;
 use shared_types::{Overrides, TraceStats};
 
 #[global_allocator]
@@ -39,7 +40,7 @@ fn model_loop_allocates_nothing_after_warm_up() {
         let mut stats = TraceStats::new(s.sim.duration);
         // warm-up: the first 1000 steps
         for _ in 0..1000 {
-            if let StepEnd::Row(r) = sim.step() {
+            if let Next::Row(r) = sim.next_row() {
                 stats.add(&r);
             }
         }
@@ -47,13 +48,13 @@ fn model_loop_allocates_nothing_after_warm_up() {
         let mut rows = 0u64;
         loop {
             let t0 = mono_ns();
-            match sim.step() {
-                StepEnd::Row(r) => {
+            match sim.next_row() {
+                Next::Row(r) => {
                     stats.add(&r);
                     rows += 1;
                 }
-                StepEnd::Done => break,
-                StepEnd::Diverged(d) => panic!("{name} diverged: {d}"),
+                Next::End(None) => break,
+                Next::End(Some(d)) => panic!("{name} diverged: {d}"),
             }
             lat.record_correct(mono_ns() - t0, 1_000);
         }

@@ -1,54 +1,64 @@
 //! The in-process reference run: determinism (hash of f64::to_bits of the
-//! whole trajectory), seed sensitivity, divergence handling, and the CLI's
-//! one-line errors.
+//! whole trajectory), seed sensitivity, divergence handling, the trace
+//! read back bit for bit, and the CLI's one-line errors.
 
-use cosim::{run_in_process, Simulation, StepEnd};
-use shared_types::{Overrides, Scenario, StepRecord};
+use cosim::{run_in_process, Next, Simulation};
+use plant_proc::WorldConfig;
+use shared_types::record::divergence::Signal;
+use shared_types::record::trace::{read_trace, TraceHasher};
+use shared_types::{Overrides, StepRecord, Valid};
 use std::hash::{DefaultHasher, Hash, Hasher};
 use std::path::PathBuf;
 use std::process::Command;
 
-fn scenario(name: &str, seed: u64, duration: f64) -> Scenario {
+fn scenario_with(name: &str, seed: u64, duration: f64, noise: Option<f64>) -> Valid {
     cosim::load_scenario(
         name,
         &Overrides {
             seed: Some(seed),
             duration: Some(duration),
+            noise_scale: noise,
             ..Default::default()
         },
     )
     .expect("built-in scenario")
 }
 
-fn hash_row(h: &mut DefaultHasher, r: &StepRecord, n: usize) {
-    r.k.hash(h);
-    r.sigma.hash(h);
-    let scalars = [r.t, r.yd, r.iota, r.vbar, r.v, r.varsigma, r.u, r.dw];
-    for v in scalars
-        .iter()
-        .chain(&r.x[..n])
-        .chain(&r.z[..n])
-        .chain(&r.theta[..n])
-    {
-        v.to_bits().hash(h);
+fn scenario(name: &str, seed: u64, duration: f64) -> Valid {
+    scenario_with(name, seed, duration, None)
+}
+
+/// Every row of a run, in order.
+fn rows(s: &Valid) -> (Vec<StepRecord>, bool) {
+    let mut sim = Simulation::new(s).expect("builds");
+    let mut rows = Vec::new();
+    loop {
+        match sim.next_row() {
+            Next::Row(r) => rows.push(r),
+            Next::End(d) => return (rows, d.is_some()),
+        }
     }
 }
 
 /// (hash of every row's f64 bits, rows, diverged)
-fn trajectory_hash(s: &Scenario) -> (u64, u64, bool) {
-    let mut sim = Simulation::new(s).expect("builds");
+fn trajectory_hash(s: &Valid) -> (u64, u64, bool) {
+    let (rows, diverged) = rows(s);
+    let mut h = TraceHasher::default();
+    for r in &rows {
+        h.add(r, s.order());
+    }
+    (h.finish(), rows.len() as u64, diverged)
+}
+
+/// A hash of only the named parts of every row.
+fn hash_of(rows: &[StepRecord], part: impl Fn(&StepRecord) -> Vec<f64>) -> u64 {
     let mut h = DefaultHasher::new();
-    let mut rows = 0;
-    loop {
-        match sim.step() {
-            StepEnd::Row(r) => {
-                hash_row(&mut h, &r, s.order());
-                rows += 1;
-            }
-            StepEnd::Done => return (h.finish(), rows, false),
-            StepEnd::Diverged(_) => return (h.finish(), rows, true),
+    for r in rows {
+        for v in part(r) {
+            v.to_bits().hash(&mut h);
         }
     }
+    h.finish()
 }
 
 #[test]
@@ -62,33 +72,71 @@ fn same_scenario_and_seed_give_identical_trajectories() {
     }
 }
 
+/// x and u of every row (what the noise moves; dw differs by construction).
+fn x_and_u(r: &StepRecord) -> Vec<f64> {
+    let mut v = r.x[..2].to_vec();
+    v.push(r.act.map_or(f64::NAN, |a| a.u));
+    v
+}
+
 #[test]
 fn different_seeds_give_different_trajectories() {
-    let a = trajectory_hash(&scenario("example2", 1, 2.0));
-    let b = trajectory_hash(&scenario("example2", 2, 2.0));
-    assert_ne!(a.0, b.0);
-    assert_eq!(a.1, b.1);
+    let (a, _) = rows(&scenario("example2", 1, 2.0));
+    let (b, _) = rows(&scenario("example2", 2, 2.0));
+    assert_eq!(a.len(), b.len());
+    assert_ne!(hash_of(&a, x_and_u), hash_of(&b, x_and_u));
 }
 
 #[test]
 fn noise_off_does_not_depend_on_the_seed() {
-    let mut a = scenario("example2", 1, 2.0);
-    let mut b = scenario("example2", 2, 2.0);
-    a.sim.noise_scale = 0.0;
-    b.sim.noise_scale = 0.0;
+    let a = scenario_with("example2", 1, 2.0, Some(0.0));
+    let b = scenario_with("example2", 2, 2.0, Some(0.0));
     // dw differs (it is recorded), the state does not: compare the states.
-    let states = |s: &Scenario| {
-        let mut sim = Simulation::new(s).expect("builds");
-        let mut h = DefaultHasher::new();
-        while let StepEnd::Row(r) = sim.step() {
-            for x in &r.x[..2] {
-                x.to_bits().hash(&mut h);
-            }
-            r.u.to_bits().hash(&mut h);
-        }
-        h.finish()
+    let (ra, _) = rows(&a);
+    let (rb, _) = rows(&b);
+    assert_ne!(hash_of(&ra, |r| vec![r.dw]), hash_of(&rb, |r| vec![r.dw]));
+    assert_eq!(hash_of(&ra, x_and_u), hash_of(&rb, x_and_u));
+}
+
+#[test]
+fn noise_path_does_not_depend_on_switching() {
+    // The dw column of whole runs with different switching is the same.
+    let o = |sw: &str| Overrides {
+        seed: Some(5),
+        duration: Some(3.0),
+        switching: Some(sw.into()),
+        ..Default::default()
     };
-    assert_eq!(states(&a), states(&b));
+    let a = cosim::load_scenario("example2", &o("periodic:0.5")).expect("scenario");
+    let b = cosim::load_scenario("example2", &o("random:0.05")).expect("scenario");
+    let (ra, _) = rows(&a);
+    let (rb, _) = rows(&b);
+    assert_eq!(ra.len(), rb.len());
+    assert_ne!(
+        hash_of(&ra, |r| vec![f64::from(r.sigma)]),
+        hash_of(&rb, |r| vec![f64::from(r.sigma)]),
+        "the switching paths differ"
+    );
+    assert_eq!(hash_of(&ra, |r| vec![r.dw]), hash_of(&rb, |r| vec![r.dw]));
+}
+
+#[test]
+fn trace_csv_reads_back_to_the_same_bits() {
+    let s = scenario("example1", 4, 0.3);
+    let dir = std::env::temp_dir().join(format!("cosim-bits-{}", std::process::id()));
+    run_in_process(&s, &WorldConfig::default(), &dir).expect("run");
+    let back = read_trace(&dir.join("trace.csv")).expect("reads");
+    let (want, _) = rows(&s);
+    assert_eq!(back.n, 3);
+    assert_eq!(back.rows.len(), want.len());
+    for (a, b) in back.rows.iter().zip(&want) {
+        let mut ha = TraceHasher::default();
+        let mut hb = TraceHasher::default();
+        ha.add(a, 3);
+        hb.add(b, 3);
+        assert_eq!(ha.finish(), hb.finish(), "row {}", a.k);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -96,8 +144,8 @@ fn trace_files_are_identical_and_follow_the_contract() {
     let s = scenario("example2", 3, 1.0);
     let dir = std::env::temp_dir().join(format!("cosim-ref-{}", std::process::id()));
     let (a, b) = (dir.join("a"), dir.join("b"));
-    run_in_process(&s, &a).expect("run a");
-    run_in_process(&s, &b).expect("run b");
+    run_in_process(&s, &WorldConfig::default(), &a).expect("run a");
+    run_in_process(&s, &WorldConfig::default(), &b).expect("run b");
     let ta = std::fs::read(a.join("trace.csv")).expect("trace a");
     let tb = std::fs::read(b.join("trace.csv")).expect("trace b");
     assert_eq!(ta, tb);
@@ -137,13 +185,10 @@ fn trace_files_are_identical_and_follow_the_contract() {
 fn divergence_stops_the_run_and_keeps_the_trace() {
     let s = scenario("diverge", 1, 2.0);
     let dir = std::env::temp_dir().join(format!("cosim-div-{}", std::process::id()));
-    let out = run_in_process(&s, &dir).expect("runs");
+    let out = run_in_process(&s, &WorldConfig::default(), &dir).expect("runs");
     let d = out.divergence.expect("diverges");
-    assert!(
-        d.signal == "x1" || d.signal == "v" || d.signal == "u",
-        "{d}"
-    );
-    assert!(d.t < 0.25, "blows up before t = 0.2 s: {d}");
+    // The `diverge` scenario's v leaves its bound first, at step 24.
+    assert_eq!((d.signal, d.k), (Signal::V, 24), "{d}");
     assert!(out.summary.diverged);
     assert_eq!(out.summary.diverged_at, Some(d.t));
     assert_eq!(out.summary.steps, d.k);

@@ -25,6 +25,9 @@
 
 use shared_types::{Scenario, MAX_ORDER};
 
+
+#[cfg(feature = "process")]
+pub mod node;
 mod fuzzy;
 mod reference;
 

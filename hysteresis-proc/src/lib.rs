@@ -22,6 +22,9 @@
 //! Δv), no FMA intrinsics and no allocation in [`BoucWen::step`]: the same
 //! inputs give the same bits.
 
+#[cfg(feature = "process")]
+pub mod node;
+
 use shared_types::Scenario;
 
 /// Largest RK4 piece, as a fraction of the bound (1/(β+χ))^{1/n}.

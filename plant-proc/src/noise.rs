@@ -1,6 +1,7 @@
-//! Seeded, platform-stable random streams: the Brownian increments ΔW_k and
-//! the switching signal's draws come from two different PCG streams of the
-//! same seed, so changing the switching never changes the noise path.
+//! Seeded, platform-stable random streams: the Brownian increments ΔW_k,
+//! the switching signal's draws and the latency model's draws come from
+//! three different PCG streams of the same seed, so changing the switching
+//! or the latency never changes the noise path (nor each other).
 //!
 //! Generator: `rand_pcg::Pcg64` (= `Lcg128Xsl64`, PCG XSL-RR 128/64), a
 //! fully specified algorithm whose output does not depend on the platform.
@@ -28,6 +29,9 @@ pub const NOISE_STREAM: u128 = 0x0a02_bdbf_7bb3_c0a7_ac28_fa16_a64a_bf96;
 /// Stream constant of the switching signal's draws (dwell times, jumps):
 /// PCG's 64-bit LCG multiplier followed by PCG32's default increment.
 pub const SWITCH_STREAM: u128 = 0x5851_f42d_4c95_7f2d_1405_7b7e_f767_814f;
+
+/// Stream constant of the latency model's draws (losses, delays).
+pub const LATENCY_STREAM: u128 = 0xda3e_39cb_94b9_5bdb_9e37_79b9_7f4a_7c15;
 
 /// The PCG generator of `seed` on stream `stream` (see the module doc).
 pub fn stream_rng(seed: u64, stream: u128) -> Lcg128Xsl64 {

@@ -1,22 +1,27 @@
-//! The contract between the three processes and every front end.
+//! The contract between the three processes and every front end, and (with
+//! the `runtime` feature) the runtime that makes them processes.
 //!
-//! - [`scenario`]: the TOML scenario format and its validation.
-//! - [`trace`]: `trace.csv` / `summary.json`, written the same way by every recorder.
-//! - [`rt`]: monotonic clock, deadline pacer, latency histograms, real-time hygiene.
-//! - [`alloc_count`]: a counting global allocator (zero allocations in the loops).
-//! - [`ipc`], [`services`], [`wire`]: the IPC contract; [`stage`]: the loop of
-//!   the two middle processes (controller, actuator).
+//! ```text
+//! plant-proc ──PlantSample{k,t,σ,x}──▶ ctrl-proc ──ControlSample{k,v,z,θ̂,ι,v̄}──▶ hysteresis-proc
+//!     ▲      ◀──────────(ControlSample, for the record)──────┘                         │
+//!     └───────────────────────────── ActuatorSample{k,u,ς,v} ◀──────────────────────────┘
+//! ```
+//!
+//! The contract: [`scenario`] (the TOML format and the one validator),
+//! [`wire`] (the samples) and [`services`] (their names and roles),
+//! [`latency`] (latency-model specs) and [`record`] (what a run leaves:
+//! the crash-safe log, `trace.csv`, `timing.csv`, `summary.json`, `.hgrm`).
+//! The models depend on the contract only; `runtime` adds transports,
+//! waiting, the process skeleton and the middle processes' loop.
 
-pub mod alloc_count;
-pub mod rt;
+pub mod latency;
+pub mod record;
 pub mod scenario;
-pub mod trace;
-
-pub use scenario::{Overrides, Scenario, ScenarioError, MAX_ORDER};
-pub use trace::{Divergence, Recorder, StepRecord, Summary, TraceStats, TraceWriter};
-
-// IPC contract (issue 3): wire types, service names, the shared IPC layer.
-pub mod ipc;
 pub mod services;
-pub mod stage;
 pub mod wire;
+
+#[cfg(feature = "runtime")]
+pub mod runtime;
+
+pub use record::{Divergence, Recorder, StepRecord, Summary, TraceStats};
+pub use scenario::{Overrides, Scenario, ScenarioError, Valid, MAX_ORDER};

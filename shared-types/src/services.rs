@@ -3,7 +3,7 @@
 //! open exactly these.
 //!
 //! Names are the same in every domain; domains are kept apart by the
-//! iceoryx2 `global.prefix` (see [`crate::ipc`]), so concurrent runs never
+//! iceoryx2 `global.prefix` (see the runtime's iceoryx2 transport), so concurrent runs never
 //! see each other's services.
 
 /// Version of the wire protocol (layouts of [`crate::wire`] and the order of
@@ -11,19 +11,21 @@
 /// the `.vN` of the wire type names.
 ///
 /// v2: [`crate::wire::Stamps`] carries the compute time of the controller
-/// and the actuator (real-time mode).
-pub const PROTOCOL_VERSION: u32 = 2;
+/// and the actuator (real-time mode). v3: the header carries the peers'
+/// previous steps (skips), ActuatorSample carries v_k, replayed skips,
+/// Hello v2 carries the sender's real-time hygiene.
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// Start-up handshake: every process publishes one [`crate::wire::Hello`].
 /// Its name does not change with the protocol version (see
 /// [`crate::wire::Hello`]).
 pub const HELLO: &str = "cosim/v1/hello";
 /// plant → controller: [`crate::wire::PlantSample`].
-pub const PLANT_STATE: &str = "cosim/v2/plant/state";
+pub const PLANT_STATE: &str = "cosim/v3/plant/state";
 /// controller → actuator and plant: [`crate::wire::ControlSample`].
-pub const CONTROL: &str = "cosim/v2/ctrl/control";
+pub const CONTROL: &str = "cosim/v3/ctrl/control";
 /// actuator → plant: [`crate::wire::ActuatorSample`].
-pub const ACTUATOR: &str = "cosim/v2/act/output";
+pub const ACTUATOR: &str = "cosim/v3/act/output";
 
 /// Prefix of the iceoryx2 file names of a domain: `cosim_<domain>_`.
 pub const DOMAIN_PREFIX: &str = "cosim_";

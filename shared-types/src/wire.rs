@@ -1,4 +1,4 @@
-//! The samples the three processes exchange (SPEC §4), as fixed-size
+//! The samples the three processes exchange (docs/MODEL.md, one step), as fixed-size
 //! `#[repr(C)]` types that iceoryx2 can place in shared memory as they are.
 //!
 //! ```text
@@ -15,7 +15,7 @@
 //!   datagram transport of the benchmark uses.
 //! - Vectors are `[f64; MAX_ORDER]` (16): only the first n entries are used,
 //!   the rest are zero.
-//! - The iceoryx2 type name carries a version (`…v2`): a process built with a
+//! - The iceoryx2 type name carries a version (`…v3`): a process built with a
 //!   different layout cannot open the same service (iceoryx2 compares type
 //!   name, size and alignment), on top of the [`crate::services::PROTOCOL_VERSION`]
 //!   check of the start-up handshake.
@@ -23,7 +23,8 @@
 //!   edit of this file (bump the version with it).
 
 use crate::scenario::MAX_ORDER;
-use iceoryx2::prelude::ZeroCopySend;
+use iceoryx2_bb_derive_macros::ZeroCopySend;
+use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Bits of [`Header::flags`].
 pub mod flags {
@@ -45,6 +46,17 @@ pub mod flags {
     /// actuator echo it at once without stepping their models, so the ring
     /// is hot and every process is in its loop when the clock starts.
     pub const PING: u32 = 1 << 4;
+    /// Replay (lockstep): the controller must not step on this PlantSample
+    /// (the real-time run it replays skipped it); it answers with a
+    /// header-only ControlSample carrying [`SKIPPED`], and so does the
+    /// actuator.
+    pub const SKIP_CTRL: u32 = 1 << 5;
+    /// Replay (lockstep): the controller steps, the actuator must not (it
+    /// answers with a header-only ActuatorSample carrying [`SKIPPED`]).
+    /// Set by the plant on the PlantSample, copied by the controller.
+    pub const SKIP_ACT: u32 = 1 << 6;
+    /// The sender did not step on this sample (a replayed skip): no values.
+    pub const SKIPPED: u32 = 1 << 7;
 
     /// Bits 8..15 of an ABORT: the role (`services::Role as u32`) whose
     /// failure caused it (the peer that died or stopped answering, or the
@@ -73,7 +85,7 @@ pub mod flags {
 /// deadline accounting.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
-#[type_name("cosim::Stamps.v2")]
+#[type_name("cosim::Stamps.v3")]
 pub struct Stamps {
     /// Plant: just before publishing the PlantSample.
     pub plant_send_ns: u64,
@@ -97,7 +109,7 @@ pub struct Stamps {
 /// The common header of every sample.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[type_name("cosim::Header.v2")]
+#[type_name("cosim::Header.v3")]
 pub struct Header {
     /// Step index k (for an END sample: the number of completed steps).
     pub k: u64,
@@ -109,7 +121,17 @@ pub struct Header {
     pub n: u32,
     /// Round-trip timestamps.
     pub stamps: Stamps,
+    /// The step the controller stepped on before this one ([`NONE`] if
+    /// none): on ControlSample and ActuatorSample (copied), so the plant
+    /// learns which samples a real-time controller skipped.
+    pub ctrl_prev: u64,
+    /// The step the actuator stepped on before this one ([`NONE`] if none):
+    /// on ActuatorSample.
+    pub act_prev: u64,
 }
+
+/// "No step" in [`Header::ctrl_prev`] / [`Header::act_prev`].
+pub const NONE: u64 = u64::MAX;
 
 impl Header {
     /// Whether [`flags::END`] is set.
@@ -128,7 +150,7 @@ impl Header {
 /// plant → controller: the state at step k.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("cosim::PlantSample.v2")]
+#[type_name("cosim::PlantSample.v3")]
 pub struct PlantSample {
     /// k, t_k, flags, stamps.
     pub header: Header,
@@ -143,7 +165,7 @@ pub struct PlantSample {
 /// controller → actuator and plant: v_k and the controller's record.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("cosim::ControlSample.v2")]
+#[type_name("cosim::ControlSample.v3")]
 pub struct ControlSample {
     /// k, t_k, flags, stamps.
     pub header: Header,
@@ -164,7 +186,7 @@ pub struct ControlSample {
 /// actuator → plant: u_k and ς_k.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("cosim::ActuatorSample.v2")]
+#[type_name("cosim::ActuatorSample.v3")]
 pub struct ActuatorSample {
     /// k, t_k, flags, stamps.
     pub header: Header,
@@ -172,6 +194,9 @@ pub struct ActuatorSample {
     pub u: f64,
     /// ς_k.
     pub varsigma: f64,
+    /// v_k, the input the actuator stepped on (checked by the plant when
+    /// the sample arrives).
+    pub v: f64,
     /// Samples so far whose Bouc–Wen increment hit the RK4 piece cap.
     pub cap_hits: u64,
 }
@@ -227,10 +252,11 @@ pub const HELLO_NAME_LEN: usize = 48;
 /// what it was asked to run; peers refuse to start on any difference.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
-// The Hello layout and name stay v1 across protocol versions, so builds of
+// The Hello layout and name stay v2 across protocol versions, so builds of
 // different versions still meet in the handshake and refuse each other
-// with the protocol-mismatch error (not a timeout).
-#[type_name("cosim::Hello.v1")]
+// with the protocol-mismatch error (not a timeout); new facts go into
+// `reserved`.
+#[type_name("cosim::Hello.v2")]
 pub struct Hello {
     /// [`crate::services::PROTOCOL_VERSION`] of the sender's build.
     pub protocol: u32,
@@ -248,6 +274,22 @@ pub struct Hello {
     pub name_len: u32,
     /// Scenario name, UTF-8, truncated to [`HELLO_NAME_LEN`] bytes.
     pub name: [u8; HELLO_NAME_LEN],
+    /// The sender's real-time hygiene: 1 = SCHED_FIFO, 0 = other.
+    pub fifo: u32,
+    /// Its FIFO priority.
+    pub priority: i32,
+    /// CPUs it may run on (bit i = CPU i, first 64).
+    pub cpus: u64,
+    /// Bit 0: memory locked; bit 1: PM QoS request held.
+    pub hygiene: u32,
+    /// Explicit padding (zero).
+    pub _pad: u32,
+    /// Its timer slack [ns].
+    pub timer_slack_ns: u64,
+    /// Its iceoryx2 node id (low, high 64 bits; 0 on other transports).
+    pub node_id: [u64; 2],
+    /// Zero; room for facts of later protocol versions.
+    pub reserved: [u64; 2],
 }
 
 impl Hello {
@@ -268,13 +310,13 @@ impl Hello {
 }
 
 const _: () = assert!(core::mem::size_of::<Stamps>() == 64);
-const _: () = assert!(core::mem::size_of::<Header>() == 88);
-const _: () = assert!(core::mem::size_of::<PlantSample>() == 88 + 8 + 8 * MAX_ORDER);
-const _: () = assert!(core::mem::size_of::<PlantSample>() == 224);
-const _: () = assert!(core::mem::size_of::<ControlSample>() == 88 + 32 + 16 * MAX_ORDER);
-const _: () = assert!(core::mem::size_of::<ControlSample>() == 376);
-const _: () = assert!(core::mem::size_of::<ActuatorSample>() == 112);
-const _: () = assert!(core::mem::size_of::<Hello>() == 40 + HELLO_NAME_LEN);
+const _: () = assert!(core::mem::size_of::<Header>() == 104);
+const _: () = assert!(core::mem::size_of::<PlantSample>() == 104 + 8 + 8 * MAX_ORDER);
+const _: () = assert!(core::mem::size_of::<PlantSample>() == 240);
+const _: () = assert!(core::mem::size_of::<ControlSample>() == 104 + 32 + 16 * MAX_ORDER);
+const _: () = assert!(core::mem::size_of::<ControlSample>() == 392);
+const _: () = assert!(core::mem::size_of::<ActuatorSample>() == 136);
+const _: () = assert!(core::mem::size_of::<Hello>() == 40 + HELLO_NAME_LEN + 32 + 32);
 const _: () = assert!(core::mem::align_of::<ControlSample>() == 8);
 
 /// Plain old data: `#[repr(C)]`, no implicit padding, every bit pattern
@@ -334,12 +376,6 @@ impl<T: Pod> Zeroed for T {
     }
 }
 
-/// CLOCK_MONOTONIC in nanoseconds (the clock of [`Stamps`]; the same
-/// clock as [`crate::rt::mono_ns`], comparable across processes).
-#[inline]
-pub fn monotonic_ns() -> u64 {
-    crate::rt::mono_ns()
-}
 
 #[cfg(test)]
 mod tests {
@@ -352,7 +388,7 @@ mod tests {
         c.v = -1.5;
         c.z[3] = 2.0;
         let b = c.as_bytes().to_vec();
-        assert_eq!(b.len(), 376);
+        assert_eq!(b.len(), 392);
         assert_eq!(ControlSample::from_bytes(&b), Some(c));
         assert_eq!(ControlSample::from_bytes(&b[1..]), None);
     }
@@ -377,10 +413,10 @@ mod tests {
             ]
         };
         for n in names {
-            assert!(n.starts_with("cosim::") && n.ends_with(".v2"), "{n}");
+            assert!(n.starts_with("cosim::") && n.ends_with(".v3"), "{n}");
         }
         // SAFETY: as above.
         let hello = unsafe { <Hello as ZeroCopySend>::type_name() };
-        assert_eq!(hello, "cosim::Hello.v1");
+        assert_eq!(hello, "cosim::Hello.v2");
     }
 }

@@ -363,7 +363,7 @@ pub fn reference(spec: &Spec) -> Vec<u8> {
     let s = cosim::load_scenario(&spec.scenario, &spec.overrides())
         .unwrap_or_else(|e| panic!("scenario: {e}"));
     let out = scratch(&format!("ref-{}-{}", spec.scenario, spec.seed));
-    cosim::run_in_process(&s, &out).unwrap_or_else(|e| panic!("in-process run: {e:#}"));
+    cosim::run_in_process(&s, &plant_proc::WorldConfig::default(), &out).unwrap_or_else(|e| panic!("in-process run: {e:#}"));
     let bytes = std::fs::read(out.join("trace.csv")).expect("reference trace");
     let _ = std::fs::remove_dir_all(&out);
     bytes

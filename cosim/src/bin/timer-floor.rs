@@ -1,22 +1,25 @@
-//! `timer-floor`: a timer-only loop at a fixed rate, no IPC and no model —
-//! this machine's own wake-up floor, for comparison with the real-time
-//! co-simulation (same pacer as plant-proc: sleep to `spin` before the
-//! absolute deadline, then spin).
+//! `timer-floor`: a timer-only loop at a fixed rate, no IPC and no model,
+//! with exactly the real-time hygiene of the plant's loop (the same flags,
+//! the same defaults, the same pacer): this machine's own wake-up floor for
+//! that configuration.
 //!
-//! `timer-floor --rate 1000 --seconds 30 [--spin-us 50] [--cpu N] [--fifo P] [--json FILE]`
-//! prints tick lateness and period percentiles [ns] and optionally writes them
-//! as JSON.
+//! `timer-floor --rate 1000 --seconds 30 [--spin-us N] [hygiene flags] [--json FILE]`
+//! prints the tick lateness percentiles and the missed slots (a wake-up a
+//! whole period late), and optionally writes them as JSON.
 
-use anyhow::{bail, Context, Result};
 use clap::Parser;
-use shared_types::rt::{mono_ns, LatencyHist, Pacer, RtConfig};
+use cosim::bench::TimerFloor;
+use shared_types::record::hist::LatencyHist;
+use shared_types::runtime::args::{defaults, HygieneArgs, Mode};
+use shared_types::runtime::clock::{mono_ns, Pacer};
+use shared_types::runtime::hygiene;
+use shared_types::services::Role;
 use std::path::PathBuf;
+use std::process::ExitCode;
 
+/// Timer-only loop with the plant's real-time hygiene: the machine's wake-up floor.
 #[derive(Parser, Debug)]
-#[command(
-    name = "timer-floor",
-    about = "Timer-only loop: the machine's wake-up floor"
-)]
+#[command(name = "timer-floor")]
 struct Args {
     /// Tick rate [Hz].
     #[arg(long, default_value_t = 1000.0)]
@@ -25,35 +28,29 @@ struct Args {
     #[arg(long, default_value_t = 5.0)]
     seconds: f64,
     /// Spin this long before each deadline instead of sleeping [µs].
-    #[arg(long, default_value_t = 50)]
+    #[arg(long, default_value_t = defaults::SPIN_US)]
     spin_us: u64,
-    /// Pin to this CPU.
-    #[arg(long)]
-    cpu: Option<usize>,
-    /// SCHED_FIFO priority (warns and carries on where not permitted).
-    #[arg(long)]
-    fifo: Option<i32>,
-    /// Lock memory (mlockall).
-    #[arg(long)]
-    mlockall: bool,
+    /// The plant's hygiene flags.
+    #[command(flatten)]
+    hygiene: HygieneArgs,
     /// Write the figures as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
 }
 
-fn run(a: &Args) -> Result<()> {
-    if !(a.rate.is_finite() && a.rate > 0.0) {
-        bail!("--rate must be a positive number, got {}", a.rate);
+fn run(a: &Args) -> Result<(), String> {
+    if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 1e6) {
+        return Err(format!("--rate must be a number in (0, 1e6], got {}", a.rate));
     }
-    if !(a.seconds.is_finite() && a.seconds > 0.0) {
-        bail!("--seconds must be a positive number, got {}", a.seconds);
+    if !(a.seconds.is_finite() && a.seconds > 0.0 && a.seconds <= 86_400.0) {
+        return Err(format!(
+            "--seconds must be a number in (0, 86400], got {}",
+            a.seconds
+        ));
     }
-    let rt = RtConfig {
-        cpu: a.cpu,
-        fifo_priority: a.fifo,
-        mlockall: a.mlockall,
-    };
-    for w in rt.apply() {
+    a.hygiene.check().map_err(|e| e.to_string())?;
+    let applied = hygiene::apply(&a.hygiene.config(Mode::Realtime, Role::Plant));
+    for w in &applied.warnings {
         eprintln!("timer-floor: warning: {w}");
     }
     let period = (1e9 / a.rate).round() as u64;
@@ -65,7 +62,7 @@ fn run(a: &Args) -> Result<()> {
     let mut misses = 0u64;
     for _ in 0..ticks {
         let t = pacer.wait();
-        // a tick that wakes a whole period late has missed its slot
+        // A tick that wakes a whole period late has missed its slot.
         if t.lateness_ns() >= period {
             misses += 1;
         }
@@ -75,32 +72,34 @@ fn run(a: &Args) -> Result<()> {
         }
         last = Some(t.actual_ns);
     }
-    let j = serde_json::json!({
-        "rate_hz": a.rate,
-        "ticks": ticks,
-        "spin_us": a.spin_us,
-        "tick_lateness_ns": lateness.stats_json(),
-        "period_ns": periods.stats_json(),
-        "miss_rate": misses as f64 / ticks.max(1) as f64,
-    });
-    let l = &j["tick_lateness_ns"];
+    let r = TimerFloor {
+        rate_hz: a.rate,
+        ticks,
+        spin_us: a.spin_us,
+        tick_lateness_ns: lateness.stats(),
+        period_ns: periods.stats(),
+        miss_rate: misses as f64 / ticks.max(1) as f64,
+        missed_slots: misses,
+        hygiene: applied.report.clone(),
+    };
+    let l = &r.tick_lateness_ns;
     println!(
-        "timer-floor {} Hz, {} ticks, spin {} µs: lateness p50 {} p99 {} p99.9 {} max {} ns; missed slots {}",
-        a.rate, ticks, a.spin_us, l["p50"], l["p99"], l["p999"], l["max"], misses
+        "timer-floor {} Hz, {} ticks, spin {} µs: lateness p50 {} p99 {} p99.9 {} max {} ns; missed slots {} ({})",
+        a.rate, ticks, a.spin_us, l.p50, l.p99, l.p999, l.max, misses, r.hygiene.policy
     );
     if let Some(p) = &a.json {
-        std::fs::write(p, serde_json::to_string_pretty(&j)? + "\n")
-            .with_context(|| format!("cannot write {}", p.display()))?;
+        r.write(p)
+            .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
     }
     Ok(())
 }
 
-fn main() -> std::process::ExitCode {
+fn main() -> ExitCode {
     match run(&Args::parse()) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
+        Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("timer-floor: {e:#}");
-            std::process::ExitCode::FAILURE
+            eprintln!("timer-floor: {e}");
+            ExitCode::FAILURE
         }
     }
 }

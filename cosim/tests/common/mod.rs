@@ -26,7 +26,7 @@ impl Drop for TempDir {
 }
 
 /// A scenario by name with overrides.
-pub fn scenario(name: &str, seed: Option<u64>, duration: Option<f64>) -> shared_types::Scenario {
+pub fn scenario(name: &str, seed: Option<u64>, duration: Option<f64>) -> shared_types::Valid {
     let o = shared_types::Overrides {
         seed,
         duration,

@@ -8,10 +8,12 @@
 //! type's bytes ([`Pod`]); the sender copies it into the kernel and the
 //! receiver copies it out (two copies per hop, plus two syscalls).
 
-use super::{
-    check_peers, HelloCollector, IpcError, IpcOptions, Link, Peers, Rx, Transport, Tx, Wire,
-};
-use crate::services::Role;
+use super::{Peers, Rx, Transport, TransportOptions, Tx, Wire};
+use crate::runtime::args::Mode;
+use crate::runtime::error::NodeError;
+use crate::runtime::handshake::{check_peers, HelloCollector};
+use crate::runtime::signals::{process_alive, stop_requested};
+use crate::services::{Link, Role};
 use crate::wire::{Hello, Pod, Zeroed};
 use std::io::ErrorKind;
 use std::marker::PhantomData;
@@ -23,7 +25,7 @@ use std::time::{Duration, Instant};
 /// The Unix datagram transport of one process.
 #[derive(Debug)]
 pub struct Uds {
-    opts: IpcOptions,
+    opts: TransportOptions,
     dir: PathBuf,
     owned: Vec<PathBuf>,
     hello: Option<UnixDatagram>,
@@ -35,10 +37,10 @@ fn sanitize(service: &str) -> String {
 
 impl Uds {
     /// Create the socket folder of the domain.
-    pub fn open(opts: &IpcOptions) -> Result<Self, IpcError> {
+    pub fn open(opts: &TransportOptions) -> Result<Self, NodeError> {
         super::validate_domain(&opts.domain)?;
         let dir = std::env::temp_dir().join(format!("cosim-uds-{}", opts.domain));
-        std::fs::create_dir_all(&dir).map_err(|e| IpcError::Open {
+        std::fs::create_dir_all(&dir).map_err(|e| NodeError::Open {
             what: "socket folder",
             service: "uds",
             domain: opts.domain.clone(),
@@ -57,10 +59,10 @@ impl Uds {
             .join(format!("{name}.{}.sock", role.process_name()))
     }
 
-    fn bind(&mut self, path: &Path, service: &'static str) -> Result<UnixDatagram, IpcError> {
+    fn bind(&mut self, path: &Path, service: &'static str) -> Result<UnixDatagram, NodeError> {
         // A stale file of a killed run would make bind fail: replace it.
         let _ = std::fs::remove_file(path);
-        let sock = UnixDatagram::bind(path).map_err(|e| IpcError::Open {
+        let sock = UnixDatagram::bind(path).map_err(|e| NodeError::Open {
             what: "socket",
             service,
             domain: self.opts.domain.clone(),
@@ -86,6 +88,7 @@ pub struct UdsTx<T> {
     dests: Vec<(PathBuf, Role)>,
     socks: Vec<UnixDatagram>,
     link: &'static Link,
+    realtime: bool,
     _t: PhantomData<T>,
 }
 
@@ -94,11 +97,13 @@ pub struct UdsTx<T> {
 pub struct UdsRx<T> {
     sock: UnixDatagram,
     link: &'static Link,
+    /// The publisher's pid (0 until the handshake named it).
+    publisher_pid: u32,
     _t: PhantomData<T>,
 }
 
-fn transport_err(op: &'static str, service: &'static str, e: std::io::Error) -> IpcError {
-    IpcError::Transport {
+fn transport_err(op: &'static str, service: &'static str, e: std::io::Error) -> NodeError {
+    NodeError::Transport {
         op,
         service,
         reason: e.to_string(),
@@ -109,7 +114,7 @@ fn transport_err(op: &'static str, service: &'static str, e: std::io::Error) -> 
 fn recv_dontwait<T: Pod + Zeroed>(
     sock: &UnixDatagram,
     service: &'static str,
-) -> Result<Option<T>, IpcError> {
+) -> Result<Option<T>, NodeError> {
     let mut v = T::zeroed();
     let size = std::mem::size_of::<T>();
     // SAFETY: `v` is a valid, writable Pod of `size` bytes; any bytes
@@ -130,7 +135,7 @@ fn recv_dontwait<T: Pod + Zeroed>(
         };
     }
     if n as usize != size {
-        return Err(IpcError::Transport {
+        return Err(NodeError::Transport {
             op: "receive",
             service,
             reason: format!("datagram of {n} bytes, expected {size}"),
@@ -159,24 +164,28 @@ fn poll_in(sock: &UnixDatagram, max: Duration) -> Result<(), std::io::Error> {
 
 impl<T: Wire> Tx<T> for UdsTx<T> {
     #[inline]
-    fn send_with<F: FnOnce(&mut T)>(&mut self, fill: F) -> Result<(), IpcError> {
+    fn send_with<F: FnOnce(&mut T)>(&mut self, fill: F) -> Result<(), NodeError> {
         let mut v = T::zeroed();
         fill(&mut v);
         let bytes = v.as_bytes();
         for s in &self.socks {
             match s.send(bytes) {
                 Ok(_) => {}
-                // A subscriber that went away: as with iceoryx2, not an
-                // error of the sender (the waits notice the silent peer).
+                // A subscriber that went away, or (real time) one whose
+                // queue is full: as with iceoryx2, not an error of the
+                // sender (the waits notice the silent peer).
                 Err(e)
-                    if matches!(e.kind(), ErrorKind::ConnectionRefused | ErrorKind::NotFound) => {}
+                    if matches!(
+                        e.kind(),
+                        ErrorKind::ConnectionRefused | ErrorKind::NotFound | ErrorKind::WouldBlock
+                    ) => {}
                 Err(e) => return Err(transport_err("send", self.link.service, e)),
             }
         }
         Ok(())
     }
 
-    fn wait_connected(&mut self, timeout: Duration) -> Result<(), IpcError> {
+    fn wait_connected(&mut self, timeout: Duration) -> Result<(), NodeError> {
         let start = Instant::now();
         self.socks.clear();
         for (path, role) in &self.dests {
@@ -184,14 +193,20 @@ impl<T: Wire> Tx<T> for UdsTx<T> {
                 let s = UnixDatagram::unbound()
                     .map_err(|e| transport_err("socket", self.link.service, e))?;
                 if s.connect(path).is_ok() {
+                    // Real time: a full receive queue drops the sample
+                    // rather than block the sender's tick.
+                    if self.realtime {
+                        s.set_nonblocking(true)
+                            .map_err(|e| transport_err("socket", self.link.service, e))?;
+                    }
                     self.socks.push(s);
                     break;
                 }
-                if let Some(sig) = super::stop_requested() {
-                    return Err(IpcError::Interrupted(sig));
+                if let Some(sig) = stop_requested() {
+                    return Err(NodeError::Interrupted(sig));
                 }
                 if start.elapsed() >= timeout {
-                    return Err(IpcError::ConnectTimeout {
+                    return Err(NodeError::ConnectTimeout {
                         peer: *role,
                         service: self.link.service,
                         timeout,
@@ -206,16 +221,24 @@ impl<T: Wire> Tx<T> for UdsTx<T> {
 
 impl<T: Wire> Rx<T> for UdsRx<T> {
     #[inline]
-    fn try_recv(&mut self) -> Result<Option<T>, IpcError> {
+    fn try_recv(&mut self) -> Result<Option<T>, NodeError> {
         recv_dontwait::<T>(&self.sock, self.link.service)
     }
 
-    fn block(&mut self, max: Duration) -> Result<(), IpcError> {
+    fn block(&mut self, max: Duration) -> Result<(), NodeError> {
         poll_in(&self.sock, max).map_err(|e| transport_err("wait", self.link.service, e))
     }
 
-    fn wait_connected(&mut self, _timeout: Duration) -> Result<(), IpcError> {
+    fn wait_connected(&mut self, _timeout: Duration) -> Result<(), NodeError> {
         Ok(()) // the socket is bound; publishers connect to it
+    }
+
+    fn publisher_alive(&mut self) -> bool {
+        process_alive(self.publisher_pid)
+    }
+
+    fn set_publisher(&mut self, hello: &Hello) {
+        self.publisher_pid = hello.pid;
     }
 }
 
@@ -223,7 +246,7 @@ impl Transport for Uds {
     type Tx<T: Wire> = UdsTx<T>;
     type Rx<T: Wire> = UdsRx<T>;
 
-    fn publisher<T: Wire>(&mut self, link: &'static Link) -> Result<UdsTx<T>, IpcError> {
+    fn publisher<T: Wire>(&mut self, link: &'static Link) -> Result<UdsTx<T>, NodeError> {
         let dests = link
             .subscribers
             .iter()
@@ -233,21 +256,23 @@ impl Transport for Uds {
             dests,
             socks: Vec::new(),
             link,
+            realtime: self.opts.mode == Mode::Realtime,
             _t: PhantomData,
         })
     }
 
-    fn subscriber<T: Wire>(&mut self, link: &'static Link) -> Result<UdsRx<T>, IpcError> {
+    fn subscriber<T: Wire>(&mut self, link: &'static Link) -> Result<UdsRx<T>, NodeError> {
         let path = self.path(&sanitize(link.service), self.opts.role);
         let sock = self.bind(&path, link.service)?;
         Ok(UdsRx {
             sock,
             link,
+            publisher_pid: 0,
             _t: PhantomData,
         })
     }
 
-    fn handshake(&mut self, me: &Hello) -> Result<Peers, IpcError> {
+    fn handshake(&mut self, me: &Hello) -> Result<Peers, NodeError> {
         const SVC: &str = crate::services::HELLO;
         let role = self.opts.role;
         let own = self.path("hello", role);
@@ -284,7 +309,7 @@ impl Transport for Uds {
                         }
                         if sent == [true, true]
                             || start.elapsed() >= timeout
-                            || super::stop_requested().is_some()
+                            || stop_requested().is_some()
                         {
                             break;
                         }
@@ -298,11 +323,9 @@ impl Transport for Uds {
             }
             col.pause(start, timeout)?;
         };
-        check_peers(me, &peers_hellos)?;
+        check_peers(me, &peers_hellos.hellos)?;
         self.hello = Some(sock);
-        Ok(Peers {
-            hellos: peers_hellos,
-        })
+        Ok(peers_hellos)
     }
 
     fn name(&self) -> &'static str {

@@ -90,9 +90,4 @@ impl AllocSnapshot {
             ipc: now.ipc - earlier.ipc,
         }
     }
-
-    /// `{"ours": .., "ipc": ..}`.
-    pub fn to_json(self) -> serde_json::Value {
-        serde_json::json!({ "ours": self.ours, "ipc": self.ipc })
-    }
 }

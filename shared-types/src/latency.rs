@@ -1,0 +1,219 @@
+//! Latency models and actuation rules, as the user writes them
+//! (`--latency`, `--actuation`): parsed and checked here, sampled by the
+//! plant's world from its own seeded stream.
+//!
+//! `--latency none|const:DUR|uniform:MIN:MAX|hgrm:FILE|replay:DIR`, each
+//! optionally followed by `,loss:P` (every sample lost independently with
+//! probability P: it never arrives). DUR is a number with a unit: `300us`,
+//! `0.3ms`, `1.5s`, `800ns` (`µs` too). A latency of a whole period or more
+//! lands the sample in a later step, exactly as a real miss.
+
+use std::path::PathBuf;
+
+/// When a sample's input acts on the plant (docs/MODEL.md, actuation timing).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Actuation {
+    /// u_k over the whole step [t_k, t_{k+1}) if it arrived before t_{k+1},
+    /// else the input in force: zero latency (lockstep, in-process default).
+    Ideal,
+    /// Each input from the moment it arrives (real-time default).
+    Arrival,
+}
+
+impl Actuation {
+    /// `ideal` / `arrival`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Actuation::Ideal => "ideal",
+            Actuation::Arrival => "arrival",
+        }
+    }
+}
+
+impl std::str::FromStr for Actuation {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "ideal" => Ok(Actuation::Ideal),
+            "arrival" => Ok(Actuation::Arrival),
+            _ => Err(format!(
+                "--actuation `{s}`: expected `arrival` or `ideal`"
+            )),
+        }
+    }
+}
+
+/// The delay part of a latency model.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Delay {
+    /// Zero latency: a_j = t_j.
+    None,
+    /// a_j = t_j + L [ns].
+    Const(u64),
+    /// L uniform in [min, max] [ns].
+    Uniform(u64, u64),
+    /// L drawn from a measured `.hgrm` distribution.
+    Hgrm(PathBuf),
+    /// The arrival times (and skips) recorded in a run folder.
+    Replay(PathBuf),
+}
+
+/// A latency model: a delay and an independent loss probability.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LatencySpec {
+    /// How long a sample takes.
+    pub delay: Delay,
+    /// Probability that a sample never arrives, in [0, 1].
+    pub loss: f64,
+    text: String,
+}
+
+impl Default for LatencySpec {
+    fn default() -> Self {
+        LatencySpec {
+            delay: Delay::None,
+            loss: 0.0,
+            text: "none".into(),
+        }
+    }
+}
+
+impl LatencySpec {
+    /// Whether this is zero latency without loss.
+    pub fn is_none(&self) -> bool {
+        self.delay == Delay::None && self.loss == 0.0
+    }
+
+    /// The spec as the user wrote it.
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+}
+
+impl std::fmt::Display for LatencySpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.text)
+    }
+}
+
+/// Parse a duration with a unit into ns.
+pub fn parse_duration_ns(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    let (num, scale) = [
+        ("ns", 1.0),
+        ("us", 1e3),
+        ("µs", 1e3),
+        ("ms", 1e6),
+        ("s", 1e9),
+    ]
+    .iter()
+    .find_map(|(u, sc)| t.strip_suffix(u).map(|n| (n, *sc)))
+    .ok_or_else(|| format!("duration `{t}` needs a unit (ns, us, ms or s), e.g. 300us"))?;
+    let v: f64 = num
+        .trim()
+        .parse()
+        .map_err(|_| format!("duration `{t}` is not a number with a unit, e.g. 300us"))?;
+    if !v.is_finite() || v < 0.0 {
+        return Err(format!("duration `{t}` must be a finite number >= 0"));
+    }
+    let ns = v * scale;
+    if ns > 3.6e12 {
+        return Err(format!("duration `{t}` is longer than an hour"));
+    }
+    Ok(ns.round() as u64)
+}
+
+impl std::str::FromStr for LatencySpec {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let err = |m: String| format!("--latency `{s}`: {m}");
+        let (model, loss) = match s.split_once(",loss:") {
+            Some((m, p)) => {
+                let p: f64 = p
+                    .trim()
+                    .parse()
+                    .map_err(|_| err(format!("loss `{p}` is not a number")))?;
+                if !(0.0..=1.0).contains(&p) {
+                    return Err(err(format!("loss {p} must be a probability in [0, 1]")));
+                }
+                (m, p)
+            }
+            None => (s, 0.0),
+        };
+        let (kind, rest) = model.split_once(':').unwrap_or((model, ""));
+        let delay = match kind {
+            "none" if rest.is_empty() => Delay::None,
+            "const" => Delay::Const(parse_duration_ns(rest).map_err(err)?),
+            "uniform" => {
+                let (a, b) = rest
+                    .split_once(':')
+                    .ok_or_else(|| err("expected uniform:MIN:MAX, e.g. uniform:100us:900us".into()))?;
+                let (a, b) = (
+                    parse_duration_ns(a).map_err(err)?,
+                    parse_duration_ns(b).map_err(err)?,
+                );
+                if a > b {
+                    return Err(err(format!("MIN ({a} ns) is above MAX ({b} ns)")));
+                }
+                Delay::Uniform(a, b)
+            }
+            "hgrm" if !rest.is_empty() => Delay::Hgrm(PathBuf::from(rest)),
+            "replay" if !rest.is_empty() => Delay::Replay(PathBuf::from(rest)),
+            _ => {
+                return Err(err(
+                    "expected none, const:DUR, uniform:MIN:MAX, hgrm:FILE or replay:DIR, optionally followed by ,loss:P".into(),
+                ))
+            }
+        };
+        if matches!(delay, Delay::Replay(_)) && loss > 0.0 {
+            return Err(err("a replay takes its losses from the record; drop ,loss:P".into()));
+        }
+        Ok(LatencySpec {
+            delay,
+            loss,
+            text: s.to_string(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ok(s: &str) -> LatencySpec {
+        s.parse().unwrap_or_else(|e| panic!("{s}: {e}"))
+    }
+
+    #[test]
+    fn specs_parse() {
+        assert_eq!(ok("none").delay, Delay::None);
+        assert_eq!(ok("const:300us").delay, Delay::Const(300_000));
+        assert_eq!(ok("const:0.3ms").delay, Delay::Const(300_000));
+        assert_eq!(ok("const:0us").delay, Delay::Const(0));
+        assert_eq!(ok("uniform:1ms:2ms").delay, Delay::Uniform(1_000_000, 2_000_000));
+        let l = ok("const:1ms,loss:0.25");
+        assert_eq!((l.delay, l.loss), (Delay::Const(1_000_000), 0.25));
+        assert!(matches!(ok("hgrm:x.hgrm").delay, Delay::Hgrm(_)));
+        assert!(matches!(ok("replay:runs/a").delay, Delay::Replay(_)));
+    }
+
+    #[test]
+    fn bad_specs_are_one_line() {
+        for bad in [
+            "const:-1us",
+            "uniform:5:1",
+            "uniform:5us:1us",
+            "const:1ms,loss:1.5",
+            "const:1",
+            "const:",
+            "sometimes",
+            "none:3",
+            "hgrm:",
+            "replay:d,loss:0.1",
+            "const:1e99s",
+        ] {
+            let e = bad.parse::<LatencySpec>().expect_err(bad);
+            assert!(!e.contains('\n') && e.starts_with("--latency"), "{bad}: {e}");
+        }
+    }
+}

@@ -1,0 +1,63 @@
+//! The record of a run: what the plant (or `cosim sim`) leaves in the run
+//! folder, and the events it is made of.
+//!
+//! Data path: the world step reports, in order, the samples that reach the
+//! plant during step k ([`Sink::control`], [`Sink::actuator`]), what it
+//! learns about samples that never will ([`Sink::missing`]), then commits
+//! the step ([`Sink::step`]). Two sinks consume these events:
+//!
+//! - [`Recorder`] ([`log`]): a memory-mapped binary log in the run folder,
+//!   crash-safe (a SIGKILL loses at most the row being written), rendered
+//!   at the end into `trace.csv` ([`trace`]) and `timing.csv` ([`timing`]),
+//!   with `summary.json` ([`summary`]);
+//! - [`RowAssembler`] ([`rows`]): whole rows in memory, for the Monte
+//!   Carlo statistics and the tests.
+//!
+//! A sample's fields belong to its own row j whenever it arrives; they are
+//! kept if it arrived before the end of the last committed step.
+
+pub mod divergence;
+pub mod float;
+pub mod hist;
+pub mod log;
+pub mod rows;
+pub mod summary;
+pub mod timing;
+pub mod trace;
+
+pub use divergence::{Divergence, Signal};
+pub use log::{LogMeta, RecordError, Recorder};
+pub use rows::RowAssembler;
+pub use summary::{RunMode, Summary, TraceStats};
+pub use trace::{ActuatorRecord, ControlRecord, StepRecord};
+
+/// What the plant learned about a sample that will never arrive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Missing {
+    /// ControlSample j will never reach the plant (lost, or skipped).
+    Control,
+    /// ActuatorSample j will never reach the plant (lost, or skipped).
+    Actuator,
+    /// The controller never stepped on sample j (so neither did the
+    /// actuator): replays skip it too.
+    CtrlSkipped,
+    /// The actuator never stepped on ControlSample j: replays skip it too.
+    ActSkipped,
+    /// The plant could not tell whether the peers stepped on sample j.
+    Unknown,
+}
+
+/// Receives the record of a run, event by event (see the module doc).
+/// Arrival times are ns of simulated time since tick 0; an arrival in
+/// [k·dt, (k+1)·dt) belongs to step k.
+pub trait Sink {
+    /// ControlSample j reached the plant at `arrival_ns`.
+    fn control(&mut self, j: u64, arrival_ns: u64, c: &ControlRecord);
+    /// ActuatorSample j reached the plant at `arrival_ns`; `latency_ns` is
+    /// the wall time from x_j published to its receipt (0 outside real time).
+    fn actuator(&mut self, j: u64, arrival_ns: u64, a: &ActuatorRecord, latency_ns: u64);
+    /// Sample j will never arrive, or was skipped.
+    fn missing(&mut self, j: u64, what: Missing);
+    /// Step k is complete: σ_k, x_k and the ΔW_k that stepped it.
+    fn step(&mut self, k: u64, sigma: u32, x: &[f64], dw: f64);
+}

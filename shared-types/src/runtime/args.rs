@@ -1,0 +1,474 @@
+//! The command-line flags of the three processes, and every default in one
+//! place ([`defaults`]): the flags all three take ([`CommonArgs`]), the
+//! plant's own ([`PlantArgs`]) and the peers' ([`PeerArgs`]). The
+//! supervisor (`cosim launch`) takes all of them and hands each process
+//! its share.
+
+use super::error::NodeError;
+use super::hygiene::HygieneConfig;
+use super::transport::{validate_domain, TransportOptions};
+use super::wait::WaitStrategy;
+use crate::scenario::{Overrides, ScenarioError, Valid};
+use crate::services::Role;
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// The co-simulation mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Mode {
+    /// Each step waits for the whole ring: deterministic, as fast as possible.
+    Lockstep,
+    /// The plant ticks every dt of wall time; a late u_k is a deadline miss.
+    #[default]
+    Realtime,
+}
+
+impl Mode {
+    /// `lockstep` / `realtime`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Lockstep => "lockstep",
+            Mode::Realtime => "realtime",
+        }
+    }
+}
+
+impl std::fmt::Display for Mode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Mode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "lockstep" => Ok(Mode::Lockstep),
+            "realtime" | "real-time" => Ok(Mode::Realtime),
+            _ => Err(format!(
+                "`{s}` is not a mode (expected realtime or lockstep)"
+            )),
+        }
+    }
+}
+
+/// Which transport wires the three processes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TransportKind {
+    /// iceoryx2 zero-copy publish/subscribe.
+    #[default]
+    Iceoryx2,
+    /// Unix datagram sockets (the benchmark's baseline).
+    Uds,
+}
+
+impl TransportKind {
+    /// Name in flags and summaries.
+    pub fn name(self) -> &'static str {
+        match self {
+            TransportKind::Iceoryx2 => "iceoryx2",
+            TransportKind::Uds => "uds",
+        }
+    }
+}
+
+impl std::str::FromStr for TransportKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "iceoryx2" | "iox2" | "iox" => Ok(TransportKind::Iceoryx2),
+            "uds" | "unix" => Ok(TransportKind::Uds),
+            _ => Err(format!(
+                "unknown transport `{s}` (expected iceoryx2 or uds)"
+            )),
+        }
+    }
+}
+
+/// Every default of the processes and the supervisor, in one place. The
+/// real-time ones were chosen by measurement (BENCHMARKS.md).
+pub mod defaults {
+    use super::{Mode, Role, WaitStrategy};
+
+    /// Mode of every entry point.
+    pub const MODE: Mode = Mode::Realtime;
+    /// Domain of a process started by hand (the supervisor makes a unique one).
+    pub const DOMAIN: &str = "default";
+    /// Seconds without an answer after which a peer counts as failed.
+    pub const TIMEOUT_S: f64 = 3.0;
+    /// Real time: seconds without any ActuatorSample after which the plant
+    /// names the silent peer and stops.
+    pub const GRACE_S: f64 = 0.5;
+    /// Real time: the plant sleeps until this long before each tick, then
+    /// spins to it [µs] (0: one absolute clock_nanosleep per tick).
+    pub const SPIN_US: u64 = 0;
+    /// Real time: the peers sleep until this long before the next sample
+    /// is due [µs] (0: off, wait with the wait strategy at once).
+    pub const WAKE_AHEAD_US: u64 = 0;
+    /// Wall period = dt / rate scale.
+    pub const RATE_SCALE: f64 = 1.0;
+    /// Polls before a blocking wait sleeps on the event (a bounded spin:
+    /// safe under SCHED_FIFO).
+    pub const SPIN_BEFORE_BLOCK: u64 = 2_000;
+
+    /// The wait strategy of `role` in `mode`.
+    pub fn wait(mode: Mode, role: Role) -> WaitStrategy {
+        match (mode, role) {
+            // Lockstep: three processes on two cores; yielding between polls
+            // hands the core over at once.
+            (Mode::Lockstep, _) => WaitStrategy::YIELD,
+            // Real time: the plant polls a bounded while for u_k, then
+            // sleeps on the actuator's event; the peers sleep on theirs.
+            (Mode::Realtime, Role::Plant) => WaitStrategy::spin_then_block(SPIN_BEFORE_BLOCK),
+            (Mode::Realtime, _) => WaitStrategy::BLOCK,
+        }
+    }
+
+    /// SCHED_FIFO priority of `role` in `mode` (None: SCHED_OTHER).
+    pub fn fifo(mode: Mode, role: Role) -> Option<i32> {
+        match (mode, role) {
+            (Mode::Lockstep, _) => None,
+            (Mode::Realtime, Role::Plant) => Some(80),
+            (Mode::Realtime, _) => Some(80),
+        }
+    }
+
+    /// CPUs of `role` in `mode` on a machine with these CPUs (None: no pinning).
+    pub fn cpus(mode: Mode, role: Role, online: &[usize]) -> Option<Vec<usize>> {
+        if mode == Mode::Lockstep || online.len() < 2 {
+            return None;
+        }
+        // The plant alone on the first CPU, the two peers on the second.
+        Some(match role {
+            Role::Plant => vec![online[0]],
+            _ => vec![online[1]],
+        })
+    }
+
+    /// PM QoS, mlockall and timer slack are on in real time.
+    pub fn rt_extras(mode: Mode) -> bool {
+        mode == Mode::Realtime
+    }
+}
+
+/// Scenario selection and overrides, the same for every entry point.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ScenarioArgs {
+    /// Built-in scenario name (example1, example2, ...) or path to a TOML file.
+    #[arg(long, default_value = "example2")]
+    pub scenario: String,
+    /// Seed of the noise and switching streams (overrides sim.seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Run length in seconds (overrides sim.duration; a multiple of dt).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Noise scale s (overrides sim.noise_scale; 0 = deterministic).
+    #[arg(long)]
+    pub noise_scale: Option<f64>,
+    /// periodic:P | random:MEAN[:MIN] | markov:RATE | schedule:FILE
+    #[arg(long)]
+    pub switching: Option<String>,
+}
+
+impl ScenarioArgs {
+    /// The overrides of the flags.
+    pub fn overrides(&self) -> Overrides {
+        Overrides {
+            seed: self.seed,
+            duration: self.duration,
+            noise_scale: self.noise_scale,
+            switching: self.switching.clone(),
+        }
+    }
+
+    /// Load, override and validate the scenario.
+    pub fn load(&self) -> Result<Valid, ScenarioError> {
+        crate::scenario::load(&self.scenario, &self.overrides())
+    }
+
+    /// The same flags as arguments (for the supervisor).
+    pub fn to_args(&self) -> Vec<String> {
+        let mut a = vec!["--scenario".to_string(), self.scenario.clone()];
+        if let Some(s) = self.seed {
+            a.extend(["--seed".into(), s.to_string()]);
+        }
+        if let Some(d) = self.duration {
+            a.extend(["--duration".into(), d.to_string()]);
+        }
+        if let Some(s) = self.noise_scale {
+            a.extend(["--noise-scale".into(), s.to_string()]);
+        }
+        if let Some(s) = &self.switching {
+            a.extend(["--switching".into(), s.clone()]);
+        }
+        a
+    }
+}
+
+/// The flags of all three processes.
+#[derive(clap::Args, Debug, Clone)]
+pub struct CommonArgs {
+    /// The scenario.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// `realtime` (the plant ticks every dt of wall time) or `lockstep`
+    /// (each step waits for the whole ring).
+    #[arg(long, default_value_t = defaults::MODE)]
+    pub mode: Mode,
+    /// Domain: runs in different domains never see each other; the three
+    /// processes of one run use the same one.
+    #[arg(long, default_value = defaults::DOMAIN)]
+    pub domain: String,
+    /// iceoryx2 (default) or uds (Unix datagram sockets, the baseline).
+    #[arg(long, default_value = "iceoryx2")]
+    pub transport: TransportKind,
+    /// Seconds without an answer after which a peer counts as failed.
+    #[arg(long, default_value_t = defaults::TIMEOUT_S)]
+    pub timeout: f64,
+    /// Wait strategy: spin[:N],yield[:N],block (default: by mode and role).
+    #[arg(long)]
+    pub wait: Option<WaitStrategy>,
+    /// Real time: wall period = dt / rate-scale (0.5 = half speed).
+    #[arg(long, default_value_t = defaults::RATE_SCALE)]
+    pub rate_scale: f64,
+    /// Real-time hygiene.
+    #[command(flatten)]
+    pub hygiene: HygieneArgs,
+    /// Announce this protocol version instead of ours (tests of the refusal).
+    #[arg(long, hide = true)]
+    pub protocol: Option<u32>,
+}
+
+/// The real-time hygiene flags (each item has an off switch).
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct HygieneArgs {
+    /// SCHED_FIFO at this priority (1..=99) instead of the default layout.
+    #[arg(long, conflicts_with = "no_fifo")]
+    pub fifo: Option<i32>,
+    /// Run SCHED_OTHER (real time is SCHED_FIFO by default).
+    #[arg(long)]
+    pub no_fifo: bool,
+    /// Do not hold the PM QoS request (/dev/cpu_dma_latency = 0).
+    #[arg(long)]
+    pub no_pm_qos: bool,
+    /// Do not lock memory.
+    #[arg(long)]
+    pub no_mlockall: bool,
+    /// Keep the kernel's timer slack (50 µs) instead of 1 ns.
+    #[arg(long)]
+    pub no_timer_slack: bool,
+    /// Run on these CPUs (comma-separated) instead of the default placement.
+    #[arg(long, value_delimiter = ',', conflicts_with = "no_pin")]
+    pub cpu: Option<Vec<usize>>,
+    /// Do not pin to CPUs.
+    #[arg(long)]
+    pub no_pin: bool,
+}
+
+impl HygieneArgs {
+    /// The same flags as arguments.
+    pub fn to_args(&self) -> Vec<String> {
+        let mut a = Vec::new();
+        if let Some(p) = self.fifo {
+            a.extend(["--fifo".into(), p.to_string()]);
+        }
+        for (on, flag) in [
+            (self.no_fifo, "--no-fifo"),
+            (self.no_pm_qos, "--no-pm-qos"),
+            (self.no_mlockall, "--no-mlockall"),
+            (self.no_timer_slack, "--no-timer-slack"),
+            (self.no_pin, "--no-pin"),
+        ] {
+            if on {
+                a.push(flag.into());
+            }
+        }
+        if let Some(c) = &self.cpu {
+            a.extend(["--cpu".into(), join(c)]);
+        }
+        a
+    }
+
+    /// What `role` asks for in `mode`.
+    pub fn config(&self, mode: Mode, role: Role) -> HygieneConfig {
+        let extras = defaults::rt_extras(mode);
+        HygieneConfig {
+            fifo: if self.no_fifo {
+                None
+            } else {
+                self.fifo.or_else(|| defaults::fifo(mode, role))
+            },
+            pm_qos: extras && !self.no_pm_qos,
+            mlockall: extras && !self.no_mlockall,
+            timer_slack: extras && !self.no_timer_slack,
+            cpus: if self.no_pin {
+                None
+            } else {
+                self.cpu
+                    .clone()
+                    .or_else(|| defaults::cpus(mode, role, &super::hygiene::online_cpus()))
+            },
+        }
+    }
+
+    /// Check the values.
+    pub fn check(&self) -> Result<(), NodeError> {
+        if let Some(p) = self.fifo {
+            if !(1..=99).contains(&p) {
+                return Err(NodeError::Flag {
+                    flag: "--fifo",
+                    message: format!("{p} must be a priority in 1..=99"),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The plant's own flags.
+#[derive(clap::Args, Debug, Clone)]
+pub struct PlantArgs {
+    /// Run folder of the record (default runs/<scenario>-seed<seed>-<mode>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Real time: sleep until this long before each tick, then spin [µs].
+    #[arg(long, default_value_t = defaults::SPIN_US)]
+    pub spin_us: u64,
+    /// Real time: seconds without any ActuatorSample after which the silent
+    /// peer is named and the run stops.
+    #[arg(long, default_value_t = defaults::GRACE_S)]
+    pub grace: f64,
+    /// When u acts: `arrival` (from its arrival time; real-time default) or
+    /// `ideal` (over the whole step; lockstep default).
+    #[arg(long)]
+    pub actuation: Option<String>,
+    /// Latency model: none | const:DUR | uniform:MIN:MAX | hgrm:FILE |
+    /// replay:DIR, optionally `,loss:P` (lockstep; real time measures it).
+    #[arg(long)]
+    pub latency: Option<String>,
+    /// Keep the binary record (record.bin) after rendering the CSV files.
+    #[arg(long)]
+    pub keep_log: bool,
+}
+
+/// The flags of the controller and the actuator only.
+#[derive(clap::Args, Debug, Clone)]
+pub struct PeerArgs {
+    /// Real time: after each sample, sleep until this long before the next
+    /// one is due (its plant stamp + one period), then wait [µs]; 0 = off.
+    #[arg(long, default_value_t = defaults::WAKE_AHEAD_US)]
+    pub wake_ahead_us: u64,
+}
+
+fn join(c: &[usize]) -> String {
+    c.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(",")
+}
+
+impl PlantArgs {
+    /// The same flags as arguments.
+    pub fn to_args(&self) -> Vec<String> {
+        let mut a = vec![
+            "--spin-us".to_string(),
+            self.spin_us.to_string(),
+            "--grace".into(),
+            self.grace.to_string(),
+        ];
+        if let Some(o) = &self.out {
+            a.extend(["--out".into(), o.display().to_string()]);
+        }
+        if let Some(x) = &self.actuation {
+            a.extend(["--actuation".into(), x.clone()]);
+        }
+        if let Some(x) = &self.latency {
+            a.extend(["--latency".into(), x.clone()]);
+        }
+        if self.keep_log {
+            a.push("--keep-log".into());
+        }
+        a
+    }
+}
+
+impl PeerArgs {
+    /// The same flags as arguments.
+    pub fn to_args(&self) -> Vec<String> {
+        vec!["--wake-ahead-us".into(), self.wake_ahead_us.to_string()]
+    }
+}
+
+impl CommonArgs {
+    /// The same flags as arguments, without `--wait` and the hygiene
+    /// (the supervisor sets those per process).
+    pub fn to_args_shared(&self) -> Vec<String> {
+        let mut a = self.scenario.to_args();
+        a.extend([
+            "--mode".into(),
+            self.mode.to_string(),
+            "--domain".into(),
+            self.domain.clone(),
+            "--transport".into(),
+            self.transport.name().into(),
+            "--timeout".into(),
+            self.timeout.to_string(),
+            "--rate-scale".into(),
+            self.rate_scale.to_string(),
+        ]);
+        if let Some(p) = self.protocol {
+            a.extend(["--protocol".into(), p.to_string()]);
+        }
+        a
+    }
+
+    /// Check the flags; returns the timeout.
+    pub fn check(&self) -> Result<Duration, NodeError> {
+        validate_domain(&self.domain)?;
+        let flag = |flag: &'static str, message: String| NodeError::Flag { flag, message };
+        if !(self.rate_scale.is_finite() && self.rate_scale > 0.0 && self.rate_scale <= 1e6) {
+            return Err(flag(
+                "--rate-scale",
+                format!("{} must be a number in (0, 1e6]", self.rate_scale),
+            ));
+        }
+        self.hygiene.check()?;
+        if !(self.timeout.is_finite() && self.timeout > 0.0 && self.timeout <= 86_400.0) {
+            return Err(flag(
+                "--timeout",
+                format!("{} must be a number of seconds in (0, 86400]", self.timeout),
+            ));
+        }
+        Ok(Duration::from_secs_f64(self.timeout))
+    }
+
+    /// The wait strategy of `role`.
+    pub fn wait(&self, role: Role) -> WaitStrategy {
+        self.wait
+            .unwrap_or_else(|| defaults::wait(self.mode, role))
+    }
+
+    /// The hygiene `role` asks for.
+    pub fn hygiene(&self, role: Role) -> HygieneConfig {
+        self.hygiene.config(self.mode, role)
+    }
+
+    /// The transport options of `role` waiting with `wait`.
+    pub fn transport_options(
+        &self,
+        role: Role,
+        wait: WaitStrategy,
+    ) -> Result<TransportOptions, NodeError> {
+        let timeout = self.check()?;
+        Ok(TransportOptions {
+            role,
+            domain: self.domain.clone(),
+            timeout,
+            mode: self.mode,
+            blocking: wait.block,
+        })
+    }
+
+    /// The wall period of one step in real time: dt / rate-scale [ns].
+    pub fn period_ns(&self, dt: f64) -> u64 {
+        ((dt / self.rate_scale) * 1e9).round().max(1.0) as u64
+    }
+}

@@ -1,0 +1,128 @@
+//! The one process skeleton of `plant-proc`, `ctrl-proc` and
+//! `hysteresis-proc`: parse the flags (a syntax error is clap's exit 2),
+//! install the signal handlers, apply the real-time hygiene (each refused
+//! item one warning line), settle the wait strategy (never an unbounded
+//! poll under SCHED_FIFO), run the role's node, and turn its end into one
+//! exit code: 0 done, 1 failed, 3 diverged, 130 interrupted.
+
+use super::args::CommonArgs;
+use super::error::{exit_code, NodeError};
+use super::hygiene::{self, Applied};
+use super::signals::{install_signal_handlers, stop_requested};
+use super::wait::WaitStrategy;
+use crate::services::Role;
+use crate::wire::Hello;
+use std::process::ExitCode;
+
+/// How a node's run ended (its messages are already printed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Finish {
+    /// Every step done.
+    Completed,
+    /// The run diverged (the record is valid up to it).
+    Diverged,
+    /// Stopped by SIGINT/SIGTERM (here or in a peer).
+    Interrupted,
+    /// Failed (the node has printed why).
+    Failed,
+}
+
+/// A process's flags: the common ones and its own.
+pub trait ProcessArgs: clap::Parser {
+    /// The flags all three share.
+    fn common(&self) -> &CommonArgs;
+}
+
+/// What the skeleton hands to a node.
+#[derive(Debug)]
+pub struct Context {
+    /// Our role.
+    pub role: Role,
+    /// The hygiene in force (holds the PM QoS request).
+    pub hygiene: Applied,
+    /// The wait strategy to use.
+    pub wait: WaitStrategy,
+}
+
+impl Context {
+    /// Print a line on stderr, prefixed with the process name.
+    pub fn say(&self, line: &str) {
+        eprintln!("{}: {line}", self.role.process_name());
+    }
+
+    /// Fill our Hello's hygiene fields.
+    pub fn stamp_hello(&self, h: &mut Hello) {
+        let r = &self.hygiene.report;
+        h.fifo = u32::from(r.policy == "SCHED_FIFO");
+        h.priority = r.priority;
+        h.cpus = r
+            .cpus
+            .iter()
+            .filter(|c| **c < 64)
+            .fold(0u64, |m, c| m | (1 << c));
+        h.hygiene = u32::from(r.mlockall) | (u32::from(r.pm_qos) << 1);
+        h.timer_slack_ns = r.timer_slack_ns;
+    }
+}
+
+/// The wait to use: `wanted`, or under SCHED_FIFO a bounded version of it
+/// followed by a block (with a note of the change).
+pub fn settle_wait(wanted: WaitStrategy, fifo: bool) -> (WaitStrategy, Option<String>) {
+    if !fifo || !wanted.polls_unbounded() {
+        return (wanted, None);
+    }
+    let mut w = wanted;
+    w.block = true;
+    if w.yield_phase && w.yields == u64::MAX {
+        w.yields = 1_000;
+    }
+    if !w.yield_phase && w.spins == 0 {
+        w.spins = super::args::defaults::SPIN_BEFORE_BLOCK;
+    }
+    (
+        w,
+        Some(format!(
+            "under SCHED_FIFO a wait may not poll without end (it would starve every other process on its CPU): --wait {wanted} runs as {w}"
+        )),
+    )
+}
+
+/// Run a process: `node` gets the parsed flags and the context.
+pub fn main<A, F>(role: Role, node: F) -> ExitCode
+where
+    A: ProcessArgs,
+    F: FnOnce(&A, &Context) -> Result<Finish, NodeError>,
+{
+    let args = A::parse();
+    install_signal_handlers();
+    let name = role.process_name();
+    let common = args.common();
+    let applied = hygiene::apply(&common.hygiene(role));
+    for w in &applied.warnings {
+        eprintln!("{name}: warning: {w}");
+    }
+    let (wait, note) = settle_wait(common.wait(role), applied.is_fifo());
+    if let Some(n) = note {
+        eprintln!("{name}: note: {n}");
+    }
+    let ctx = Context {
+        role,
+        hygiene: applied,
+        wait,
+    };
+    let code = match node(&args, &ctx) {
+        Ok(Finish::Completed) => 0,
+        Ok(Finish::Diverged) => exit_code::DIVERGED,
+        Ok(Finish::Interrupted) => exit_code::INTERRUPTED,
+        Ok(Finish::Failed) => exit_code::FAILURE,
+        Err(e) => {
+            eprintln!("{name}: {e}");
+            if e.is_interrupt() || stop_requested().is_some() {
+                exit_code::INTERRUPTED
+            } else {
+                exit_code::FAILURE
+            }
+        }
+    };
+    ExitCode::from(code)
+}

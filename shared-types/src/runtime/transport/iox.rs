@@ -1,0 +1,504 @@
+//! The iceoryx2 transport: one node per process in the domain's
+//! `global.prefix`, zero-copy publish/subscribe per link, and an event
+//! service per link for the subscribers that block.
+//!
+//! Lockstep: safe overflow off, no history, one publisher, a subscriber
+//! buffer of 2 and a publisher that retries until delivered (giving up
+//! after the timeout, so a hung peer cannot block a sender forever); the
+//! ring itself keeps one sample in flight per hop, the second slot only
+//! ever holds an END behind an unread sample of a dead peer.
+//!
+//! Real time: safe overflow on and a publisher that never waits: a slow
+//! peer loses its oldest samples and never blocks the plant's tick. The
+//! peers keep a buffer of [`RT_BUFFER`] (stale samples are overwritten);
+//! the plant, which records every sample that reaches it, keeps
+//! [`RT_BUFFER_PLANT`].
+//!
+//! Node creation removes the stale resources of dead nodes of the domain,
+//! so a run after `kill -9` starts cleanly; a peer's liveness is its node's
+//! state in `Node::list` (its pid, for the message, comes from its Hello).
+//!
+//! Allocation: the loops allocate nothing per step except inside iceoryx2
+//! 0.10 itself: `Publisher::loan_uninit` creates the sample's shared state
+//! (one small allocation per sent sample), counted apart by
+//! [`crate::runtime::alloc_count::ipc_scope`].
+
+use super::{Peers, Rx, Transport, TransportOptions, Tx, Wire};
+use crate::runtime::alloc_count::ipc_scope;
+use crate::runtime::args::Mode;
+use crate::runtime::error::NodeError;
+use crate::runtime::handshake::{check_peers, HelloCollector, HELLO_LINGER};
+use crate::runtime::signals::stop_requested;
+use crate::runtime::wait::poll_until;
+use crate::services::{self, Link, Role};
+use crate::wire::{Hello, Zeroed};
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::{
+    ipc, CallbackProgression, Config, FileName, Node, NodeBuilder, NodeName, NodeState,
+    PortFactory as _, SemanticString as _, ServiceName, SignalHandlingMode,
+};
+use std::time::{Duration, Instant};
+
+type IoxService = ipc::Service;
+
+/// Subscriber buffer of a role on the data services: 2 in lockstep (one
+/// sample in flight plus an END); in real time [`RT_BUFFER`] for the peers
+/// and [`RT_BUFFER_PLANT`] for the plant.
+fn buffer_size(mode: Mode, role: Role) -> usize {
+    match (mode, role) {
+        (Mode::Lockstep, _) => 2,
+        (Mode::Realtime, Role::Plant) => RT_BUFFER_PLANT,
+        (Mode::Realtime, _) => RT_BUFFER,
+    }
+}
+
+/// A peer's subscriber buffer in real time, with safe overflow: a slow
+/// peer loses its oldest samples (they are stale anyway).
+pub const RT_BUFFER: usize = 4;
+/// The plant's subscriber buffer in real time: it records every sample
+/// that reaches it, so it keeps a burst of late ones.
+pub const RT_BUFFER_PLANT: usize = 64;
+type PsFactory<T> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<IoxService, T, ()>;
+type EvFactory = iceoryx2::service::port_factory::event::PortFactory<IoxService>;
+
+/// The iceoryx2 transport: one node per process in the domain's prefix.
+#[derive(Debug)]
+pub struct Iox {
+    opts: TransportOptions,
+    hello: Option<HelloPorts>,
+    node: iceoryx2::node::Node<IoxService>,
+    config: Config,
+}
+
+/// The hello ports, kept open for the life of the transport.
+#[derive(Debug)]
+struct HelloPorts {
+    _subscriber: iceoryx2::port::subscriber::Subscriber<IoxService, Hello, ()>,
+    _publisher: iceoryx2::port::publisher::Publisher<IoxService, Hello, ()>,
+    _service: PsFactory<Hello>,
+}
+
+fn service_name(s: &'static str, domain: &str) -> Result<ServiceName, NodeError> {
+    ServiceName::new(s).map_err(|e| NodeError::Open {
+        what: "service",
+        service: s,
+        domain: domain.to_string(),
+        reason: format!("{e:?}"),
+    })
+}
+
+impl Iox {
+    /// Create the node of `opts.role` in `opts.domain`, after removing the
+    /// stale resources of dead nodes of that domain.
+    pub fn open(opts: &TransportOptions) -> Result<Self, NodeError> {
+        super::validate_domain(&opts.domain)?;
+        iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+        let node_err = |reason: String| NodeError::Node {
+            domain: opts.domain.clone(),
+            reason,
+        };
+        let mut config = Config::default();
+        let prefix = format!("{}{}_", services::DOMAIN_PREFIX, opts.domain);
+        config.global.prefix =
+            FileName::new(prefix.as_bytes()).map_err(|e| node_err(format!("prefix: {e:?}")))?;
+        config.global.node.cleanup_dead_nodes_on_creation = true;
+        config.global.node.cleanup_dead_nodes_on_destruction = true;
+        config.global.service.cleanup_dead_nodes_on_open = true;
+        let name = NodeName::new(opts.role.process_name())
+            .map_err(|e| node_err(format!("node name: {e:?}")))?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<IoxService>()
+            .map_err(|e| node_err(format!("{e:?}")))?;
+        // Explicit pass as well (creation already does one): a run after a
+        // kill -9 must not trip over the dead node's services.
+        let _ = node.try_cleanup_dead_nodes();
+        Ok(Iox {
+            opts: opts.clone(),
+            hello: None,
+            node,
+            config,
+        })
+    }
+
+    fn open_err(&self, what: &'static str, service: &'static str, reason: String) -> NodeError {
+        NodeError::Open {
+            what,
+            service,
+            domain: self.opts.domain.clone(),
+            reason,
+        }
+    }
+
+    fn data_service<T: Wire>(&self, link: &'static Link) -> Result<PsFactory<T>, NodeError> {
+        let name = service_name(link.service, &self.opts.domain)?;
+        let realtime = self.opts.mode == Mode::Realtime;
+        self.node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .enable_safe_overflow(realtime)
+            .history_size(0)
+            .subscriber_max_buffer_size(buffer_size(self.opts.mode, Role::Plant))
+            .subscriber_max_borrowed_samples(1)
+            .max_publishers(1)
+            .max_subscribers(link.subscribers.len())
+            .max_nodes(8)
+            .open_or_create()
+            .map_err(|e| self.open_err("service", link.service, format!("{e:?}")))
+    }
+
+    fn event_service(&self, link: &'static Link) -> Result<EvFactory, NodeError> {
+        let name = format!("{}/event", link.service);
+        let sn = ServiceName::new(&name)
+            .map_err(|e| self.open_err("event service", link.service, format!("{e:?}")))?;
+        self.node
+            .service_builder(&sn)
+            .event()
+            .max_notifiers(1)
+            .max_listeners(link.subscribers.len())
+            .max_nodes(8)
+            .open_or_create()
+            .map_err(|e| self.open_err("event service", link.service, format!("{e:?}")))
+    }
+}
+
+/// iceoryx2 sending end.
+#[derive(Debug)]
+pub struct IoxTx<T: Wire> {
+    service: PsFactory<T>,
+    publisher: iceoryx2::port::publisher::Publisher<IoxService, T, ()>,
+    notifier: Option<iceoryx2::port::notifier::Notifier<IoxService>>,
+    _event: Option<EvFactory>,
+    link: &'static Link,
+}
+
+/// iceoryx2 receiving end.
+#[derive(Debug)]
+pub struct IoxRx<T: Wire> {
+    service: PsFactory<T>,
+    subscriber: iceoryx2::port::subscriber::Subscriber<IoxService, T, ()>,
+    listener: Option<iceoryx2::port::listener::Listener<IoxService>>,
+    _event: Option<EvFactory>,
+    link: &'static Link,
+    config: Config,
+    /// The publisher's node id (0 until the handshake named it).
+    publisher_node: u128,
+}
+
+impl<T: Wire> Tx<T> for IoxTx<T> {
+    #[inline]
+    fn send_with<F: FnOnce(&mut T)>(&mut self, fill: F) -> Result<(), NodeError> {
+        let service = self.link.service;
+        let err = |op: &'static str, reason: String| NodeError::Transport {
+            op,
+            service,
+            reason,
+        };
+        let publisher = &self.publisher;
+        let mut sample = match ipc_scope(|| publisher.loan_uninit()) {
+            Ok(s) => s,
+            Err(e) => return Err(err("loan", format!("{e:?}"))),
+        };
+        let slot = sample.payload_mut().write(T::zeroed());
+        fill(slot);
+        // SAFETY: the payload was fully written by `write` above.
+        let sample = unsafe { sample.assume_init() };
+        if let Err(e) = ipc_scope(|| sample.send()) {
+            return Err(err("send", format!("{e:?}")));
+        }
+        if let Some(n) = &self.notifier {
+            if let Err(e) = ipc_scope(|| n.notify()) {
+                return Err(err("notify", format!("{e:?}")));
+            }
+        }
+        Ok(())
+    }
+
+    fn wait_connected(&mut self, timeout: Duration) -> Result<(), NodeError> {
+        let want = self.link.subscribers.len();
+        let service = &self.service;
+        let link = self.link;
+        poll_until(
+            timeout,
+            || Ok(service.dynamic_config().number_of_subscribers() >= want),
+            || NodeError::ConnectTimeout {
+                peer: link.subscribers[0],
+                service: link.service,
+                timeout,
+            },
+        )?;
+        self.publisher
+            .update_connections()
+            .map_err(|e| NodeError::Transport {
+                op: "connect",
+                service: link.service,
+                reason: format!("{e:?}"),
+            })
+    }
+}
+
+impl<T: Wire> Rx<T> for IoxRx<T> {
+    #[inline]
+    fn try_recv(&mut self) -> Result<Option<T>, NodeError> {
+        let subscriber = &self.subscriber;
+        match ipc_scope(|| subscriber.receive().map(|o| o.map(|s| *s.payload()))) {
+            Ok(Some(v)) => Ok(Some(v)),
+            Ok(None) => Ok(None),
+            Err(e) => Err(NodeError::Transport {
+                op: "receive",
+                service: self.link.service,
+                reason: format!("{e:?}"),
+            }),
+        }
+    }
+
+    fn block(&mut self, max: Duration) -> Result<(), NodeError> {
+        match &self.listener {
+            Some(l) => l
+                .timed_wait(|_| {}, max)
+                .map(|_| ())
+                .map_err(|e| NodeError::Transport {
+                    op: "wait",
+                    service: self.link.service,
+                    reason: format!("{e:?}"),
+                }),
+            None => {
+                std::thread::sleep(max.min(Duration::from_micros(50)));
+                Ok(())
+            }
+        }
+    }
+
+    fn wait_connected(&mut self, timeout: Duration) -> Result<(), NodeError> {
+        let service = &self.service;
+        let link = self.link;
+        poll_until(
+            timeout,
+            || Ok(service.dynamic_config().number_of_publishers() >= 1),
+            || NodeError::ConnectTimeout {
+                peer: link.publisher,
+                service: link.service,
+                timeout,
+            },
+        )
+    }
+
+    fn publisher_alive(&mut self) -> bool {
+        if self.publisher_node == 0 {
+            return true;
+        }
+        let id = self.publisher_node;
+        let mut state = None;
+        let listed = ipc_scope(|| {
+            Node::<IoxService>::list(&self.config, |n| {
+                if n.node_id().value() == id {
+                    state = Some(matches!(n, NodeState::Alive(_)));
+                    CallbackProgression::Stop
+                } else {
+                    CallbackProgression::Continue
+                }
+            })
+        });
+        match (listed, state) {
+            // A node that is gone from the list, or dead, is not alive.
+            (Ok(()), s) => s.unwrap_or(false),
+            // The list could not be read: do not call a peer dead for that.
+            (Err(_), _) => true,
+        }
+    }
+
+    fn set_publisher(&mut self, hello: &Hello) {
+        self.publisher_node = u128::from(hello.node_id[0]) | (u128::from(hello.node_id[1]) << 64);
+    }
+}
+
+impl Transport for Iox {
+    type Tx<T: Wire> = IoxTx<T>;
+    type Rx<T: Wire> = IoxRx<T>;
+
+    fn publisher<T: Wire>(&mut self, link: &'static Link) -> Result<IoxTx<T>, NodeError> {
+        let service = self.data_service::<T>(link)?;
+        let timeout = self.opts.timeout;
+        let strategy = match self.opts.mode {
+            Mode::Lockstep => iceoryx2::prelude::BackpressureStrategy::RetryUntilDelivered,
+            // Never wait for a slow subscriber: safe overflow replaces its
+            // oldest sample (the strategy only applies without overflow).
+            Mode::Realtime => iceoryx2::prelude::BackpressureStrategy::DiscardData,
+        };
+        let publisher = service
+            .publisher_builder()
+            .max_loaned_samples(1)
+            .backpressure_strategy(strategy)
+            .set_backpressure_handler(move |info: &iceoryx2::port::BackpressureInfo| {
+                if info.elapsed_time >= timeout {
+                    iceoryx2::port::BackpressureAction::DiscardDataAndFail
+                } else {
+                    iceoryx2::port::BackpressureAction::Retry
+                }
+            })
+            .create()
+            .map_err(|e| match e {
+                iceoryx2::port::publisher::PublisherCreateError::ExceedsMaxSupportedPublishers => {
+                    NodeError::DomainBusy {
+                        domain: self.opts.domain.clone(),
+                        role: self.opts.role,
+                        pid: 0,
+                    }
+                }
+                e => self.open_err("publisher", link.service, format!("{e:?}")),
+            })?;
+        // Always notify: whether a subscriber blocks is its own choice.
+        let ev = self.event_service(link)?;
+        let n = ev
+            .notifier_builder()
+            .create()
+            .map_err(|e| self.open_err("notifier", link.service, format!("{e:?}")))?;
+        let (notifier, event) = (Some(n), Some(ev));
+        Ok(IoxTx {
+            service,
+            publisher,
+            notifier,
+            _event: event,
+            link,
+        })
+    }
+
+    fn subscriber<T: Wire>(&mut self, link: &'static Link) -> Result<IoxRx<T>, NodeError> {
+        let service = self.data_service::<T>(link)?;
+        let subscriber = service
+            .subscriber_builder()
+            .buffer_size(buffer_size(self.opts.mode, self.opts.role))
+            .create()
+            .map_err(|e| match e {
+                iceoryx2::port::subscriber::SubscriberCreateError::ExceedsMaxSupportedSubscribers => {
+                    NodeError::DomainBusy {
+                        domain: self.opts.domain.clone(),
+                        role: self.opts.role,
+                        pid: 0,
+                    }
+                }
+                e => self.open_err("subscriber", link.service, format!("{e:?}")),
+            })?;
+        let (listener, event) = if self.opts.blocking {
+            let ev = self.event_service(link)?;
+            let l = ev
+                .listener_builder()
+                .create()
+                .map_err(|e| self.open_err("listener", link.service, format!("{e:?}")))?;
+            (Some(l), Some(ev))
+        } else {
+            (None, None)
+        };
+        Ok(IoxRx {
+            service,
+            subscriber,
+            listener,
+            _event: event,
+            link,
+            config: self.config.clone(),
+            publisher_node: 0,
+        })
+    }
+
+    fn handshake(&mut self, me: &Hello) -> Result<Peers, NodeError> {
+        let name = service_name(services::HELLO, &self.opts.domain)?;
+        let service = self
+            .node
+            .service_builder(&name)
+            .publish_subscribe::<Hello>()
+            .enable_safe_overflow(true)
+            .history_size(1)
+            .subscriber_max_buffer_size(4)
+            .max_publishers(4)
+            .max_subscribers(4)
+            .max_nodes(8)
+            .open_or_create()
+            .map_err(|e| self.open_err("service", services::HELLO, format!("{e:?}")))?;
+        let subscriber = service
+            .subscriber_builder()
+            .buffer_size(4)
+            .history_request(1)
+            .create()
+            .map_err(|e| self.open_err("subscriber", services::HELLO, format!("{e:?}")))?;
+        let publisher = service
+            .publisher_builder()
+            .create()
+            .map_err(|e| self.open_err("publisher", services::HELLO, format!("{e:?}")))?;
+        let tr = |op: &'static str, reason: String| NodeError::Transport {
+            op,
+            service: services::HELLO,
+            reason,
+        };
+        let mut me = *me;
+        let id = self.node.id().value();
+        me.node_id = [id as u64, (id >> 64) as u64];
+        let me = &me;
+        publisher
+            .send_copy(*me)
+            .map_err(|e| tr("send", format!("{e:?}")))?;
+        let mut col = HelloCollector::new(me, &self.opts.domain);
+        let timeout = self.opts.timeout;
+        let start = Instant::now();
+        let peers = loop {
+            // Deliver our Hello (history) to subscribers that joined since.
+            publisher
+                .update_connections()
+                .map_err(|e| tr("connect", format!("{e:?}")))?;
+            while let Some(s) = subscriber
+                .receive()
+                .map_err(|e| tr("receive", format!("{e:?}")))?
+            {
+                if let Err(e) = col.add(s.payload()) {
+                    // Let the peers see our Hello too, so that every process
+                    // reports the mismatch (not a timeout) -- including a
+                    // peer that has not started yet: wait (up to the
+                    // timeout) until both peers have been heard from, so
+                    // their subscribers exist and get our Hello's history.
+                    drop(s);
+                    while !col.heard_all() && start.elapsed() < timeout {
+                        if stop_requested().is_some() {
+                            break;
+                        }
+                        let _ = publisher.update_connections();
+                        while let Ok(Some(s)) = subscriber.receive() {
+                            let _ = col.add(s.payload());
+                        }
+                        std::thread::sleep(Duration::from_millis(2));
+                    }
+                    let linger = Instant::now();
+                    while linger.elapsed() < HELLO_LINGER {
+                        let _ = publisher.update_connections();
+                        std::thread::sleep(Duration::from_millis(2));
+                    }
+                    return Err(e);
+                }
+            }
+            if let Some(p) = col.done() {
+                break p;
+            }
+            col.pause(start, timeout)?;
+        };
+        check_peers(me, &peers.hellos)?;
+        // Both peers' subscribers exist now (they are created before their
+        // Hello is sent): make sure our Hello reaches them. The hello ports
+        // stay open until this transport is dropped, so a slower peer can
+        // still read our Hello.
+        publisher
+            .update_connections()
+            .map_err(|e| tr("connect", format!("{e:?}")))?;
+        self.hello = Some(HelloPorts {
+            _subscriber: subscriber,
+            _publisher: publisher,
+            _service: service,
+        });
+        Ok(peers)
+    }
+
+    fn name(&self) -> &'static str {
+        "iceoryx2"
+    }
+}
+

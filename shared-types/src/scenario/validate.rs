@@ -1,0 +1,331 @@
+//! The one validator of a scenario: every rule a run needs, each refused
+//! with one [`ScenarioError`] line naming the field (`controller.k`,
+//! `plant.modes[2].psi[1]`, ...). Nothing downstream checks these again:
+//! models and processes are built from the [`Valid`] scenario it returns.
+
+use super::{
+    invalid, Scenario, ScenarioError, SwitchingSpec, Valid, INPUT_VAR, MAX_MODES, MAX_ORDER,
+};
+
+impl Scenario {
+    /// Validate and wrap: the scenario every model is built from.
+    pub fn into_valid(self) -> Result<Valid, ScenarioError> {
+        self.validate()?;
+        Ok(Valid(self))
+    }
+
+    /// Check everything a run needs. Expressions are checked for syntax and
+    /// variables (`x1..xn`, and `u` outside ψ).
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let n = self.order();
+        let m = self.modes();
+        if n == 0 || n > MAX_ORDER {
+            return Err(invalid(
+                "plant.x0",
+                format!("order n = {n} out of range 1..={MAX_ORDER}"),
+            ));
+        }
+        if m == 0 || m > MAX_MODES {
+            return Err(invalid(
+                "plant.modes",
+                format!("number of modes m = {m} out of range 1..={MAX_MODES}"),
+            ));
+        }
+        finite_vec("plant.x0", &self.plant.x0)?;
+
+        // [sim]
+        let s = &self.sim;
+        finite("sim.dt", s.dt)?;
+        if s.dt <= 0.0 {
+            return Err(invalid("sim.dt", format!("must be > 0, got {}", s.dt)));
+        }
+        finite("sim.duration", s.duration)?;
+        if s.duration <= 0.0 {
+            return Err(invalid(
+                "sim.duration",
+                format!("must be > 0, got {}", s.duration),
+            ));
+        }
+        let k = s.duration / s.dt;
+        if (k - k.round()).abs() > 1e-6 * k.max(1.0) || k.round() < 1.0 {
+            return Err(invalid(
+                "sim.duration",
+                format!(
+                    "{} s is not a whole number of steps of dt = {} s ({k} steps)",
+                    s.duration, s.dt
+                ),
+            ));
+        }
+        if k.round() > 1e12 {
+            return Err(invalid("sim.duration", format!("{k} steps is too many")));
+        }
+        finite("sim.noise_scale", s.noise_scale)?;
+        if s.noise_scale < 0.0 {
+            return Err(invalid("sim.noise_scale", "must be >= 0"));
+        }
+        finite("sim.divergence_limit", s.divergence_limit)?;
+        if s.divergence_limit <= 0.0 {
+            return Err(invalid("sim.divergence_limit", "must be > 0"));
+        }
+
+        // [[plant.modes]]
+        for (j, mode) in self.plant.modes.iter().enumerate() {
+            for (name, list, allow_u, required) in [
+                ("f", &mode.f, true, true),
+                ("g", &mode.g, true, false),
+                ("psi", &mode.psi, false, false),
+            ] {
+                let field = format!("plant.modes[{}].{name}", j + 1);
+                if list.is_empty() && !required {
+                    continue;
+                }
+                if list.len() != n {
+                    return Err(invalid(
+                        field,
+                        format!("expected {n} expressions (n = {n}), got {}", list.len()),
+                    ));
+                }
+                for (i, e) in list.iter().enumerate() {
+                    check_expression(&format!("{field}[{}]", i + 1), e, n, allow_u)?;
+                }
+            }
+        }
+
+        // [switching]
+        self.switching.validate(m)?;
+
+        // [actuator]
+        let a = &self.actuator;
+        for (f, v) in [
+            ("actuator.mu1", a.mu1),
+            ("actuator.mu2", a.mu2),
+            ("actuator.beta", a.beta),
+            ("actuator.chi", a.chi),
+            ("actuator.n", a.n),
+        ] {
+            finite(f, v)?;
+        }
+        if a.beta + a.chi <= 0.0 {
+            return Err(invalid(
+                "actuator.beta",
+                format!(
+                    "beta + chi must be > 0 (the bound (1/(beta+chi))^(1/n) must exist), got {} + {}",
+                    a.beta, a.chi
+                ),
+            ));
+        }
+        if a.n < 1.0 {
+            return Err(invalid(
+                "actuator.n",
+                format!("Bouc-Wen exponent must be >= 1, got {}", a.n),
+            ));
+        }
+        if a.max_pieces == 0 {
+            return Err(invalid("actuator.max_pieces", "must be >= 1"));
+        }
+
+        // [controller]
+        let c = &self.controller;
+        for (f, v, positive) in [
+            ("controller.k", &c.k, true),
+            ("controller.a", &c.a, true),
+            ("controller.lambda", &c.lambda, false),
+            ("controller.gamma_i", &c.gamma_i, false),
+            ("controller.theta0", &c.theta0, false),
+        ] {
+            if v.len() != n {
+                return Err(invalid(
+                    f,
+                    format!("expected {n} values (n = {n}), got {}", v.len()),
+                ));
+            }
+            finite_vec(f, v)?;
+            for (i, x) in v.iter().enumerate() {
+                if positive && *x <= 0.0 {
+                    return Err(invalid(
+                        format!("{f}[{}]", i + 1),
+                        format!("must be > 0, got {x}"),
+                    ));
+                }
+                if !positive && *x < 0.0 {
+                    return Err(invalid(
+                        format!("{f}[{}]", i + 1),
+                        format!("must be >= 0, got {x}"),
+                    ));
+                }
+            }
+        }
+        finite("controller.gamma", c.gamma)?;
+        finite("controller.iota0", c.iota0)?;
+        finite("controller.v0", c.v0)?;
+        if !c.x0_next.is_empty() && c.x0_next.len() != n - 1 {
+            return Err(invalid(
+                "controller.x0_next",
+                format!("expected {} values (n - 1), got {}", n - 1, c.x0_next.len()),
+            ));
+        }
+        finite_vec("controller.x0_next", &c.x0_next)?;
+        if c.centres.is_empty() {
+            return Err(invalid("controller.centres", "needs at least one centre"));
+        }
+        finite_vec("controller.centres", &c.centres)?;
+        finite("controller.width", c.width)?;
+        if c.width <= 0.0 {
+            return Err(invalid("controller.width", "must be > 0"));
+        }
+        if c.substeps == 0 {
+            return Err(invalid("controller.substeps", "must be >= 1"));
+        }
+
+        // [reference]
+        finite("reference.offset", self.reference.offset)?;
+        for (j, t) in self.reference.terms.iter().enumerate() {
+            finite(&format!("reference.terms[{}].amp", j + 1), t.amp)?;
+            finite(&format!("reference.terms[{}].freq", j + 1), t.freq)?;
+            finite(&format!("reference.terms[{}].phase", j + 1), t.phase)?;
+        }
+        Ok(())
+    }
+
+}
+
+impl SwitchingSpec {
+    fn validate(&self, m: usize) -> Result<(), ScenarioError> {
+        let mode_ok = |field: &str, mode: usize| {
+            if mode == 0 || mode > m {
+                Err(invalid(field, format!("mode {mode} out of range 1..={m}")))
+            } else {
+                Ok(())
+            }
+        };
+        match self {
+            SwitchingSpec::Periodic {
+                period,
+                initial_mode,
+            } => {
+                finite("switching.period", *period)?;
+                if *period <= 0.0 {
+                    return Err(invalid("switching.period", "must be > 0"));
+                }
+                mode_ok("switching.initial_mode", *initial_mode)
+            }
+            SwitchingSpec::Random {
+                mean_dwell,
+                min_dwell,
+                initial_mode,
+            } => {
+                finite("switching.mean_dwell", *mean_dwell)?;
+                finite("switching.min_dwell", *min_dwell)?;
+                if *mean_dwell <= 0.0 {
+                    return Err(invalid("switching.mean_dwell", "must be > 0"));
+                }
+                if *min_dwell < 0.0 {
+                    return Err(invalid("switching.min_dwell", "must be >= 0"));
+                }
+                mode_ok("switching.initial_mode", *initial_mode)
+            }
+            SwitchingSpec::Markov {
+                rate,
+                jump,
+                initial_mode,
+            } => {
+                finite("switching.rate", *rate)?;
+                if *rate <= 0.0 {
+                    return Err(invalid("switching.rate", "must be > 0"));
+                }
+                if !jump.is_empty() {
+                    if jump.len() != m || jump.iter().any(|r| r.len() != m) {
+                        return Err(invalid(
+                            "switching.jump",
+                            format!("must be {m} x {m} (m = {m})"),
+                        ));
+                    }
+                    for (i, row) in jump.iter().enumerate() {
+                        finite_vec(&format!("switching.jump[{}]", i + 1), row)?;
+                        if row.iter().any(|p| *p < 0.0)
+                            || (row.iter().sum::<f64>() - 1.0).abs() > 1e-9
+                        {
+                            return Err(invalid(
+                                format!("switching.jump[{}]", i + 1),
+                                "entries must be >= 0 and sum to 1",
+                            ));
+                        }
+                    }
+                }
+                mode_ok("switching.initial_mode", *initial_mode)
+            }
+            SwitchingSpec::Schedule { entries } => {
+                if entries.is_empty() {
+                    return Err(invalid("switching.entries", "needs at least one entry"));
+                }
+                if entries[0].0 != 0.0 {
+                    return Err(invalid(
+                        "switching.entries",
+                        "the first entry must be at t = 0",
+                    ));
+                }
+                let mut last = f64::NEG_INFINITY;
+                for (j, (t, mode)) in entries.iter().enumerate() {
+                    let f = format!("switching.entries[{}]", j + 1);
+                    finite(&f, *t)?;
+                    if *t <= last {
+                        return Err(invalid(f, "times must increase"));
+                    }
+                    last = *t;
+                    mode_ok(&f, *mode)?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+fn finite(field: &str, v: f64) -> Result<(), ScenarioError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(invalid(field, format!("must be a finite number, got {v}")))
+    }
+}
+
+fn finite_vec(field: &str, v: &[f64]) -> Result<(), ScenarioError> {
+    for (i, x) in v.iter().enumerate() {
+        finite(&format!("{field}[{}]", i + 1), *x)?;
+    }
+    Ok(())
+}
+
+/// The variable names an expression of an order-n plant may use.
+pub fn allowed_variables(n: usize, allow_u: bool) -> Vec<String> {
+    let mut v: Vec<String> = (1..=n).map(|i| format!("x{i}")).collect();
+    if allow_u {
+        v.push(INPUT_VAR.to_string());
+    }
+    v
+}
+
+fn check_expression(field: &str, text: &str, n: usize, allow_u: bool) -> Result<(), ScenarioError> {
+    use exmex::Express;
+    let expr = exmex::parse::<f64>(text).map_err(|e| {
+        invalid(
+            field,
+            format!(
+                "expression `{text}` does not parse: {}",
+                e.msg().replace('\n', " ")
+            ),
+        )
+    })?;
+    let allowed = allowed_variables(n, allow_u);
+    for var in expr.var_names() {
+        if !allowed.iter().any(|a| a == var) {
+            return Err(invalid(
+                field,
+                format!(
+                    "expression `{text}` uses unknown variable `{var}` (allowed: {})",
+                    allowed.join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
