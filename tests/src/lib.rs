@@ -1,64 +1,57 @@
-//! Helpers of the integration tests: find (and if needed build) the three
-//! process binaries, start them like `scripts/launch.sh` does, collect their
-//! exit codes and stderr, and compute in-process reference traces.
+//! The harness of the integration tests.
 //!
-//! The binaries belong to other packages, so `env!("CARGO_BIN_EXE_…")` is not
-//! available here. [`bins`] derives the target folder from the test
-//! executable (`target/<profile>/deps/<test>`), runs
-//! `cargo build [--release] -p plant-proc -p ctrl-proc -p hysteresis-proc`
-//! once per test binary (a no-op when `cargo test --workspace` already built
-//! them; set `COSIM_TEST_NO_BUILD=1` to skip it), and checks they exist.
+//! Two ways to run the three roles, with the same flags a user writes:
 //!
-//! Nothing here asserts on wall-clock speed: time bounds are generous
-//! deadlines that only catch hangs.
+//! - [`mem_run`]: the three nodes as threads of the test process over the
+//!   in-memory transport — the protocol in milliseconds;
+//! - [`Spec`] → [`Spec::start`] / [`Spec::run`]: the three processes under
+//!   the supervisor (`cosim::launch`), for what needs processes (kill,
+//!   signals, mismatch, domains, real time).
+//!
+//! The process binaries belong to other packages, so `env!("CARGO_BIN_EXE_…")`
+//! is not available here: [`bins`] derives the target folder from the test
+//! executable and builds the three (and `cosim`) once per test binary (a
+//! no-op when `cargo test --workspace` already built them;
+//! `COSIM_TEST_NO_BUILD=1` skips it). Nothing here asserts on wall-clock
+//! speed: time bounds are deadlines that only catch hangs.
 
-use shared_types::Overrides;
+use clap::Parser;
+use cosim::launch::{Bins, LaunchOutcome, LaunchSpec, Running};
+use plant_proc::node::outcome::Outcome;
+use plant_proc::node::PlantConfig;
+use shared_types::record::Summary;
+use shared_types::runtime::args::{CommonArgs, PeerArgs, PlantArgs};
+use shared_types::runtime::hygiene::Applied;
+use shared_types::runtime::process::{settle_wait, Context};
+use shared_types::runtime::stage::{self, StageConfig, StageReport};
+use shared_types::runtime::transport::mem::{Mem, MemDomain};
+use shared_types::runtime::NodeError;
+use shared_types::services::Role;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::{Mutex, MutexGuard, OnceLock};
-use std::time::{Duration, Instant};
+use std::process::Command;
+use std::sync::OnceLock;
+use std::time::Duration;
 
-/// The three executables.
-#[derive(Debug, Clone)]
-pub struct Bins {
-    /// plant-proc.
-    pub plant: PathBuf,
-    /// ctrl-proc.
-    pub ctrl: PathBuf,
-    /// hysteresis-proc.
-    pub act: PathBuf,
+/// The flags of all three processes, parsed like a user's.
+#[derive(Parser, Debug, Clone)]
+pub struct Flags {
+    #[command(flatten)]
+    /// Common.
+    pub common: CommonArgs,
+    #[command(flatten)]
+    /// Plant.
+    pub plant: PlantArgs,
+    #[command(flatten)]
+    /// Peers.
+    pub peer: PeerArgs,
 }
 
-/// The process roles, in the order of [`Outcome::codes`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Proc {
-    /// plant-proc.
-    Plant = 0,
-    /// ctrl-proc.
-    Ctrl = 1,
-    /// hysteresis-proc.
-    Act = 2,
-}
-
-impl Proc {
-    /// All three.
-    pub const ALL: [Proc; 3] = [Proc::Plant, Proc::Ctrl, Proc::Act];
-
-    /// Executable name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Proc::Plant => "plant-proc",
-            Proc::Ctrl => "ctrl-proc",
-            Proc::Act => "hysteresis-proc",
-        }
-    }
-
-    fn path(self, b: &Bins) -> &Path {
-        match self {
-            Proc::Plant => &b.plant,
-            Proc::Ctrl => &b.ctrl,
-            Proc::Act => &b.act,
-        }
+impl Flags {
+    /// Parse `args` (without the program name); panics on a bad flag.
+    pub fn of(args: &[String]) -> Flags {
+        let mut v = vec!["test".to_string()];
+        v.extend(args.iter().cloned());
+        Flags::try_parse_from(v).unwrap_or_else(|e| panic!("bad test flags {args:?}: {e}"))
     }
 }
 
@@ -73,7 +66,7 @@ pub fn profile_dir() -> PathBuf {
     }
 }
 
-/// The binaries, built once per test executable if needed.
+/// The three executables (and `cosim`), built once per test executable.
 pub fn bins() -> &'static Bins {
     static BINS: OnceLock<Bins> = OnceLock::new();
     BINS.get_or_init(|| {
@@ -95,24 +88,19 @@ pub fn bins() -> &'static Bins {
                 "ctrl-proc",
                 "-p",
                 "hysteresis-proc",
+                "-p",
+                "cosim",
             ]);
             if release {
                 cmd.arg("--release");
             }
-            // Build into the folder the tests run from.
             if let Some(target) = dir.parent() {
                 cmd.env("CARGO_TARGET_DIR", target);
             }
-            let st = cmd
-                .status()
-                .expect("cannot run cargo to build the processes");
+            let st = cmd.status().expect("cannot run cargo to build the processes");
             assert!(st.success(), "building the three processes failed: {st}");
         }
-        let b = Bins {
-            plant: dir.join("plant-proc"),
-            ctrl: dir.join("ctrl-proc"),
-            act: dir.join("hysteresis-proc"),
-        };
+        let b = Bins::in_dir(&dir);
         for p in [&b.plant, &b.ctrl, &b.act] {
             assert!(p.exists(), "missing {}", p.display());
         }
@@ -120,14 +108,13 @@ pub fn bins() -> &'static Bins {
     })
 }
 
-/// Serialises the tests of one test binary: each starts three busy
-/// processes and the machine may have two cores.
-pub fn serial() -> MutexGuard<'static, ()> {
-    static LOCK: Mutex<()> = Mutex::new(());
-    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+/// The `cosim` executable next to the processes.
+pub fn cosim_bin() -> PathBuf {
+    bins();
+    profile_dir().join("cosim")
 }
 
-/// A domain name no other test (or run) uses.
+/// A domain no other test (or run) uses.
 pub fn unique_domain(tag: &str) -> String {
     use std::sync::atomic::{AtomicU32, Ordering};
     static N: AtomicU32 = AtomicU32::new(0);
@@ -138,7 +125,7 @@ pub fn unique_domain(tag: &str) -> String {
     let tag: String = tag
         .chars()
         .rev()
-        .take(20)
+        .take(16)
         .collect::<Vec<_>>()
         .into_iter()
         .rev()
@@ -160,234 +147,137 @@ pub fn scratch(tag: &str) -> PathBuf {
     d
 }
 
-/// Remove the per-domain files iceoryx2 keeps after the last process left
-/// (its 16-byte global management segment in /dev/shm).
-pub fn cleanup_domain(domain: &str) {
-    let prefix = format!("cosim_{domain}_");
-    if let Ok(rd) = std::fs::read_dir("/dev/shm") {
-        for e in rd.flatten() {
-            if e.file_name().to_string_lossy().starts_with(&prefix) {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
+/// Flags as owned strings.
+pub fn flags(a: &[&str]) -> Vec<String> {
+    a.iter().map(|s| s.to_string()).collect()
 }
 
-/// What to run.
+/// A run of the three processes under the supervisor.
 #[derive(Debug, Clone)]
 pub struct Spec {
-    /// Scenario name or path.
-    pub scenario: String,
-    /// Seed.
-    pub seed: u64,
-    /// Duration [s].
-    pub duration: f64,
-    /// Noise scale override.
-    pub noise_scale: Option<f64>,
-    /// Domain.
-    pub domain: String,
-    /// Output folder of the plant.
+    /// Flags for all three (scenario, mode, ...), as a user writes them.
+    pub args: Vec<String>,
+    /// The run folder.
     pub out: PathBuf,
-    /// Peer timeout [s].
-    pub timeout: f64,
-    /// Extra flags, all processes (e.g. `--transport uds`).
-    pub extra: Vec<String>,
+    /// The domain.
+    pub domain: String,
 }
 
 impl Spec {
-    /// A spec with a fresh domain and output folder.
-    pub fn new(scenario: &str, seed: u64, duration: f64) -> Self {
-        let domain = unique_domain(scenario);
-        let out = scratch(&format!("{scenario}-{seed}")).join("lockstep");
+    /// `args` in a fresh domain and run folder.
+    pub fn new(tag: &str, args: &[&str]) -> Spec {
         Spec {
-            scenario: scenario.into(),
-            seed,
-            duration,
-            noise_scale: None,
-            domain,
-            out,
-            timeout: 30.0,
-            extra: Vec::new(),
+            args: flags(args),
+            out: scratch(tag).join("run"),
+            domain: unique_domain(tag),
         }
     }
 
-    /// The command-line flags for one process.
-    pub fn args(&self, p: Proc) -> Vec<String> {
-        let mut a = vec![
-            "--scenario".into(),
-            self.scenario.clone(),
-            "--seed".into(),
-            self.seed.to_string(),
-            "--duration".into(),
-            self.duration.to_string(),
-            "--domain".into(),
-            self.domain.clone(),
-            "--timeout".into(),
-            self.timeout.to_string(),
-        ];
-        if let Some(s) = self.noise_scale {
-            a.push("--noise-scale".into());
-            a.push(s.to_string());
-        }
-        if p == Proc::Plant {
-            a.push("--out".into());
-            a.push(self.out.display().to_string());
-        }
-        a.extend(self.extra.iter().cloned());
-        a
+    /// The parsed flags (domain and run folder added).
+    pub fn flags(&self) -> Flags {
+        let mut a = self.args.clone();
+        a.extend(["--domain".into(), self.domain.clone()]);
+        a.extend(["--out".into(), self.out.display().to_string()]);
+        Flags::of(&a)
     }
 
-    /// The scenario overrides matching the flags.
-    pub fn overrides(&self) -> Overrides {
-        Overrides {
-            seed: Some(self.seed),
-            duration: Some(self.duration),
-            noise_scale: self.noise_scale,
-            switching: None,
+    /// The supervisor's spec.
+    pub fn launch_spec(&self) -> LaunchSpec {
+        let f = self.flags();
+        LaunchSpec {
+            common: f.common,
+            plant: f.plant,
+            peer: f.peer,
+            plant_wait: None,
+            pin: None,
+            generated_domain: true,
+            status: false,
         }
     }
-}
 
-/// Start one process with `args` (stdout and stderr captured).
-pub fn spawn(p: Proc, args: &[String]) -> Child {
-    Command::new(p.path(bins()))
-        .args(args)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap_or_else(|e| panic!("cannot start {}: {e}", p.name()))
-}
+    /// Start the three.
+    pub fn start(&self) -> Running {
+        self.launch_spec()
+            .start(bins())
+            .unwrap_or_else(|e| panic!("cannot launch: {e}"))
+    }
 
-/// How one process ended.
-#[derive(Debug)]
-pub struct Ended {
-    /// Exit status.
-    pub status: ExitStatus,
-    /// Its stderr.
-    pub stderr: String,
-    /// Its stdout.
-    pub stdout: String,
-    /// When it ended, since [`wait_all`] was called.
-    pub after: Duration,
-}
+    /// Run the three to the end.
+    pub fn run(&self) -> LaunchOutcome {
+        self.start().wait()
+    }
 
-impl Ended {
-    /// The exit code (None if killed by a signal).
-    pub fn code(&self) -> Option<i32> {
-        self.status.code()
+    /// The trace the plant wrote.
+    pub fn trace(&self) -> Vec<u8> {
+        trace(&self.out)
+    }
+
+    /// The summary the plant wrote.
+    pub fn summary(&self) -> Summary {
+        summary(&self.out)
+    }
+
+    /// Remove the scratch folder (a failing test keeps it for inspection).
+    pub fn done(&self) {
+        if let Some(dir) = self.out.parent() {
+            let _ = std::fs::remove_dir_all(dir);
+        }
     }
 }
 
-/// Wait for every child (in any order), killing all of them and panicking
-/// if `deadline` passes (a hang).
-pub fn wait_all(children: Vec<(Proc, Child)>, deadline: Duration) -> Vec<(Proc, Ended)> {
-    use std::io::Read;
-    let start = Instant::now();
-    let mut pending: Vec<(Proc, Child)> = children;
-    let mut done: Vec<(Proc, Ended)> = Vec::new();
-    while !pending.is_empty() {
-        let mut i = 0;
-        while i < pending.len() {
-            match pending[i].1.try_wait() {
-                Ok(Some(status)) => {
-                    let (p, mut c) = pending.swap_remove(i);
-                    let mut stderr = String::new();
-                    let mut stdout = String::new();
-                    if let Some(mut e) = c.stderr.take() {
-                        let _ = e.read_to_string(&mut stderr);
-                    }
-                    if let Some(mut o) = c.stdout.take() {
-                        let _ = o.read_to_string(&mut stdout);
-                    }
-                    done.push((
-                        p,
-                        Ended {
-                            status,
-                            stderr,
-                            stdout,
-                            after: start.elapsed(),
-                        },
-                    ));
-                }
-                Ok(None) => i += 1,
-                Err(e) => panic!("wait for {}: {e}", pending[i].0.name()),
-            }
+/// Panic with every process's stderr unless the launch exited 0.
+pub fn assert_ok(o: &LaunchOutcome) {
+    if o.exit != 0 {
+        let mut s = format!("launch exited {} ({:?})\n", o.exit, o.fault);
+        for p in &o.procs {
+            s += &format!(
+                "{} code {:?} signal {:?}: {}\n",
+                p.role.process_name(),
+                p.code,
+                p.signal,
+                p.stderr.join(" | ")
+            );
         }
-        if start.elapsed() > deadline {
-            let names: Vec<&str> = pending.iter().map(|(p, _)| p.name()).collect();
-            for (_, c) in pending.iter_mut() {
-                let _ = c.kill();
-                let _ = c.wait();
-            }
-            panic!("processes still running after {deadline:?}: {names:?}");
-        }
-        std::thread::sleep(Duration::from_millis(5));
+        panic!("{s}");
     }
-    done.sort_by_key(|(p, _)| *p as usize);
-    done
 }
 
-/// Run all three to completion.
-pub fn run_three(spec: &Spec) -> Vec<(Proc, Ended)> {
-    let children: Vec<(Proc, Child)> = [Proc::Ctrl, Proc::Act, Proc::Plant]
-        .into_iter()
-        .map(|p| (p, spawn(p, &spec.args(p))))
-        .collect();
-    let r = wait_all(children, Duration::from_secs(600));
-    cleanup_domain(&spec.domain);
-    r
+/// `dir/trace.csv`.
+pub fn trace(dir: &Path) -> Vec<u8> {
+    std::fs::read(dir.join("trace.csv"))
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.join("trace.csv").display()))
 }
 
-/// Panic with every process's stderr unless all three exited 0.
-pub fn assert_all_ok(r: &[(Proc, Ended)]) {
-    let bad: Vec<String> = r
-        .iter()
-        .filter(|(_, e)| e.code() != Some(0))
-        .map(|(p, e)| format!("{} exited {:?}: {}", p.name(), e.status, e.stderr.trim()))
-        .collect();
-    assert!(bad.is_empty(), "{}", bad.join("\n"));
+/// `dir/summary.json`.
+pub fn summary(dir: &Path) -> Summary {
+    Summary::read(dir).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// The process's result.
-pub fn of(r: &[(Proc, Ended)], p: Proc) -> &Ended {
-    &r.iter()
-        .find(|(q, _)| *q == p)
-        .expect("process in result")
-        .1
-}
-
-/// The in-process reference trace for the spec's scenario and overrides
-/// (`cosim::run_in_process`), as bytes.
-pub fn reference(spec: &Spec) -> Vec<u8> {
-    let s = cosim::load_scenario(&spec.scenario, &spec.overrides())
-        .unwrap_or_else(|e| panic!("scenario: {e}"));
-    let out = scratch(&format!("ref-{}-{}", spec.scenario, spec.seed));
-    cosim::run_in_process(&s, &plant_proc::WorldConfig::default(), &out).unwrap_or_else(|e| panic!("in-process run: {e:#}"));
-    let bytes = std::fs::read(out.join("trace.csv")).expect("reference trace");
+/// The in-process trace of `args` (scenario flags, --latency, --actuation).
+pub fn reference(args: &[&str]) -> Vec<u8> {
+    let f = Flags::of(&flags(args));
+    let s = f.common.scenario.load().unwrap_or_else(|e| panic!("scenario: {e}"));
+    let cfg = plant_proc::WorldConfig {
+        actuation: f
+            .plant
+            .actuation
+            .as_deref()
+            .unwrap_or("ideal")
+            .parse()
+            .expect("actuation"),
+        latency: f
+            .plant
+            .latency
+            .as_deref()
+            .unwrap_or("none")
+            .parse()
+            .expect("latency"),
+    };
+    let out = scratch("ref");
+    cosim::run_in_process(&s, &cfg, &out).unwrap_or_else(|e| panic!("in-process run: {e:#}"));
+    let bytes = trace(&out);
     let _ = std::fs::remove_dir_all(&out);
     bytes
-}
-
-/// The trace the plant wrote.
-pub fn trace(spec: &Spec) -> Vec<u8> {
-    std::fs::read(spec.out.join("trace.csv"))
-        .unwrap_or_else(|e| panic!("{}: {e}", spec.out.join("trace.csv").display()))
-}
-
-/// The summary the plant wrote.
-pub fn summary(spec: &Spec) -> serde_json::Value {
-    let text = std::fs::read_to_string(spec.out.join("summary.json"))
-        .unwrap_or_else(|e| panic!("{}: {e}", spec.out.join("summary.json").display()));
-    serde_json::from_str(&text).expect("summary.json is JSON")
-}
-
-/// Remove the spec's scratch folder (call at the end of a passing test;
-/// a failing test keeps it for inspection).
-pub fn done(spec: &Spec) {
-    if let Some(dir) = spec.out.parent() {
-        let _ = std::fs::remove_dir_all(dir);
-    }
 }
 
 /// Rows of a trace (lines minus the header).
@@ -403,10 +293,11 @@ pub fn rows(trace: &[u8]) -> usize {
 pub fn assert_prefix(part: &[u8], full: &[u8]) {
     assert!(
         part.len() <= full.len() && full[..part.len()] == *part,
-        "partial trace ({} bytes, {} rows) is not a prefix of the reference ({} bytes)",
+        "partial trace ({} bytes, {} rows) is not a prefix of the reference ({} bytes, {} rows)",
         part.len(),
         rows(part),
-        full.len()
+        full.len(),
+        rows(full)
     );
     assert!(
         part.last() == Some(&b'\n'),
@@ -436,10 +327,117 @@ pub fn assert_same_trace(got: &[u8], want: &[u8], what: &str) {
     );
 }
 
-/// Send a signal to a child.
-pub fn signal(c: &Child, sig: i32) {
-    // SAFETY: kill(2) on our own child's pid.
-    unsafe {
-        libc::kill(c.id() as i32, sig);
+/// What an in-memory run produced.
+#[derive(Debug)]
+pub struct MemRun {
+    /// The plant's outcome.
+    pub plant: Outcome,
+    /// The controller's loop.
+    pub ctrl: (StageReport, Result<(), NodeError>),
+    /// The actuator's loop.
+    pub act: (StageReport, Result<(), NodeError>),
+    /// The run folder.
+    pub out: PathBuf,
+}
+
+impl MemRun {
+    /// The trace.
+    pub fn trace(&self) -> Vec<u8> {
+        trace(&self.out)
+    }
+
+    /// Remove the run folder.
+    pub fn done(&self) {
+        let _ = std::fs::remove_dir_all(&self.out);
+    }
+}
+
+fn context(role: Role, f: &Flags) -> Context {
+    let (wait, _) = settle_wait(f.common.wait(role), false);
+    Context {
+        role,
+        hygiene: Applied::none(),
+        wait,
+    }
+}
+
+/// Run the three nodes as threads over the in-memory transport with the
+/// flags `args` (as a user writes them; no hygiene is applied).
+pub fn mem_run(tag: &str, args: &[&str]) -> MemRun {
+    let out = scratch(tag).join("mem");
+    let mut a = flags(args);
+    a.extend(["--domain".into(), unique_domain(tag)]);
+    a.extend(["--out".into(), out.display().to_string()]);
+    let f = Flags::of(&a);
+    let domain = MemDomain::new();
+    let peer = |role: Role| {
+        let f = f.clone();
+        let domain = domain.clone();
+        std::thread::spawn(move || -> (StageReport, Result<(), NodeError>) {
+            let ctx = context(role, &f);
+            let s = match f.common.scenario.load() {
+                Ok(s) => s,
+                Err(e) => return (StageReport::default(), Err(e.into())),
+            };
+            let cfg = match StageConfig::from_args(&f.common, &f.peer, &ctx, &s) {
+                Ok(c) => c,
+                Err(e) => return (StageReport::default(), Err(e)),
+            };
+            let opts = match f.common.transport_options(role, ctx.wait) {
+                Ok(o) => o,
+                Err(e) => return (StageReport::default(), Err(e)),
+            };
+            let tr = match Mem::open(&domain, &opts) {
+                Ok(t) => t,
+                Err(e) => return (StageReport::default(), Err(e)),
+            };
+            match role {
+                Role::Ctrl => {
+                    let ctrl = ctrl_proc::Controller::from_scenario(&s).expect("controller");
+                    stage::run(
+                        tr,
+                        &cfg,
+                        ctrl_proc::node::CtrlStage {
+                            ctrl,
+                            n: s.order(),
+                        },
+                    )
+                }
+                _ => {
+                    let act = hysteresis_proc::BoucWen::new(
+                        hysteresis_proc::BoucWenParams::from_scenario(&s),
+                    )
+                    .expect("actuator");
+                    stage::run(tr, &cfg, hysteresis_proc::node::ActStage(act))
+                }
+            }
+        })
+    };
+    let ctrl = peer(Role::Ctrl);
+    let act = peer(Role::Actuator);
+    let ctx = context(Role::Plant, &f);
+    let cfg = PlantConfig::from_args(&f.common, &f.plant, &ctx).expect("plant config");
+    let opts = plant_proc::node::mem_options(&cfg);
+    let tr = Mem::open(&domain, &opts).expect("mem transport");
+    let plant = plant_proc::node::run_with(tr, &cfg).expect("plant run");
+    let ctrl = ctrl.join().expect("controller thread");
+    let act = act.join().expect("actuator thread");
+    MemRun {
+        plant,
+        ctrl,
+        act,
+        out,
+    }
+}
+
+/// Wait (by progress, not time) until the plant committed `steps` steps.
+pub fn wait_for_steps(r: &Running, steps: u64, deadline: Duration) {
+    let start = std::time::Instant::now();
+    while r.committed() < steps {
+        assert!(
+            start.elapsed() < deadline,
+            "the run made no progress in {deadline:?}"
+        );
+        std::thread::sleep(Duration::from_millis(5));
     }
 }

@@ -189,6 +189,16 @@ fn current(locked: bool, pm_qos: bool) -> Hygiene {
 }
 
 impl Applied {
+    /// Nothing applied: what the process has now (tests that run the
+    /// nodes as threads).
+    pub fn none() -> Applied {
+        Applied {
+            report: current(false, false),
+            warnings: Vec::new(),
+            _qos: None,
+        }
+    }
+
     /// Whether this process runs SCHED_FIFO (its waits must not poll unbounded).
     pub fn is_fifo(&self) -> bool {
         self.report.policy == "SCHED_FIFO"
