@@ -629,7 +629,8 @@ fn shared_warnings(procs: &[ProcEnd]) -> Vec<String> {
 /// Remove what iceoryx2 keeps of a domain after its last process left.
 pub fn cleanup_domain(domain: &str) {
     let prefix = format!("{DOMAIN_PREFIX}{domain}_");
-    for dir in ["/dev/shm", "/tmp/iceoryx2"] {
+    let root = shared_types::services::iceoryx2_root();
+    for dir in ["/dev/shm", root.as_str()] {
         if let Ok(rd) = std::fs::read_dir(dir) {
             for e in rd.flatten() {
                 if e.file_name().to_string_lossy().starts_with(&prefix) {

@@ -30,6 +30,16 @@ pub const ACTUATOR: &str = "cosim/v3/act/output";
 /// Prefix of the iceoryx2 file names of a domain: `cosim_<domain>_`.
 pub const DOMAIN_PREFIX: &str = "cosim_";
 
+/// The folder where iceoryx2 keeps its node and service files for this
+/// user: one per user, so that a run as one user never trips over another
+/// user's files (iceoryx2's default, `/tmp/iceoryx2/`, is created by the
+/// first user with rights only for itself).
+pub fn iceoryx2_root() -> String {
+    // SAFETY: getuid has no preconditions and cannot fail.
+    let uid = unsafe { libc::getuid() };
+    format!("/tmp/cosim-iceoryx2-{uid}/")
+}
+
 /// The three processes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[repr(u32)]

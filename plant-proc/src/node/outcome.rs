@@ -131,7 +131,11 @@ impl Outcome {
                 Finish::Diverged
             }
             End::Failed(e) => {
-                eprintln!("plant-proc: {e}; trace.csv keeps the {steps} completed steps");
+                if steps > 0 {
+                    eprintln!("plant-proc: {e}; trace.csv keeps the {steps} completed steps");
+                } else {
+                    eprintln!("plant-proc: {e}");
+                }
                 if e.is_interrupt() {
                     Finish::Interrupted
                 } else {

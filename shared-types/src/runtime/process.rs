@@ -97,6 +97,10 @@ where
     install_signal_handlers();
     let name = role.process_name();
     let common = args.common();
+    if let Err(e) = common.check() {
+        eprintln!("{name}: {e}");
+        return ExitCode::from(exit_code::FAILURE);
+    }
     let applied = hygiene::apply(&common.hygiene(role));
     for w in &applied.warnings {
         eprintln!("{name}: warning: {w}");

@@ -108,7 +108,7 @@ impl Inbox {
                 if j > k {
                     return Err(sequence(Role::Ctrl, "ControlSample", k, j));
                 }
-                self.skips.control(j, cs.header.ctrl_prev);
+                self.skips.control(j, cs.header.ctrl_prev, &mut self.rec);
                 let at = self.arrival(now);
                 self.world
                     .control(j, &control_record(&cs), Some(at), &mut self.rec);
@@ -129,7 +129,7 @@ impl Inbox {
                 let lat = now.saturating_sub(st.plant_send_ns);
                 self.h.loop_latency.record(lat);
                 self.skips
-                    .actuator(j, a.header.ctrl_prev, a.header.act_prev);
+                    .actuator(j, a.header.ctrl_prev, a.header.act_prev, &mut self.rec);
                 let at = self.arrival(now);
                 let error = a.header.flags & flags::ACTUATOR_ERROR != 0;
                 self.world.actuator(

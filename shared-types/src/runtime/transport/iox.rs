@@ -102,6 +102,11 @@ impl Iox {
         let prefix = format!("{}{}_", services::DOMAIN_PREFIX, opts.domain);
         config.global.prefix =
             FileName::new(prefix.as_bytes()).map_err(|e| node_err(format!("prefix: {e:?}")))?;
+        let root = services::iceoryx2_root();
+        config.global.set_root_path(
+            &iceoryx2::prelude::Path::new(root.as_bytes())
+                .map_err(|e| node_err(format!("root path {root}: {e:?}")))?,
+        );
         config.global.node.cleanup_dead_nodes_on_creation = true;
         config.global.node.cleanup_dead_nodes_on_destruction = true;
         config.global.service.cleanup_dead_nodes_on_open = true;

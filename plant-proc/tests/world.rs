@@ -1,0 +1,107 @@
+//! The world step against hand-computed values: an input acts from the
+//! moment it arrives (piecewise drift over the step), a sample arriving at
+//! exactly t_{k+1} acts in step k+1, an older sample arriving after a newer
+//! one is ignored, and ideal actuation uses u_k over the whole step.
+//!
+//! Plant: linear1, dx1 = (−x1 + u) dt, no noise, dt = 1 ms.
+
+use plant_proc::{World, WorldConfig};
+use shared_types::latency::{Actuation, LatencySpec};
+use shared_types::record::{ActuatorRecord, RowAssembler};
+use shared_types::Overrides;
+
+fn world(actuation: Actuation) -> (World, RowAssembler) {
+    let s = shared_types::scenario::load("linear1", &Overrides::default()).expect("linear1");
+    let w = World::new(
+        &s,
+        &WorldConfig {
+            actuation,
+            latency: LatencySpec::default(),
+        },
+    )
+    .expect("world");
+    let rows = RowAssembler::new(1, s.sim.dt, w.dt_ns());
+    (w, rows)
+}
+
+fn act(u: f64) -> ActuatorRecord {
+    ActuatorRecord { u, varsigma: 0.0 }
+}
+
+/// x after one more `begin`.
+fn x_now(w: &mut World) -> f64 {
+    w.begin().expect("finite").expect("a step").x[0]
+}
+
+const X0: f64 = 0.1;
+
+#[test]
+fn an_input_acts_from_its_arrival() {
+    let (mut w, mut rows) = world(Actuation::Arrival);
+    let b = w.begin().expect("ok").expect("step 0");
+    assert_eq!(b.x[0], X0);
+    w.actuator(0, &act(2.0), 2.0, false, Some((400_000, 0)), &mut rows);
+    w.finish(&mut rows).expect("finite");
+    // [0, 0.4 ms) with u = 0 (nothing before), [0.4 ms, 1 ms) with u = 2.
+    let mut inc = (-X0 + 0.0) * (400_000f64 / 1e9);
+    inc += (-X0 + 2.0) * (600_000f64 / 1e9);
+    assert_eq!(x_now(&mut w), X0 + inc);
+    rows.finish(); // no ControlSample was delivered: end the run
+    let r = rows.pop().expect("row 0");
+    assert_eq!(r.act.map(|a| a.u), Some(2.0));
+}
+
+#[test]
+fn an_arrival_at_exactly_the_next_tick_acts_in_the_next_step() {
+    let (mut w, mut rows) = world(Actuation::Arrival);
+    w.begin().expect("ok");
+    w.actuator(0, &act(2.0), 2.0, false, Some((1_000_000, 0)), &mut rows);
+    w.finish(&mut rows).expect("finite");
+    // Step 0: nothing arrived, u = 0 over the whole step.
+    let x1 = X0 + (-X0 + 0.0) * 1e-3;
+    assert_eq!(x_now(&mut w), x1);
+    w.finish(&mut rows).expect("finite");
+    // Step 1: u_0 = 2 from its start, over the whole step.
+    assert_eq!(x_now(&mut w), x1 + (-x1 + 2.0) * 1e-3);
+}
+
+#[test]
+fn an_older_sample_arriving_after_a_newer_one_is_ignored() {
+    let (mut w, mut rows) = world(Actuation::Arrival);
+    w.begin().expect("ok");
+    w.finish(&mut rows).expect("finite");
+    let x1 = x_now(&mut w);
+    // In step 1: sample 1 (u = 3) at 1.2 ms, then the late sample 0 (u = 5).
+    w.actuator(1, &act(3.0), 3.0, false, Some((1_200_000, 0)), &mut rows);
+    w.actuator(0, &act(5.0), 5.0, false, Some((1_500_000, 0)), &mut rows);
+    w.finish(&mut rows).expect("finite");
+    let mut inc = (-x1 + 0.0) * (200_000f64 / 1e9);
+    inc += (-x1 + 3.0) * (800_000f64 / 1e9);
+    assert_eq!(x_now(&mut w), x1 + inc);
+    // Both samples are in the record, in their own rows.
+    rows.finish();
+    assert_eq!(rows.pop().expect("row 0").act.map(|a| a.u), Some(5.0));
+    let r1 = rows.pop().expect("row 1");
+    assert_eq!(r1.act.map(|a| a.u), Some(3.0));
+}
+
+#[test]
+fn ideal_actuation_uses_u_k_over_the_whole_step() {
+    let (mut w, mut rows) = world(Actuation::Ideal);
+    w.begin().expect("ok");
+    w.actuator(0, &act(2.0), 2.0, false, Some((999_999, 0)), &mut rows);
+    w.finish(&mut rows).expect("finite");
+    assert_eq!(x_now(&mut w), X0 + (-X0 + 2.0) * 1e-3);
+}
+
+#[test]
+fn a_bad_input_stops_the_step_where_it_arrives() {
+    let (mut w, mut rows) = world(Actuation::Arrival);
+    w.begin().expect("ok");
+    w.finish(&mut rows).expect("finite");
+    w.begin().expect("ok");
+    // u_0 = 1e9 (above the limit of 1e6) arrives late, in step 1.
+    w.actuator(0, &act(1e9), 0.0, false, Some((1_100_000, 0)), &mut rows);
+    let d = w.finish(&mut rows).expect_err("diverges");
+    assert_eq!((d.k, d.signal.to_string()), (1, "u".to_string()));
+}

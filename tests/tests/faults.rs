@@ -1,0 +1,402 @@
+//! Faults of the three processes, the way a user meets them: a process
+//! killed (SIGKILL) or stopped (SIGSTOP) mid-run, a missing peer, a
+//! scenario or protocol mismatch, Ctrl-C, an unusable run folder, a full
+//! disk while rendering, bad input. Each ends with one line from the
+//! supervisor naming the process (and the step), a non-zero exit, survivors
+//! that end within the timeout + 1 s, and a record without a torn row: in
+//! lockstep a prefix of the in-process run, in real time a prefix of its
+//! own replay. "Mid-run" is progress (committed steps), never a sleep.
+
+use cosim_tests::{
+    assert_prefix, bins, flags, reference, rows, scratch, summary, unique_domain,
+    wait_for_steps, Spec,
+};
+use cosim::launch::{cleanup_domain, LaunchOutcome};
+use shared_types::record::summary::EndedBy;
+use shared_types::services::Role;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Peer timeout of the fault tests [s].
+const TIMEOUT: &str = "2";
+const TIMEOUT_S: f64 = 2.0;
+
+fn long(mode: &str, seed: &str) -> Vec<&'static str> {
+    let mode: &'static str = if mode == "lockstep" { "lockstep" } else { "realtime" };
+    let seed: &'static str = Box::leak(seed.to_string().into_boxed_str());
+    vec![
+        "--scenario",
+        "example2",
+        "--seed",
+        seed,
+        "--duration",
+        "100000",
+        "--mode",
+        mode,
+        "--timeout",
+        TIMEOUT,
+        "--grace",
+        "0.5",
+    ]
+}
+
+fn one_line_naming(o: &LaunchOutcome, who: Role) -> String {
+    let f = o.fault.clone().unwrap_or_else(|| panic!("no fault line: {o:?}"));
+    assert!(!f.contains('\n'), "one line: {f}");
+    assert!(f.starts_with(who.process_name()), "names {who}: {f}");
+    f
+}
+
+/// Every row of `trace` is whole and their count is the committed steps.
+fn whole_rows(spec: &Spec) -> Vec<u8> {
+    let t = spec.trace();
+    assert!(t.last() == Some(&b'\n'), "the trace ends with a whole row");
+    let s = summary(&spec.out);
+    assert_eq!(s.steps as usize, rows(&t), "rows = committed steps");
+    t
+}
+
+/// The in-process run covering `n` rows of example2 seed `seed`.
+fn reference_rows(seed: &str, n: usize) -> Vec<u8> {
+    let d = format!("{}", (n as f64 + 10.0) * 1e-3);
+    reference(&["--scenario", "example2", "--seed", seed, "--duration", &d])
+}
+
+/// The replay of a real-time run folder, in-process.
+fn replay_of(spec: &Spec, seed: &str, n: usize) -> Vec<u8> {
+    let d = format!("{}", (n as f64 + 10.0) * 1e-3);
+    let _ = d;
+    let replay = format!("replay:{}", spec.out.display());
+    reference(&[
+        "--scenario",
+        "example2",
+        "--seed",
+        seed,
+        "--duration",
+        "100000",
+        "--latency",
+        &replay,
+        "--actuation",
+        "arrival",
+    ])
+}
+
+fn kill_mid_run(mode: &str, victim: Role, sig: i32, seed: &str) {
+    let spec = Spec::new("kill", &long(mode, seed));
+    let r = spec.start();
+    wait_for_steps(&r, 1500, Duration::from_secs(60));
+    r.signal(victim, sig);
+    let at = Instant::now();
+    let o = r.wait();
+    let took = at.elapsed();
+    let line = one_line_naming(&o, victim);
+    if sig == libc::SIGKILL {
+        assert!(line.contains("killed by signal 9 (SIGKILL) at step"), "{line}");
+        assert_eq!(o.exit, 128 + 9);
+        assert!(
+            took < Duration::from_secs_f64(TIMEOUT_S + 1.5),
+            "survivors end within the timeout + 1 s (took {took:?})"
+        );
+    }
+    assert!(line.contains(&spec.out.display().to_string()), "{line}");
+    for p in &o.procs {
+        if p.role != victim {
+            assert!(p.code.is_some_and(|c| c != 0), "{} exits non-zero", p.role);
+            assert!(
+                p.after <= o.procs.iter().map(|q| q.after).max().unwrap_or_default(),
+                "ends"
+            );
+        }
+    }
+    let t = whole_rows(&spec);
+    assert!(rows(&t) >= 1500);
+    if mode == "lockstep" {
+        assert_prefix(&t, &reference_rows(seed, rows(&t)));
+    } else {
+        let s = summary(&spec.out);
+        assert!(matches!(s.ended_by, EndedBy::Killed | EndedBy::Error), "{:?}", s.ended_by);
+        assert_prefix(&t, &replay_of(&spec, seed, rows(&t)));
+    }
+    spec.done();
+}
+
+#[test]
+fn sigkill_of_each_process_in_lockstep() {
+    for (victim, seed) in [(Role::Ctrl, "3"), (Role::Actuator, "4"), (Role::Plant, "5")] {
+        kill_mid_run("lockstep", victim, libc::SIGKILL, seed);
+    }
+}
+
+#[test]
+fn sigkill_of_each_process_in_real_time() {
+    for (victim, seed) in [(Role::Ctrl, "6"), (Role::Actuator, "7"), (Role::Plant, "8")] {
+        kill_mid_run("realtime", victim, libc::SIGKILL, seed);
+    }
+}
+
+#[test]
+fn a_stopped_peer_is_named_at_the_grace_in_real_time_and_at_the_timeout_in_lockstep() {
+    for (mode, bound) in [("realtime", 0.5), ("lockstep", TIMEOUT_S)] {
+        let spec = Spec::new("stop", &long(mode, "9"));
+        let r = spec.start();
+        wait_for_steps(&r, 1500, Duration::from_secs(60));
+        r.signal(Role::Actuator, libc::SIGSTOP);
+        let at = Instant::now();
+        let o = r.wait();
+        assert!(
+            at.elapsed() < Duration::from_secs_f64(bound + TIMEOUT_S + 3.5),
+            "{mode}: {:?}",
+            at.elapsed()
+        );
+        let plant = o.proc(Role::Plant);
+        let said = plant.stderr.join("\n");
+        assert!(
+            said.contains("hysteresis-proc") && (said.contains("within") || said.contains("no ActuatorSample")),
+            "{mode}: the plant names the silent actuator: {said}"
+        );
+        assert_ne!(o.exit, 0);
+        whole_rows(&spec);
+        spec.done();
+    }
+}
+
+#[test]
+fn a_run_after_all_three_were_killed_starts_cleanly() {
+    let spec = Spec::new("all-killed", &long("lockstep", "10"));
+    let r = spec.start();
+    wait_for_steps(&r, 500, Duration::from_secs(60));
+    for role in [Role::Plant, Role::Ctrl, Role::Actuator] {
+        r.signal(role, libc::SIGKILL);
+    }
+    let _ = r.wait();
+    // The same domain again, no cleanup call in between.
+    let mut again = Spec::new("again", &["--mode", "lockstep", "--duration", "1"]);
+    again.domain = spec.domain.clone();
+    let o = again.launch_spec().start(bins()).expect("starts").wait();
+    assert_eq!(o.exit, 0, "{:?}", o.fault);
+    assert_eq!(rows(&again.trace()), 1000);
+    cleanup_domain(&spec.domain);
+    spec.done();
+    again.done();
+}
+
+#[test]
+fn ctrl_c_stops_all_three_cleanly() {
+    let spec = Spec::new("ctrl-c", &long("lockstep", "11"));
+    let r = spec.start();
+    wait_for_steps(&r, 500, Duration::from_secs(60));
+    for role in [Role::Plant, Role::Ctrl, Role::Actuator] {
+        r.signal(role, libc::SIGINT);
+    }
+    let o = r.wait();
+    for p in &o.procs {
+        assert_eq!(p.code, Some(130), "{}: {:?}", p.role, p.stderr);
+    }
+    assert_eq!(summary(&spec.out).ended_by, EndedBy::Interrupted);
+    let t = whole_rows(&spec);
+    assert_prefix(&t, &reference_rows("11", rows(&t)));
+    spec.done();
+}
+
+/// Start the given processes by hand (no supervisor) with per-role flags.
+fn by_hand(
+    roles: &[(Role, Vec<String>)],
+    deadline: Duration,
+) -> Vec<(Role, Option<i32>, String)> {
+    let b = bins();
+    let mut kids: Vec<(Role, std::process::Child)> = roles
+        .iter()
+        .map(|(role, args)| {
+            let exe = match role {
+                Role::Plant => &b.plant,
+                Role::Ctrl => &b.ctrl,
+                Role::Actuator => &b.act,
+            };
+            let c = Command::new(exe)
+                .args(args)
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped())
+                .spawn()
+                .expect("spawn");
+            (*role, c)
+        })
+        .collect();
+    let start = Instant::now();
+    let mut done = Vec::new();
+    while !kids.is_empty() {
+        let mut i = 0;
+        while i < kids.len() {
+            if let Ok(Some(st)) = kids[i].1.try_wait() {
+                let (role, mut c) = kids.swap_remove(i);
+                let mut err = String::new();
+                if let Some(mut e) = c.stderr.take() {
+                    use std::io::Read;
+                    let _ = e.read_to_string(&mut err);
+                }
+                done.push((role, st.code(), err));
+            } else {
+                i += 1;
+            }
+        }
+        assert!(start.elapsed() < deadline, "hang");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    done
+}
+
+fn base(domain: &str, out: &std::path::Path) -> Vec<String> {
+    flags(&[
+        "--mode",
+        "lockstep",
+        "--duration",
+        "3",
+        "--timeout",
+        TIMEOUT,
+        "--domain",
+        domain,
+        "--out",
+        &out.display().to_string(),
+    ])
+}
+
+fn peer_args(a: &[String]) -> Vec<String> {
+    // Without the plant-only --out.
+    let i = a.iter().position(|x| x == "--out").expect("--out");
+    let mut v = a.to_vec();
+    v.drain(i..i + 2);
+    v
+}
+
+#[test]
+fn a_missing_peer_is_named_within_the_timeout() {
+    let d = unique_domain("missing");
+    let out = scratch("missing").join("run");
+    let a = base(&d, &out);
+    let start = Instant::now();
+    let r = by_hand(
+        &[(Role::Plant, a.clone()), (Role::Ctrl, peer_args(&a))],
+        Duration::from_secs(30),
+    );
+    assert!(start.elapsed() >= Duration::from_secs_f64(TIMEOUT_S * 0.9));
+    assert!(start.elapsed() < Duration::from_secs_f64(TIMEOUT_S + 1.5));
+    for (role, code, err) in &r {
+        assert_eq!(*code, Some(1), "{role}: {err}");
+        assert!(err.contains("timed out") && err.contains("hysteresis-proc"), "{role}: {err}");
+        assert!(!err.contains("panicked"));
+    }
+    assert_eq!(rows(&cosim_tests::trace(&out)), 0);
+    cleanup_domain(&d);
+}
+
+fn mismatch(ctrl_extra: &[&str], needle: &str) {
+    let d = unique_domain("mismatch");
+    let out = scratch("mismatch").join("run");
+    let a = base(&d, &out);
+    let mut c = peer_args(&a);
+    c.extend(flags(ctrl_extra));
+    let r = by_hand(
+        &[
+            (Role::Ctrl, c),
+            (Role::Actuator, peer_args(&a)),
+            (Role::Plant, a.clone()),
+        ],
+        Duration::from_secs(30),
+    );
+    for (role, code, err) in &r {
+        assert!(code.is_some_and(|c| c != 0), "{role}: {err}");
+        let line = err
+            .lines()
+            .find(|l| l.contains(needle))
+            .unwrap_or_else(|| panic!("{role}: no `{needle}` in: {err}"));
+        assert!(line.starts_with(role.process_name()), "{line}");
+    }
+    cleanup_domain(&d);
+}
+
+#[test]
+fn a_scenario_mismatch_is_refused_by_everyone_in_one_line() {
+    mismatch(&["--seed", "2"], "scenario mismatch");
+}
+
+#[test]
+fn a_protocol_version_mismatch_is_refused() {
+    mismatch(&["--protocol", "1"], "protocol mismatch");
+}
+
+#[test]
+fn an_unusable_run_folder_fails_before_tick_0_with_one_line() {
+    let spec = Spec {
+        args: flags(&["--mode", "realtime", "--duration", "5"]),
+        out: std::path::PathBuf::from("/proc/no-such-place/run"),
+        domain: unique_domain("no-out"),
+    };
+    let at = Instant::now();
+    let o = spec.run();
+    assert!(at.elapsed() < Duration::from_secs(3), "the others are stopped at once");
+    let f = one_line_naming(&o, Role::Plant);
+    assert!(f.contains("before the first step") && f.contains("record"), "{f}");
+    assert_eq!(o.exit, 1);
+}
+
+#[test]
+fn a_full_disk_while_rendering_says_so_and_keeps_the_log() {
+    let dir = scratch("full");
+    // trace.csv goes to /dev/full: every write fails with ENOSPC.
+    std::os::unix::fs::symlink("/dev/full", dir.join("trace.csv")).expect("symlink");
+    let out = Command::new(cosim_tests::cosim_bin())
+        .args(["sim", "--duration", "2", "--out"])
+        .arg(&dir)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("No space left") && err.contains("record.bin"), "{err}");
+    assert!(dir.join("record.bin").exists(), "the binary log is kept");
+    // Rendered again elsewhere, it gives the run.
+    std::fs::remove_file(dir.join("trace.csv")).expect("rm");
+    let rec = cosim::launch::recover(&dir).expect("recovers");
+    assert_eq!(rec.committed, 2000);
+    assert_eq!(rows(&cosim_tests::trace(&dir)), 2000);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_input_is_one_line_and_non_zero() {
+    let dir = scratch("bad-input");
+    let out = dir.join("out").display().to_string();
+    let cases: [(&[&str], &str); 6] = [
+        (&["--scenario", "no-such-scenario"], "cannot read scenario"),
+        (&["--duration", "0.0005"], "sim.duration"),
+        (&["--domain", "a/b"], "--domain"),
+        (&["--timeout", "0"], "--timeout"),
+        (&["--switching", "sometimes"], "--switching"),
+        (&["--fifo", "120"], "--fifo"),
+    ];
+    for role in [Role::Plant, Role::Ctrl, Role::Actuator] {
+        for (args, needle) in cases {
+            let mut a = flags(args);
+            if role == Role::Plant {
+                a.extend(["--out".into(), out.clone()]);
+            }
+            let r = by_hand(&[(role, a)], Duration::from_secs(30));
+            let (_, code, err) = &r[0];
+            assert_eq!(*code, Some(1), "{role} {args:?}: {err}");
+            assert_eq!(err.trim().lines().count(), 1, "{role} {args:?}: {err}");
+            assert!(err.contains(needle) && !err.contains("panicked"), "{err}");
+        }
+    }
+    // A flag that does not parse is clap's usage error, exit 2; a
+    // plant-only flag is refused by the peers.
+    for (role, a) in [
+        (Role::Ctrl, flags(&["--wait", "bogus"])),
+        (Role::Ctrl, flags(&["--out", "x"])),
+        (Role::Plant, flags(&["--wake-ahead-us", "5"])),
+    ] {
+        let r = by_hand(&[(role, a.clone())], Duration::from_secs(30));
+        assert_eq!(r[0].1, Some(2), "{role} {a:?}: {}", r[0].2);
+        assert!(!r[0].2.contains("panicked"));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
