@@ -800,3 +800,8 @@ impl StatusLine {
         }
     }
 }
+
+/// CPUs this machine has online.
+pub fn cpu_count() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}

@@ -4,6 +4,8 @@
 
 pub mod bench;
 pub mod launch;
+pub mod mc;
+pub mod plot;
 pub mod sim;
 
 pub use sim::{run_in_process, BuildError, Next, RunOutcome, Simulation};

@@ -28,6 +28,77 @@ enum Cmd {
     Launch(Box<LaunchArgs>),
     /// Render the record of a run whose plant died (trace.csv, timing.csv, summary.json).
     Recover(RecoverArgs),
+    /// Figures of a run folder or a Monte Carlo folder (SVG + PNG, written inside DIR).
+    Plot(PlotArgs),
+    /// Monte Carlo: N independent sample paths in parallel (path i uses seed S + i).
+    Mc(McArgs),
+    /// Merge the shard folders of `cosim mc --shard I/N` into one Monte Carlo folder.
+    McMerge(McMergeArgs),
+    /// The latency benchmark: bench.json and BENCHMARKS.md.
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Debug)]
+struct PlotArgs {
+    /// Run folder holding trace.csv (and summary.json, timing.csv, *.hgrm), or a Monte Carlo folder.
+    dir: PathBuf,
+}
+
+#[derive(Args, Debug)]
+struct McArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Number of sample paths, over all shards (path i, 0-based, uses seed S + i).
+    #[arg(long)]
+    paths: u64,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Time-course grid spacing [s], a multiple of dt (default 0.1).
+    #[arg(long)]
+    grid: Option<f64>,
+    /// Output folder (default runs/<scenario>-mc-seed<S>-n<N>, with -shard<I>of<N> for a shard).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+    /// Run only shard I of N (I = 1..N) and write its mergeable statistics
+    /// (mc_partial.json) instead of a report; `cosim mc-merge` combines them.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<cosim::mc::Shard>,
+    /// When u acts: ideal (over the whole step) or arrival.
+    #[arg(long, default_value = "ideal")]
+    actuation: String,
+    /// Latency model of every path (as for `cosim sim`; not replay).
+    #[arg(long, default_value = "none")]
+    latency: String,
+}
+
+#[derive(Args, Debug)]
+struct McMergeArgs {
+    /// Shard folders (the --out of each `cosim mc --shard I/N`), in any order.
+    #[arg(required = true)]
+    dirs: Vec<PathBuf>,
+    /// Output folder for mc.json, mc_timecourse.csv, mc_paths.csv, mc_timing.json, mc.svg/png.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+struct BenchArgs {
+    /// Seconds per real-time run.
+    #[arg(long, default_value_t = 30.0)]
+    seconds: f64,
+    /// Output folder (default runs/bench-<date>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write BENCHMARKS.md here (default: BENCHMARKS.md of the current folder).
+    #[arg(long, default_value = "BENCHMARKS.md")]
+    markdown: PathBuf,
+    /// Do not write BENCHMARKS.md.
+    #[arg(long)]
+    no_markdown: bool,
 }
 
 #[derive(Args, Debug)]
@@ -43,6 +114,9 @@ struct SimArgs {
     /// Latency model: none | const:DUR | uniform:MIN:MAX | hgrm:FILE | replay:DIR, optionally ,loss:P.
     #[arg(long, default_value = "none")]
     latency: String,
+    /// Also draw the figures of the run into the output folder (as `cosim plot`).
+    #[arg(long)]
+    plot: bool,
 }
 
 #[derive(Args, Debug)]
@@ -62,6 +136,9 @@ struct LaunchArgs {
     /// No live status line.
     #[arg(long)]
     no_status: bool,
+    /// Draw the run's figures at the end (as `cosim plot` on its folder).
+    #[arg(long)]
+    plot: bool,
     /// Folder of the three executables (default: next to cosim).
     #[arg(long)]
     bin_dir: Option<PathBuf>,
@@ -95,6 +172,9 @@ fn sim(a: &SimArgs) -> Result<u8> {
         "wrote {}/trace.csv, timing.csv and summary.json",
         out.display()
     ));
+    if a.plot {
+        plot_into(&out)?;
+    }
     match &outcome.divergence {
         Some(d) => {
             eprintln!("cosim: {d}");
@@ -102,6 +182,132 @@ fn sim(a: &SimArgs) -> Result<u8> {
         }
         None => Ok(0),
     }
+}
+
+fn plot_into(dir: &std::path::Path) -> Result<()> {
+    // A Monte Carlo folder has its own figure; plot knows nothing of mc.
+    let files = if cosim::mc::is_mc_folder(dir) {
+        cosim::mc::replot(dir)?
+    } else {
+        cosim::plot::plot_dir(dir)?
+    };
+    say(&format!(
+        "wrote {} figure files (SVG + PNG) in {}",
+        files.len(),
+        dir.display()
+    ));
+    Ok(())
+}
+
+fn plot(a: &PlotArgs) -> Result<u8> {
+    plot_into(&a.dir)?;
+    Ok(0)
+}
+
+fn mc(a: &McArgs) -> Result<u8> {
+    let s = a.scenario.load()?;
+    if a.threads == Some(0) {
+        anyhow::bail!("--threads must be at least 1");
+    }
+    let latency: shared_types::latency::LatencySpec =
+        a.latency.parse().map_err(anyhow::Error::msg)?;
+    if matches!(latency.delay, shared_types::latency::Delay::Replay(_)) {
+        anyhow::bail!("--latency replay: a replay is one run; use `cosim sim`");
+    }
+    let shard = a.shard.map_or(String::new(), |sh| {
+        format!("-shard{}of{}", sh.index(), sh.count())
+    });
+    let out = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from(format!(
+            "runs/{}-mc-seed{}-n{}{shard}",
+            s.name, s.sim.seed, a.paths
+        ))
+    });
+    let cfg = cosim::mc::McConfig {
+        scenario: s,
+        world: plant_proc::WorldConfig {
+            actuation: a.actuation.parse().map_err(anyhow::Error::msg)?,
+            latency,
+        },
+        paths: a.paths,
+        grid: a.grid,
+        threads: a.threads,
+        progress: !a.quiet,
+    };
+    if let Some(shard) = a.shard {
+        let report = cosim::mc::run_shard(&cfg, shard)?;
+        report.write(&out)?;
+        say(&report.human());
+        say(&format!(
+            "wrote {} (mc_partial.json, mc_timing.json); merge with `cosim mc-merge`",
+            out.display()
+        ));
+        return Ok(0);
+    }
+    let report = cosim::mc::run(&cfg)?;
+    cosim::mc::write(&report, &out)?;
+    say(&report.human());
+    say(&format!(
+        "wrote {} (mc.json, mc_timecourse.csv, mc_paths.csv, mc_timing.json, mc.svg/png)",
+        out.display()
+    ));
+    Ok(0)
+}
+
+fn mc_merge(a: &McMergeArgs) -> Result<u8> {
+    let report = cosim::mc::merge(&a.dirs)?;
+    cosim::mc::write(&report, &a.out)?;
+    say(&report.human());
+    say(&format!(
+        "wrote {} (mc.json, mc_timecourse.csv, mc_paths.csv, mc_timing.json, mc.svg/png)",
+        a.out.display()
+    ));
+    Ok(0)
+}
+
+fn bench(a: &BenchArgs) -> Result<u8> {
+    if !(a.seconds.is_finite() && a.seconds > 0.0) {
+        anyhow::bail!("--seconds {}: expected a positive number", a.seconds);
+    }
+    let exe = std::env::current_exe()?;
+    let bin_dir = exe
+        .parent()
+        .ok_or_else(|| anyhow::anyhow!("the executable has no folder"))?
+        .to_path_buf();
+    let out = a.out.clone().unwrap_or_else(|| {
+        let secs = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        PathBuf::from(format!("runs/bench-{secs}"))
+    });
+    let load = || {
+        std::fs::read_to_string("/proc/loadavg")
+            .map(|l| l.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+            .unwrap_or_default()
+    };
+    let before = load();
+    let cfg = cosim::bench::BenchConfig {
+        seconds: a.seconds,
+        out: out.clone(),
+        bin_dir,
+        command: format!(
+            "scripts/bench.sh {}",
+            std::env::args().skip(2).collect::<Vec<_>>().join(" ")
+        )
+        .trim_end()
+        .to_string(),
+        markdown: (!a.no_markdown).then(|| a.markdown.clone()),
+    };
+    let b = cosim::bench::run(&cfg).map_err(anyhow::Error::msg)?;
+    let after = load();
+    say(&cosim::bench::table(&b));
+    say(&cosim::bench::targets(&b));
+    say(&format!("(load average before {before}, after {after}; figures in {})", out.display()));
+    if let Some(md) = &cfg.markdown {
+        cosim::bench::write_markdown(md, &b, &cfg, (&before, &after)).map_err(anyhow::Error::msg)?;
+        say(&format!("wrote {}", md.display()));
+    }
+    Ok(0)
 }
 
 fn launch_cmd(a: &LaunchArgs, domain_given: bool) -> Result<u8> {
@@ -127,6 +333,7 @@ fn launch_cmd(a: &LaunchArgs, domain_given: bool) -> Result<u8> {
     launch::catch_signals();
     let running = spec.start(&bins).map_err(anyhow::Error::msg)?;
     let o = running.wait();
+    let plot_dir = (a.plot && o.out.join("trace.csv").exists()).then(|| o.out.clone());
     for w in &o.warnings {
         eprintln!("cosim launch: {w}");
     }
@@ -143,6 +350,11 @@ fn launch_cmd(a: &LaunchArgs, domain_given: bool) -> Result<u8> {
         }
     } else if o.exit == 130 {
         eprintln!("cosim launch: interrupted");
+    }
+    if let Some(d) = plot_dir {
+        if let Err(e) = plot_into(&d) {
+            eprintln!("cosim launch: plotting {} failed: {e:#}", d.display());
+        }
     }
     Ok(o.exit)
 }
@@ -176,6 +388,10 @@ fn main() -> ExitCode {
         Cmd::Sim(a) => sim(a),
         Cmd::Launch(a) => launch_cmd(a, domain_given),
         Cmd::Recover(a) => recover(a),
+        Cmd::Plot(a) => plot(a),
+        Cmd::Mc(a) => mc(a),
+        Cmd::McMerge(a) => mc_merge(a),
+        Cmd::Bench(a) => bench(a),
     };
     match r {
         Ok(code) => ExitCode::from(code),

@@ -1,0 +1,356 @@
+//! Drawing a [`Figure`] with plotters and saving it as `NAME.svg` and
+//! `NAME.png` (8-bit palette when the image has at most 256 colours, best
+//! compression). Text uses an embedded DejaVu Sans, so no system fonts are
+//! needed. Data path: [`Figure`] → SVG and bitmap backends → files.
+
+use super::figure::{Figure, Panel, Style};
+use anyhow::{Context, Result};
+use plotters::coord::ranged1d::ValueFormatter;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+/// Family name the embedded font is registered under.
+const FONT: &str = "sans-serif";
+
+/// Register the embedded font once per process (plotters' `ab_glyph` text
+/// renderer looks fonts up by family name).
+fn ensure_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        // DejaVu Sans is a valid TrueType font: this cannot fail, and if it
+        // did the figures would fail with a clear "font unavailable" error.
+        let _ = plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular());
+        let _ = plotters::style::register_font(FONT, FontStyle::Bold, dejavu::sans::bold());
+    });
+}
+
+/// Write `dir/name.svg` and `dir/name.png`; returns both paths.
+pub fn save(fig: &Figure, dir: &Path, name: &str) -> Result<Vec<PathBuf>> {
+    ensure_font();
+    let svg = dir.join(format!("{name}.svg"));
+    let png = dir.join(format!("{name}.png"));
+    {
+        let root = SVGBackend::new(&svg, fig.size).into_drawing_area();
+        render(&root, fig).with_context(|| format!("cannot draw {}", svg.display()))?;
+    }
+    let (w, h) = fig.size;
+    let mut rgb = vec![0u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, fig.size).into_drawing_area();
+        render(&root, fig).with_context(|| format!("cannot draw {}", png.display()))?;
+    }
+    write_png(&png, &rgb, fig.size).with_context(|| format!("cannot write {}", png.display()))?;
+    Ok(vec![svg, png])
+}
+
+/// Encode an RGB buffer as PNG with an 8-bit palette when the figure has at
+/// most 256 colours (a plot almost always does after anti-aliasing is
+/// counted... if not, plain RGB), best compression: figures stay small.
+fn write_png(path: &Path, rgb: &[u8], (w, h): (u32, u32)) -> Result<()> {
+    let file = std::fs::File::create(path)?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), w, h);
+    enc.set_compression(png::Compression::Best);
+    enc.set_filter(png::FilterType::NoFilter);
+    // Try a palette.
+    let mut palette: Vec<[u8; 3]> = Vec::new();
+    let mut lookup: std::collections::HashMap<[u8; 3], u8> = std::collections::HashMap::new();
+    let mut indices = Vec::with_capacity(rgb.len() / 3);
+    let mut fits = true;
+    for px in rgb.chunks_exact(3) {
+        let c = [px[0], px[1], px[2]];
+        let i = match lookup.get(&c) {
+            Some(&i) => i,
+            None => {
+                if palette.len() == 256 {
+                    fits = false;
+                    break;
+                }
+                let i = palette.len() as u8;
+                palette.push(c);
+                lookup.insert(c, i);
+                i
+            }
+        };
+        indices.push(i);
+    }
+    if fits {
+        enc.set_color(png::ColorType::Indexed);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_palette(palette.concat());
+        let mut wr = enc.write_header()?;
+        wr.write_image_data(&indices)?;
+        wr.finish()?;
+    } else {
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_filter(png::FilterType::Paeth);
+        let mut wr = enc.write_header()?;
+        wr.write_image_data(rgb)?;
+        wr.finish()?;
+    }
+    Ok(())
+}
+
+/// plotters' errors as text (their types differ per backend).
+type DrawResult<T> = std::result::Result<T, String>;
+
+fn err<E: std::fmt::Debug>(e: E) -> String {
+    format!("{e:?}")
+}
+
+fn render<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure) -> anyhow::Result<()> {
+    render_inner(root, fig).map_err(|e| anyhow::anyhow!("plotting failed: {e}"))
+}
+
+fn render_inner<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure) -> DrawResult<()> {
+    root.fill(&WHITE).map_err(err)?;
+    let body = root
+        .titled(&fig.title, (FONT, 20).into_font())
+        .map_err(err)?;
+    let n = fig.panels.len().max(1);
+    let areas = body.split_evenly((n, 1));
+    for (area, panel) in areas.iter().zip(&fig.panels) {
+        draw_panel(area, panel)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
+
+/// Axis range of the finite values (positive only for a log axis), padded;
+/// a fixed default when there are none, widened when degenerate.
+fn axis_range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values {
+        if v.is_finite() && (!log || v > 0.0) {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    if log {
+        if lo > hi {
+            return (1.0, 10.0);
+        }
+        if hi / lo < 1.0 + 1e-9 {
+            return (lo / 2.0, hi * 2.0);
+        }
+        let pad = (hi / lo).powf(0.04);
+        return (lo / pad, hi * pad);
+    }
+    if lo > hi {
+        return (0.0, 1.0);
+    }
+    let w = hi - lo;
+    if w <= 1e-12 * lo.abs().max(hi.abs()).max(1e-300) {
+        let d = if lo == 0.0 { 0.5 } else { 0.1 * lo.abs() };
+        return (lo - d, hi + d);
+    }
+    (lo - 0.04 * w, hi + 0.04 * w)
+}
+
+/// Every x (or every y: series, band edges) of a panel, for its axis range.
+fn panel_values(p: &Panel, x: bool) -> Vec<f64> {
+    let mut v = Vec::new();
+    for s in &p.series {
+        v.extend(s.points.iter().map(|q| if x { q.0 } else { q.1 }));
+    }
+    for b in &p.bands {
+        for q in &b.points {
+            if x {
+                v.push(q.0);
+            } else {
+                v.push(q.1);
+                v.push(q.2);
+            }
+        }
+    }
+    if x {
+        v.extend(p.vlines.iter().map(|l| l.0));
+    }
+    v
+}
+
+fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> DrawResult<()> {
+    let (x0, x1) = axis_range(panel_values(p, true).into_iter(), p.log_x);
+    let (y0, y1) = p
+        .y_range
+        .unwrap_or_else(|| axis_range(panel_values(p, false).into_iter(), p.log_y));
+    let mut b = ChartBuilder::on(area);
+    b.margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .caption(&p.caption, (FONT, 15).into_font());
+    match (p.log_x, p.log_y) {
+        (false, false) => {
+            let mut c = b.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?;
+            fill_chart(&mut c, p, (y0, y1))
+        }
+        (true, false) => {
+            let mut c = b
+                .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
+                .map_err(err)?;
+            fill_chart(&mut c, p, (y0, y1))
+        }
+        (false, true) => {
+            let mut c = b
+                .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+                .map_err(err)?;
+            fill_chart(&mut c, p, (y0, y1))
+        }
+        (true, true) => {
+            let mut c = b
+                .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+                .map_err(err)?;
+            fill_chart(&mut c, p, (y0, y1))
+        }
+    }
+}
+
+/// Tick label of x = 1/(1−p): p in percent, with more decimals past 99 %.
+fn percentile_label(x: &f64) -> String {
+    // x = 1/(1−p)  →  p = 1 − 1/x
+    if *x <= 1.0 {
+        return "0%".into();
+    }
+    let p = 100.0 * (1.0 - 1.0 / x);
+    let digits = ((x.log10() - 2.0).ceil().max(0.0)) as usize;
+    format!("{p:.digits$}%")
+}
+
+fn fill_chart<'a, DB, X, Y>(
+    c: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    p: &Panel,
+    (y0, y1): (f64, f64),
+) -> DrawResult<()>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    {
+        let mut mesh = c.configure_mesh();
+        mesh.x_desc(p.x_label.as_str())
+            .y_desc(p.y_label.as_str())
+            .label_style((FONT, 13).into_font())
+            .axis_desc_style((FONT, 14).into_font())
+            .light_line_style(RGBColor(235, 235, 235))
+            .bold_line_style(RGBColor(205, 205, 205));
+        if p.percentile_x {
+            mesh.x_label_formatter(&percentile_label);
+        }
+        mesh.draw().map_err(err)?;
+    }
+    let ok_y = |y: f64| y.is_finite() && (!p.log_y || y > 0.0);
+    let ok_x = |x: f64| x.is_finite() && (!p.log_x || x > 0.0);
+    let mut labelled = false;
+    for band in &p.bands {
+        let pts: Vec<&(f64, f64, f64)> = band
+            .points
+            .iter()
+            .filter(|q| ok_x(q.0) && ok_y(q.1) && ok_y(q.2))
+            .collect();
+        if pts.len() < 2 {
+            continue;
+        }
+        let mut poly: Vec<(f64, f64)> = pts.iter().map(|q| (q.0, q.1)).collect();
+        poly.extend(pts.iter().rev().map(|q| (q.0, q.2)));
+        let color = band.color;
+        let anno = c
+            .draw_series(std::iter::once(Polygon::new(
+                poly,
+                color.mix(0.25).filled(),
+            )))
+            .map_err(err)?;
+        if !band.label.is_empty() {
+            labelled = true;
+            anno.label(band.label.as_str()).legend(move |(x, y)| {
+                Rectangle::new([(x, y - 5), (x + 18, y + 5)], color.mix(0.25).filled())
+            });
+        }
+    }
+    for s in &p.series {
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|q| ok_x(q.0) && ok_y(q.1))
+            .collect();
+        if pts.is_empty() {
+            continue;
+        }
+        let color = s.color;
+        let anno = match s.style {
+            Style::Dots => c
+                .draw_series(pts.iter().map(|q| Circle::new(*q, 1, color.filled())))
+                .map_err(err)?,
+            Style::Line | Style::Thin => {
+                // Dense (decimated) series are drawn 1 px wide: the
+                // bitmap backend leaves gaps in steep 2 px segments.
+                let w = if s.style == Style::Line && pts.len() < 1000 {
+                    2
+                } else {
+                    1
+                };
+                if pts.len() == 1 {
+                    c.draw_series(std::iter::once(Circle::new(pts[0], 3, color.filled())))
+                        .map_err(err)?
+                } else {
+                    c.draw_series(LineSeries::new(pts, color.stroke_width(w)))
+                        .map_err(err)?
+                }
+            }
+        };
+        if !s.label.is_empty() {
+            labelled = true;
+            anno.label(s.label.as_str()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
+        }
+    }
+    for (x, label) in &p.vlines {
+        if !ok_x(*x) {
+            continue;
+        }
+        let anno = c
+            .draw_series(LineSeries::new(
+                vec![(*x, y0), (*x, y1)],
+                RED.stroke_width(1),
+            ))
+            .map_err(err)?;
+        if !label.is_empty() {
+            labelled = true;
+            anno.label(label.as_str())
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED.stroke_width(1)));
+        }
+    }
+    let empty =
+        p.series.iter().all(|s| s.points.is_empty()) && p.bands.iter().all(|b| b.points.is_empty());
+    if empty && !p.empty_note.is_empty() {
+        let area = c.plotting_area();
+        let (w, h) = area.dim_in_pixel();
+        let style = TextStyle::from((FONT, 16).into_font()).color(&RED).pos(
+            plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Center,
+            ),
+        );
+        area.strip_coord_spec()
+            .draw_text(&p.empty_note, &style, ((w / 2) as i32, (h / 2) as i32))
+            .map_err(err)?;
+    }
+    if labelled {
+        c.configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(180, 180, 180))
+            .label_font((FONT, 13).into_font())
+            .position(if p.legend_left {
+                SeriesLabelPosition::UpperLeft
+            } else {
+                SeriesLabelPosition::UpperRight
+            })
+            .draw()
+            .map_err(err)?;
+    }
+    Ok(())
+}
