@@ -199,8 +199,12 @@ pub fn run_in_process(s: &Valid, cfg: &WorldConfig, out: &Path) -> anyhow::Resul
         rate_scale: 1.0,
         period_ns: 0,
     };
-    let mut rec = Recorder::create(out, &meta)?;
     let start = Instant::now();
+    let mut rec = Recorder::create(out, &meta)?;
+    // Render on the second CPU while the models run, a row once no sample
+    // can still arrive for it.
+    // If the files cannot be started now, the end tries again (and says why).
+    let _ = rec.follow(sim.world().max_lag_steps() + 1);
     let divergence = loop {
         match sim.step_into(&mut rec) {
             Ok(true) => {}
@@ -211,8 +215,9 @@ pub fn run_in_process(s: &Valid, cfg: &WorldConfig, out: &Path) -> anyhow::Resul
             return Err(e.clone().into());
         }
     };
-    let wall_s = start.elapsed().as_secs_f64();
     let rendered = rec.finish()?;
+    // The run's wall time includes writing the trace.
+    let wall_s = start.elapsed().as_secs_f64();
     let summary = Summary::assemble(
         s,
         &rendered,

@@ -108,6 +108,24 @@ impl LatencyModel {
         }
     }
 
+    /// The longest delay a sample can have [ns] (for a follower that must
+    /// not render a row before its samples arrived).
+    pub fn max_delay_ns(&self, dt_ns: u64) -> u64 {
+        match &self.kind {
+            Kind::None => 0,
+            Kind::Const(ns) => *ns,
+            Kind::Uniform(_, b) => *b,
+            Kind::Hgrm(rows) => rows.iter().map(|r| r.1).max().unwrap_or(0),
+            Kind::Replay(rows) => rows
+                .iter()
+                .flat_map(|r| [r.arrival_ns, r.control_arrival_ns])
+                .zip(rows.iter().flat_map(|r| [r.j, r.j]))
+                .filter_map(|(a, j)| a.map(|a| a.saturating_sub(j * dt_ns)))
+                .max()
+                .unwrap_or(0),
+        }
+    }
+
     /// What the replayed run's peers did with sample j.
     pub fn skip(&self, j: u64) -> Skip {
         match &self.kind {

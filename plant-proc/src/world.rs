@@ -124,6 +124,9 @@ pub struct World {
     sigma: Option<u32>,
     /// The input in force: (j, u_j); j = NONE before any sample.
     in_force: (u64, f64),
+    /// Arrivals within the window of the step begun (most are here).
+    window: Vec<Arrival>,
+    /// Arrivals in later windows, earliest first.
     pending: BinaryHeap<Arrival>,
     seq: u64,
 }
@@ -157,6 +160,7 @@ impl World {
             limit: s.sim.divergence_limit,
             sigma: None,
             in_force: (NONE, 0.0),
+            window: Vec::with_capacity(64),
             pending: BinaryHeap::with_capacity(256),
             seq: 0,
         })
@@ -185,6 +189,11 @@ impl World {
     /// dt [ns]: the grid of arrival times.
     pub fn dt_ns(&self) -> u64 {
         self.dt_ns
+    }
+
+    /// How many steps a sample can arrive after its own.
+    pub fn max_lag_steps(&self) -> u64 {
+        self.latency.max_delay_ns(self.dt_ns) / self.dt_ns + 1
     }
 
     /// The latency model's spec.
@@ -222,12 +231,17 @@ impl World {
         // Nothing arrives before the start of the step being played.
         let at = at.max(self.k * self.dt_ns);
         self.seq += 1;
-        self.pending.push(Arrival {
+        let a = Arrival {
             at,
             seq: self.seq,
             j,
             what,
-        });
+        };
+        if at < (self.k + 1) * self.dt_ns {
+            self.window.push(a);
+        } else {
+            self.pending.push(a);
+        }
     }
 
     /// ControlSample j reached the plant at `measured` [ns] (real time), or
@@ -293,10 +307,9 @@ impl World {
     /// Whether ActuatorSample k (the current step's) is among the
     /// arrivals of this step's window so far.
     pub fn own_input_arrived(&self) -> bool {
-        let end = (self.k + 1) * self.dt_ns;
-        self.pending.iter().any(|a| {
-            a.j == self.k && a.at < end && matches!(a.what, Payload::Actuator { .. })
-        })
+        self.window
+            .iter()
+            .any(|a| a.j == self.k && matches!(a.what, Payload::Actuator { .. }))
     }
 
     /// Step 3: the window's arrivals, ΔW_k, the record of step k and x_{k+1}.
@@ -315,11 +328,17 @@ impl World {
         bounds[0] = (start, u_start);
         let mut nb = 1;
         let mut own: Option<f64> = None;
-        while let Some(a) = self.pending.peek() {
-            if a.at >= end {
-                break;
+        while self.pending.peek().is_some_and(|a| a.at < end) {
+            if let Some(a) = self.pending.pop() {
+                self.window.push(a);
             }
-            let Some(a) = self.pending.pop() else { break };
+        }
+        if self.window.len() > 1 {
+            // Arrival order; (at, seq) is unique, so unstable is exact.
+            self.window.sort_unstable_by_key(|a| (a.at, a.seq));
+        }
+        for i in 0..self.window.len() {
+            let a = self.window[i];
             match a.what {
                 Payload::Control(c) => sink.control(a.j, a.at, &c),
                 Payload::Actuator {
@@ -328,16 +347,24 @@ impl World {
                     error,
                     latency_ns,
                 } => {
-                    check(k, t, Signal::V, v, self.limit)?;
-                    if error {
-                        return Err(Divergence {
-                            k,
-                            t,
-                            signal: Signal::V,
-                            value: v,
-                        });
+                    let checked = check(k, t, Signal::V, v, self.limit)
+                        .and_then(|()| {
+                            if error {
+                                Err(Divergence {
+                                    k,
+                                    t,
+                                    signal: Signal::V,
+                                    value: v,
+                                })
+                            } else {
+                                Ok(())
+                            }
+                        })
+                        .and_then(|()| check(k, t, Signal::U, rec.u, self.limit));
+                    if let Err(d) = checked {
+                        self.window.clear();
+                        return Err(d);
                     }
-                    check(k, t, Signal::U, rec.u, self.limit)?;
                     sink.actuator(a.j, a.at, &rec, latency_ns);
                     if self.in_force.0 == NONE || a.j > self.in_force.0 {
                         self.in_force = (a.j, rec.u);
@@ -356,6 +383,7 @@ impl World {
                 }
             }
         }
+        self.window.clear();
         let dw = self.noise.next_dw();
         sink.step(k, sigma, &self.x[..n], dw);
         let x = &mut self.x[..n];

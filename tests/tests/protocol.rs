@@ -17,15 +17,18 @@ fn fnv(b: &[u8]) -> u64 {
 
 #[test]
 fn lockstep_over_memory_equals_the_in_process_run_and_todays_bytes() {
-    // (flags, hash of the trace the previous release wrote for them)
+    // (flags, hash of the trace these flags give: pinned, so any change
+    // of bytes is a deliberate edit here. The restructuring kept the bytes
+    // of the RK4 Bouc–Wen step, 0xa8dc_f13e_ae29_382d for the first case;
+    // the exact Bouc–Wen increments changed them in the last digits.)
     let cases: [(&[&str], Option<u64>); 5] = [
         (
             &["--scenario", "example2", "--seed", "1", "--duration", "5"],
-            Some(0xa8dc_f13e_ae29_382d),
+            Some(0x6c3a_98af_fc5a_3599),
         ),
         (
             &["--scenario", "example1", "--seed", "2", "--duration", "0.3"],
-            Some(0xcd90_c1f6_a1a3_6265),
+            Some(0x9d98_cce6_1fca_22df),
         ),
         (
             &[
@@ -38,7 +41,7 @@ fn lockstep_over_memory_equals_the_in_process_run_and_todays_bytes() {
                 "--switching",
                 "random:0.05",
             ],
-            Some(0x438e_9e75_364b_8fa1),
+            Some(0x7fd6_9ddc_be8a_3165),
         ),
         (&["--scenario", "example2", "--seed", "2", "--duration", "6"], None),
         (&["--scenario", "example1", "--seed", "1", "--duration", "0.6"], None),
@@ -92,7 +95,7 @@ fn a_latency_within_the_step_changes_nothing_under_ideal_actuation() {
 fn zero_latency_on_arrival_is_ideal_actuation() {
     let base = ["--scenario", "example2", "--seed", "1", "--duration", "5"];
     let ideal = reference(&base);
-    assert_eq!(fnv(&ideal), 0xa8dc_f13e_ae29_382d);
+    assert_eq!(fnv(&ideal), 0x6c3a_98af_fc5a_3599);
     let mut a = base.to_vec();
     a.extend(["--latency", "const:0us", "--actuation", "arrival"]);
     assert_same_trace(&reference(&a), &ideal, "const:0us arrival");

@@ -221,7 +221,14 @@ pub struct Recorder {
     allocated: u64,
     failed: Option<RecordError>,
     grower: Option<std::thread::JoinHandle<()>>,
+    follower: Option<Follower>,
     keep_log: bool,
+}
+
+/// The thread that renders while the run goes.
+struct Follower {
+    stop: Arc<AtomicBool>,
+    thread: std::thread::JoinHandle<Result<Renderer, RecordError>>,
 }
 
 impl std::fmt::Debug for Recorder {
@@ -329,6 +336,7 @@ impl Recorder {
             allocated: first,
             failed: None,
             grower: Some(grower),
+            follower: None,
             keep_log: false,
         })
     }
@@ -411,12 +419,59 @@ impl Recorder {
             let _ = g.join();
         }
         self.m.header().finished.store(1, Ordering::Release);
-        let view = LogView::from_mapping(Arc::clone(&self.m))?;
-        let r = view.render(&self.dir)?;
+        let mut renderer = match self.follower.take() {
+            Some(f) => {
+                f.stop.store(true, Ordering::Release);
+                match f.thread.join() {
+                    Ok(r) => r?,
+                    Err(_) => Renderer::new(LogView::from_mapping(Arc::clone(&self.m))?, &self.dir)?,
+                }
+            }
+            None => Renderer::new(LogView::from_mapping(Arc::clone(&self.m))?, &self.dir)?,
+        };
+        let r = renderer.finish()?;
         if !self.keep_log {
             let _ = std::fs::remove_file(&self.m.path);
         }
         Ok(r)
+    }
+
+    /// Render while the run goes (a thread of its own): rows more than
+    /// `lag` steps behind the committed ones, whose samples have all
+    /// arrived. For runs with a second CPU to spare (not the real-time loop).
+    pub fn follow(&mut self, lag: u64) -> Result<(), RecordError> {
+        let view = LogView::from_mapping(Arc::clone(&self.m))?;
+        let mut renderer = Renderer::new(view, &self.dir)?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let m = Arc::clone(&self.m);
+        let s = Arc::clone(&stop);
+        let thread = std::thread::Builder::new()
+            .name("record-renderer".into())
+            .spawn(move || {
+                let h = m.header();
+                let dt_ns = h.dt_ns;
+                // In slices, so that at the end the rest goes to both CPUs.
+                const SLICE: u64 = 4096;
+                loop {
+                    if s.load(Ordering::Acquire) {
+                        return Ok(renderer);
+                    }
+                    let c = h.committed.load(Ordering::Acquire);
+                    let upto = c.saturating_sub(lag).min(renderer.next + SLICE);
+                    if upto > renderer.next {
+                        renderer.advance(upto, c.saturating_mul(dt_ns))?;
+                    } else {
+                        std::thread::sleep(std::time::Duration::from_micros(500));
+                    }
+                }
+            })
+            .map_err(|e| RecordError::Log {
+                what: "create",
+                path: self.m.path.display().to_string(),
+                reason: e.to_string(),
+            })?;
+        self.follower = Some(Follower { stop, thread });
+        Ok(())
     }
 }
 
@@ -822,60 +877,182 @@ impl LogView {
         )
     }
 
+    /// The trace.csv rows [from, to) as bytes.
+    fn format_rows(&self, from: u64, to: u64, end_ns: u64) -> Vec<u8> {
+        let dt = f64::from_bits(self.m.header().dt_bits);
+        let mut b = Vec::with_capacity(((to - from) as usize).saturating_mul(64 * self.n + 128));
+        for j in from..to {
+            super::trace::push_row(&mut b, &self.row(j, dt, end_ns).0, self.n);
+        }
+        b
+    }
+
     /// Write `dir/trace.csv` and `dir/timing.csv` from the committed steps.
-    pub fn render(&self, dir: &Path) -> Result<Rendered, RecordError> {
-        let info = self.info();
-        let committed = info.committed;
-        let end_ns = committed.saturating_mul(info.dt_ns);
-        let log = self.m.path.display().to_string();
+    pub fn render(self, dir: &Path) -> Result<Rendered, RecordError> {
+        let mut r = Renderer::new(self, dir)?;
+        r.finish()
+    }
+}
+
+/// Rows left at the end from which the formatting runs on two threads.
+const PARALLEL_TAIL: u64 = 20_000;
+
+/// Renders a log into `trace.csv` and `timing.csv`, row by row: all at
+/// once at the end, or (following a writer) rows far enough behind the
+/// committed steps that no sample can still arrive for them.
+pub struct Renderer {
+    view: LogView,
+    trace: RowWriter<File>,
+    timing: std::io::BufWriter<File>,
+    trace_path: PathBuf,
+    timing_path: PathBuf,
+    stats: TraceStats,
+    counts: TimingCounts,
+    next: u64,
+    tb: Vec<u8>,
+}
+
+impl std::fmt::Debug for Renderer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Renderer").field("next", &self.next).finish()
+    }
+}
+
+impl Renderer {
+    /// Create the two files of `dir` for the log `view`.
+    pub fn new(view: LogView, dir: &Path) -> Result<Renderer, RecordError> {
         let trace_path = dir.join("trace.csv");
         let timing_path = dir.join("timing.csv");
+        let log = view.m.path.display().to_string();
         let rerr = |path: &Path, e: std::io::Error| RecordError::Render {
             path: path.display().to_string(),
             reason: e.to_string(),
             log: log.clone(),
         };
         let f = File::create(&trace_path).map_err(|e| rerr(&trace_path, e))?;
-        let mut w = RowWriter::new(f, self.n).map_err(|e| rerr(&trace_path, e))?;
+        let trace = RowWriter::new(f, view.n).map_err(|e| rerr(&trace_path, e))?;
         let tf = File::create(&timing_path).map_err(|e| rerr(&timing_path, e))?;
-        let mut tw = std::io::BufWriter::with_capacity(1 << 20, tf);
+        let mut timing = std::io::BufWriter::with_capacity(1 << 20, tf);
         use std::io::Write;
-        writeln!(tw, "{}", super::timing::HEADER).map_err(|e| rerr(&timing_path, e))?;
-        let mut stats = TraceStats::new(info.steps as f64 * info.dt);
-        let mut counts = TimingCounts::default();
-        let mut tb = Vec::with_capacity(64);
-        for j in 0..committed {
-            let (row, timing) = self.row(j, info.dt, end_ns);
-            w.write(&row).map_err(|e| rerr(&trace_path, e))?;
-            stats.add(&row);
-            tb.clear();
-            super::timing::push_row(&mut tb, &timing);
-            tw.write_all(&tb).map_err(|e| rerr(&timing_path, e))?;
-            let step_end = (j + 1).saturating_mul(info.dt_ns);
+        writeln!(timing, "{}", super::timing::HEADER).map_err(|e| rerr(&timing_path, e))?;
+        let info = view.info();
+        Ok(Renderer {
+            stats: TraceStats::new(info.steps as f64 * info.dt),
+            counts: TimingCounts::default(),
+            next: 0,
+            tb: Vec::with_capacity((1 << 20) + 256),
+            trace,
+            timing,
+            trace_path,
+            timing_path,
+            view,
+        })
+    }
+
+    fn err(&self, path: &Path, e: std::io::Error) -> RecordError {
+        RecordError::Render {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+            log: self.view.m.path.display().to_string(),
+        }
+    }
+
+    /// Render rows up to `upto` (excluded), with the arrivals before `end_ns`.
+    pub fn advance(&mut self, upto: u64, end_ns: u64) -> Result<(), RecordError> {
+        self.rows(upto, end_ns, true)
+    }
+
+    /// The statistics, counts and timing of rows up to `upto` whose trace
+    /// rows are already written.
+    fn account(&mut self, upto: u64, end_ns: u64) -> Result<(), RecordError> {
+        self.rows(upto, end_ns, false)
+    }
+
+    fn rows(&mut self, upto: u64, end_ns: u64, write: bool) -> Result<(), RecordError> {
+        use std::io::Write;
+        let (dt, dt_ns) = {
+            let h = self.view.m.header();
+            (f64::from_bits(h.dt_bits), h.dt_ns)
+        };
+        while self.next < upto {
+            let j = self.next;
+            let (row, timing) = self.view.row(j, dt, end_ns);
+            if write {
+                if let Err(e) = self.trace.write(&row) {
+                    return Err(self.err(&self.trace_path.clone(), e));
+                }
+            }
+            self.stats.add(&row);
+            super::timing::push_row(&mut self.tb, &timing);
+            if self.tb.len() >= 1 << 20 {
+                if let Err(e) = self.timing.write_all(&self.tb) {
+                    return Err(self.err(&self.timing_path.clone(), e));
+                }
+                self.tb.clear();
+            }
+            let step_end = (j + 1).saturating_mul(dt_ns);
             match timing.arrival_ns {
                 Some(a) if a < step_end => {}
                 Some(_) => {
-                    counts.late_samples += 1;
-                    counts.miss(j);
+                    self.counts.late_samples += 1;
+                    self.counts.miss(j);
                 }
                 None => {
-                    counts.never_arrived += 1;
-                    counts.miss(j);
+                    self.counts.never_arrived += 1;
+                    self.counts.miss(j);
                 }
             }
             match timing.skipped {
-                Some(Skipped::Ctrl) => counts.ctrl_skipped += 1,
-                Some(Skipped::Act) => counts.act_skipped += 1,
-                Some(Skipped::Unknown) => counts.unknown_fate += 1,
+                Some(Skipped::Ctrl) => self.counts.ctrl_skipped += 1,
+                Some(Skipped::Act) => self.counts.act_skipped += 1,
+                Some(Skipped::Unknown) => self.counts.unknown_fate += 1,
                 None => {}
             }
+            self.next += 1;
         }
-        w.finish().map_err(|e| rerr(&trace_path, e))?;
-        tw.flush().map_err(|e| rerr(&timing_path, e))?;
+        Ok(())
+    }
+
+    /// Render the rest of the committed steps and close both files.
+    pub fn finish(&mut self) -> Result<Rendered, RecordError> {
+        use std::io::Write;
+        let info = self.view.info();
+        let end_ns = info.committed.saturating_mul(info.dt_ns);
+        let left = info.committed.saturating_sub(self.next);
+        if left >= PARALLEL_TAIL {
+            // The formatting of a long rest on both CPUs; the accounting
+            // (sums in row order) stays on this thread.
+            let (from, mid, to) = (self.next, self.next + left / 2, info.committed);
+            let view = &self.view;
+            let (a, b) = std::thread::scope(|sc| {
+                let h = sc.spawn(|| view.format_rows(from, mid, end_ns));
+                let b = view.format_rows(mid, to, end_ns);
+                (h.join(), b)
+            });
+            let a = a.unwrap_or_else(|_| view.format_rows(from, mid, end_ns));
+            let tp = self.trace_path.clone();
+            for buf in [a, b] {
+                if let Err(e) = self.trace.write_raw(&buf) {
+                    return Err(self.err(&tp, e));
+                }
+            }
+            self.account(to, end_ns)?;
+        }
+        self.advance(info.committed, end_ns)?;
+        let tp = self.trace_path.clone();
+        if let Err(e) = self.trace.flush() {
+            return Err(self.err(&tp, e));
+        }
+        let tm = self.timing_path.clone();
+        if let Err(e) = self.timing.write_all(&self.tb) {
+            return Err(self.err(&tm, e));
+        }
+        self.tb.clear();
+        self.timing.flush().map_err(|e| self.err(&tm, e))?;
         Ok(Rendered {
-            stats,
-            timing: counts,
-            committed,
+            stats: self.stats.clone(),
+            timing: self.counts.clone(),
+            committed: info.committed,
             finished: info.finished,
         })
     }

@@ -119,15 +119,29 @@ impl<W: Write> RowWriter<W> {
         Ok(())
     }
 
+    /// Append rows already formatted by [`push_row`] (whole lines).
+    pub fn write_raw(&mut self, rows: &[u8]) -> std::io::Result<()> {
+        self.out.write_all(&self.buf)?;
+        self.buf.clear();
+        self.rows += rows.iter().filter(|b| **b == b'\n').count() as u64;
+        self.out.write_all(rows)
+    }
+
     /// Rows written so far.
     pub fn rows(&self) -> u64 {
         self.rows
     }
 
+    /// Write what is buffered and flush.
+    pub fn flush(&mut self) -> std::io::Result<()> {
+        self.out.write_all(&self.buf)?;
+        self.buf.clear();
+        self.out.flush()
+    }
+
     /// Write what is buffered and flush; returns the writer.
     pub fn finish(mut self) -> std::io::Result<W> {
-        self.out.write_all(&self.buf)?;
-        self.out.flush()?;
+        self.flush()?;
         Ok(self.out)
     }
 }
