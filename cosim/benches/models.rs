@@ -1,14 +1,17 @@
 //! Benchmark (figures, not a test): the cost of one controller step and one
-//! plant step for n = 1..10, and the in-process steps/s of both examples.
+//! plant step for n = 1..10, the Bouc–Wen step by method (exact increments
+//! and RK4 pieces), the plant step of the examples by integrator, and the
+//! in-process steps/s of both examples.
 //!
 //! Run: `cargo bench -p cosim --bench models` (add `-- --quick` for a short run).
 //! Each figure is the median of several timed repetitions.
 
-use cosim::{Simulation, StepEnd};
+use cosim::{Next, Simulation};
 use ctrl_proc::Controller;
+use hysteresis_proc::{BoucWen, BoucWenParams, Method};
 use plant_proc::Plant;
-use shared_types::scenario::{ModeSpec, SineTerm};
-use shared_types::{Scenario, MAX_ORDER};
+use shared_types::scenario::{Integrator, ModeSpec, SineTerm};
+use shared_types::{Scenario, Valid, MAX_ORDER};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -19,7 +22,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// An order-n chain: dx_i = (x_{i+1} + 0.1 sin x_i) dt + 0.1 x_i dw, dx_n = (u − x_n) dt,
 /// two modes (the second with a cubic term), so every plant expression is live.
-fn order_n_scenario(n: usize) -> Scenario {
+fn order_n_scenario(n: usize) -> Valid {
     let mut s = Scenario::load("linear1").expect("built-in").scenario;
     let mode = |cubic: bool| ModeSpec {
         f: (1..=n)
@@ -54,11 +57,10 @@ fn order_n_scenario(n: usize) -> Scenario {
         freq: 1.0,
         phase: 0.0,
     }];
-    s.validate().expect("valid order-n scenario");
-    s
+    s.into_valid().expect("valid order-n scenario")
 }
 
-fn bench_ctrl(s: &Scenario, iters: usize, reps: usize) -> f64 {
+fn bench_ctrl(s: &Valid, iters: usize, reps: usize) -> f64 {
     let n = s.order();
     let mut times = Vec::with_capacity(reps);
     for _ in 0..reps {
@@ -99,45 +101,79 @@ fn bench_plant(s: &Scenario, iters: usize, reps: usize) -> f64 {
 
 /// Steps/s of the whole in-process loop (models only, no trace I/O), and
 /// the share of the actuator: the same v sequence replayed through a fresh
-/// Bouc–Wen model alone. Returns (steps/s, rows, RK4 pieces per sample,
-/// actuator ns per sample).
-fn bench_sim(name: &str, steps: u64, reps: usize) -> (f64, u64, f64, f64) {
-    let mut s = Scenario::load(name).expect("built-in").scenario;
-    s.sim.duration = steps as f64 * s.sim.dt;
+/// Bouc–Wen model alone. Returns (steps/s, rows, method, actuator ns per
+/// sample).
+fn bench_sim(name: &str, steps: u64, reps: usize) -> (f64, u64, Method, f64) {
+    let base = shared_types::scenario::load(name, &shared_types::Overrides::default())
+        .expect("built-in");
+    let s = shared_types::scenario::load(
+        name,
+        &shared_types::Overrides {
+            duration: Some(steps as f64 * base.sim.dt),
+            ..Default::default()
+        },
+    )
+    .expect("built-in");
     let mut rates = Vec::with_capacity(reps);
     let mut done = 0;
     let mut vs = Vec::with_capacity(steps as usize);
-    let mut pieces = 0u64;
     for rep in 0..reps {
         let mut sim = Simulation::new(&s).expect("scenario");
         let start = Instant::now();
         let mut rows = 0u64;
-        while let StepEnd::Row(r) = sim.step() {
+        while let Next::Row(r) = sim.next_row() {
             black_box(&r);
             rows += 1;
             if rep == 0 {
-                vs.push(r.v);
-                pieces += u64::from(sim.actuator().last_pieces());
+                vs.push(r.ctrl.map_or(0.0, |c| c.v));
             }
         }
         rates.push(rows as f64 / start.elapsed().as_secs_f64());
         done = rows;
     }
+    let method = BoucWen::from_scenario(&s).expect("actuator").method();
     let mut act_ns = Vec::with_capacity(reps);
     for _ in 0..reps {
-        let mut bw = hysteresis_proc::BoucWen::from_scenario(&s).expect("actuator");
+        let mut bw = BoucWen::from_scenario(&s).expect("actuator");
         let start = Instant::now();
         for v in &vs {
             black_box(bw.step(black_box(*v)).ok());
         }
         act_ns.push(start.elapsed().as_nanos() as f64 / vs.len().max(1) as f64);
     }
-    (
-        median(rates),
-        done,
-        pieces as f64 / done.max(1) as f64,
-        median(act_ns),
-    )
+    (median(rates), done, method, median(act_ns))
+}
+
+/// ns per Bouc–Wen step with |Δv| ≈ 2 alternating (the Example 2 regime),
+/// for exponent n by `method`.
+fn bench_actuator(n: f64, method: Method, iters: usize, reps: usize) -> f64 {
+    let p = BoucWenParams {
+        mu1: 1.0,
+        mu2: 2.0,
+        beta: 2.0,
+        chi: 1.0,
+        n,
+        max_pieces: 100_000,
+        v_init: 0.0,
+    };
+    let mut times = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        let mut bw = BoucWen::with_method(p, method).expect("actuator");
+        let start = Instant::now();
+        for k in 0..iters {
+            let v = if k % 2 == 0 { 1.0 } else { -1.0 } * (1.0 + 0.05 * (k as f64 * 1e-3).sin());
+            black_box(bw.step(black_box(v)).ok());
+        }
+        times.push(start.elapsed().as_nanos() as f64 / iters as f64);
+    }
+    median(times)
+}
+
+/// ns per plant step of a built-in scenario with an integrator.
+fn bench_example_plant(name: &str, integrator: Integrator, iters: usize, reps: usize) -> f64 {
+    let mut s = Scenario::load(name).expect("built-in").scenario;
+    s.sim.integrator = integrator;
+    bench_plant(&s, iters, reps)
 }
 
 fn main() {
@@ -152,15 +188,32 @@ fn main() {
         println!("{n:>3} {c:>14.1} {p:>14.1}");
     }
     println!();
+    println!("# Bouc-Wen step, |dv| ~ 2 alternating (beta 2, chi 1), median of {reps} x {iters}");
+    println!("{:>5} {:>10} {:>10}", "n", "exact ns", "RK4 ns");
+    for n in [2.0, 1.0] {
+        let e = bench_actuator(n, Method::Exact, iters, reps);
+        let r = bench_actuator(n, Method::Rk4, iters / 10, reps);
+        println!("{n:>5} {e:>10.1} {r:>10.1}");
+    }
+    let r = bench_actuator(3.5, Method::Rk4, iters / 10, reps);
+    println!("{:>5} {:>10} {r:>10.1}", 3.5, "-");
+    println!();
+    println!("# plant step of the examples (exmex), by integrator, ns");
+    for name in ["example2", "example1"] {
+        let em = bench_example_plant(name, Integrator::EulerMaruyama, iters, reps);
+        let mi = bench_example_plant(name, Integrator::Milstein, iters, reps);
+        println!("{name:<10} Euler-Maruyama {em:>8.1}   Milstein {mi:>8.1}");
+    }
+    println!();
     let steps = if quick { 20_000 } else { 200_000 };
     println!("# in-process loop (plant + controller + actuator + noise + switching, no trace I/O)");
     println!("# actuator = the run's v sequence replayed through Bouc-Wen alone");
     println!(
-        "{:<18} {:>8} {:>12} {:>12} {:>14}",
-        "scenario", "steps", "steps/s", "RK4 pieces", "actuator ns"
+        "{:<18} {:>8} {:>12} {:>8} {:>14}",
+        "scenario", "steps", "steps/s", "method", "actuator ns"
     );
     for name in ["example2", "example1-noise0.1", "example1"] {
-        let (rate, rows, pieces, act) = bench_sim(name, steps, reps);
-        println!("{name:<18} {rows:>8} {rate:>12.0} {pieces:>12.1} {act:>14.1}");
+        let (rate, rows, method, act) = bench_sim(name, steps, reps);
+        println!("{name:<18} {rows:>8} {rate:>12.0} {:>8} {act:>14.1}", format!("{method:?}"));
     }
 }

@@ -52,7 +52,48 @@ pub struct Simulation {
     ctrl: Controller,
     act: BoucWen,
     rows: RowAssembler,
+    /// Zero latency: each row is whole at its own step, so it is taken
+    /// straight from the step's events instead of the assembler.
+    direct: Option<Direct>,
     end: Option<Option<Divergence>>,
+}
+
+/// The events of one step, when every sample arrives at its own step.
+#[derive(Debug, Default)]
+struct Direct {
+    ctrl: Option<ControlRecord>,
+    act: Option<ActuatorRecord>,
+    row: Option<StepRecord>,
+}
+
+impl Sink for Direct {
+    #[inline]
+    fn control(&mut self, _j: u64, _arrival_ns: u64, c: &ControlRecord) {
+        self.ctrl = Some(*c);
+    }
+
+    #[inline]
+    fn actuator(&mut self, _j: u64, _arrival_ns: u64, a: &ActuatorRecord, _latency_ns: u64) {
+        self.act = Some(*a);
+    }
+
+    #[inline]
+    fn missing(&mut self, _j: u64, _what: Missing) {}
+
+    #[inline]
+    fn step(&mut self, k: u64, sigma: u32, x: &[f64], dw: f64) {
+        let mut xs = [0.0; shared_types::MAX_ORDER];
+        xs[..x.len()].copy_from_slice(x);
+        self.row = Some(StepRecord {
+            k,
+            t: 0.0,
+            sigma,
+            x: xs,
+            dw,
+            ctrl: self.ctrl.take(),
+            act: self.act.take(),
+        });
+    }
 }
 
 impl Simulation {
@@ -66,6 +107,7 @@ impl Simulation {
         let world = World::new(s, cfg)?;
         Ok(Simulation {
             rows: RowAssembler::new(s.order(), s.sim.dt, world.dt_ns()),
+            direct: world.zero_latency().then(Direct::default),
             world,
             ctrl: Controller::from_scenario(s)?,
             act: BoucWen::new(BoucWenParams::from_scenario(s))?,
@@ -84,6 +126,22 @@ impl Simulation {
     /// The next row, in order (a late sample holds its row back until it
     /// arrives), then the end.
     pub fn next_row(&mut self) -> Next {
+        if let Some(d) = &mut self.direct {
+            if self.end.is_none() {
+                let dt = self.world.dt();
+                match step_models(&mut self.world, &mut self.ctrl, &mut self.act, d) {
+                    Ok(true) => {
+                        if let Some(mut r) = d.row.take() {
+                            r.t = r.k as f64 * dt;
+                            return Next::Row(r);
+                        }
+                    }
+                    Ok(false) => self.end = Some(None),
+                    Err(e) => self.end = Some(Some(e)),
+                }
+            }
+            return Next::End(self.end.clone().flatten());
+        }
         loop {
             if let Some(r) = self.rows.pop() {
                 return Next::Row(r);

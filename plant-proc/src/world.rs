@@ -67,43 +67,50 @@ pub struct Begun {
     pub switched: bool,
 }
 
-/// A sample on its way: what arrives at `at` [ns].
-#[derive(Debug, Clone, Copy)]
-enum Payload {
-    Control(ControlRecord),
-    Actuator {
-        rec: ActuatorRecord,
-        v: f64,
-        error: bool,
-        latency_ns: u64,
-    },
-}
-
+/// An ActuatorSample on its way: it arrives at `at` [ns].
 #[derive(Debug, Clone, Copy)]
 struct Arrival {
     at: u64,
     seq: u64,
     j: u64,
-    what: Payload,
+    rec: ActuatorRecord,
+    v: f64,
+    error: bool,
+    latency_ns: u64,
 }
 
-impl PartialEq for Arrival {
-    fn eq(&self, o: &Self) -> bool {
-        (self.at, self.seq) == (o.at, o.seq)
-    }
+/// A ControlSample that arrives after the window of the step begun.
+#[derive(Debug, Clone, Copy)]
+struct LateControl {
+    at: u64,
+    seq: u64,
+    j: u64,
+    rec: ControlRecord,
 }
-impl Eq for Arrival {}
-impl PartialOrd for Arrival {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
+
+/// Earliest first, FIFO among equal arrival times (a min-heap on (at, seq)).
+macro_rules! earliest_first {
+    ($t:ty) => {
+        impl PartialEq for $t {
+            fn eq(&self, o: &Self) -> bool {
+                (self.at, self.seq) == (o.at, o.seq)
+            }
+        }
+        impl Eq for $t {}
+        impl PartialOrd for $t {
+            fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+                Some(self.cmp(o))
+            }
+        }
+        impl Ord for $t {
+            fn cmp(&self, o: &Self) -> Ordering {
+                (o.at, o.seq).cmp(&(self.at, self.seq))
+            }
+        }
+    };
 }
-impl Ord for Arrival {
-    // A min-heap on (arrival, sequence): earliest first, FIFO among equals.
-    fn cmp(&self, o: &Self) -> Ordering {
-        (o.at, o.seq).cmp(&(self.at, self.seq))
-    }
-}
+earliest_first!(Arrival);
+earliest_first!(LateControl);
 
 /// The world of the co-simulation (see the module doc).
 #[derive(Debug)]
@@ -124,10 +131,13 @@ pub struct World {
     sigma: Option<u32>,
     /// The input in force: (j, u_j); j = NONE before any sample.
     in_force: (u64, f64),
-    /// Arrivals within the window of the step begun (most are here).
+    /// ActuatorSamples arriving within the window of the step begun.
     window: Vec<Arrival>,
-    /// Arrivals in later windows, earliest first.
+    /// ActuatorSamples arriving in later windows, earliest first.
     pending: BinaryHeap<Arrival>,
+    /// ControlSamples arriving in later windows (those of the current
+    /// window go to the record at once: it is keyed by the sample).
+    late_controls: BinaryHeap<LateControl>,
     seq: u64,
 }
 
@@ -162,6 +172,7 @@ impl World {
             in_force: (NONE, 0.0),
             window: Vec::with_capacity(64),
             pending: BinaryHeap::with_capacity(256),
+            late_controls: BinaryHeap::with_capacity(64),
             seq: 0,
         })
     }
@@ -196,6 +207,11 @@ impl World {
         self.latency.max_delay_ns(self.dt_ns) / self.dt_ns + 1
     }
 
+    /// Whether every sample arrives at its own step (no latency model).
+    pub fn zero_latency(&self) -> bool {
+        self.latency.is_none()
+    }
+
     /// The latency model's spec.
     pub fn latency_text(&self) -> &str {
         self.latency.text()
@@ -227,21 +243,10 @@ impl World {
         }))
     }
 
-    fn push(&mut self, at: u64, j: u64, what: Payload) {
-        // Nothing arrives before the start of the step being played.
-        let at = at.max(self.k * self.dt_ns);
-        self.seq += 1;
-        let a = Arrival {
-            at,
-            seq: self.seq,
-            j,
-            what,
-        };
-        if at < (self.k + 1) * self.dt_ns {
-            self.window.push(a);
-        } else {
-            self.pending.push(a);
-        }
+    /// The earliest time an arrival can have: the start of the step
+    /// being played (nothing arrives before it).
+    fn floor(&self, at: u64) -> u64 {
+        at.max(self.k * self.dt_ns)
     }
 
     /// ControlSample j reached the plant at `measured` [ns] (real time), or
@@ -258,8 +263,17 @@ impl World {
             Some(a) => Some(a),
             None => self.latency.control_arrival(j, j * self.dt_ns),
         };
-        match at {
-            Some(a) => self.push(a, j, Payload::Control(*rec)),
+        match at.map(|a| self.floor(a)) {
+            Some(a) if a < (self.k + 1) * self.dt_ns => sink.control(j, a, rec),
+            Some(a) => {
+                self.seq += 1;
+                self.late_controls.push(LateControl {
+                    at: a,
+                    seq: self.seq,
+                    j,
+                    rec: *rec,
+                });
+            }
             None => sink.missing(j, Missing::Control),
         }
     }
@@ -281,17 +295,24 @@ impl World {
             Some((a, l)) => (Some(a), l),
             None => (self.latency.actuator_arrival(j, j * self.dt_ns), 0),
         };
-        match at {
-            Some(a) => self.push(
-                a,
-                j,
-                Payload::Actuator {
+        match at.map(|a| self.floor(a)) {
+            Some(at) => {
+                self.seq += 1;
+                let a = Arrival {
+                    at,
+                    seq: self.seq,
+                    j,
                     rec: *rec,
                     v,
                     error,
                     latency_ns,
-                },
-            ),
+                };
+                if at < (self.k + 1) * self.dt_ns {
+                    self.window.push(a);
+                } else {
+                    self.pending.push(a);
+                }
+            }
             None => sink.missing(j, Missing::Actuator),
         }
     }
@@ -307,9 +328,7 @@ impl World {
     /// Whether ActuatorSample k (the current step's) is among the
     /// arrivals of this step's window so far.
     pub fn own_input_arrived(&self) -> bool {
-        self.window
-            .iter()
-            .any(|a| a.j == self.k && matches!(a.what, Payload::Actuator { .. }))
+        self.window.iter().any(|a| a.j == self.k)
     }
 
     /// Step 3: the window's arrivals, ΔW_k, the record of step k and x_{k+1}.
@@ -328,6 +347,11 @@ impl World {
         bounds[0] = (start, u_start);
         let mut nb = 1;
         let mut own: Option<f64> = None;
+        while self.late_controls.peek().is_some_and(|c| c.at < end) {
+            if let Some(c) = self.late_controls.pop() {
+                sink.control(c.j, c.at, &c.rec);
+            }
+        }
         while self.pending.peek().is_some_and(|a| a.at < end) {
             if let Some(a) = self.pending.pop() {
                 self.window.push(a);
@@ -338,15 +362,17 @@ impl World {
             self.window.sort_unstable_by_key(|a| (a.at, a.seq));
         }
         for i in 0..self.window.len() {
-            let a = self.window[i];
-            match a.what {
-                Payload::Control(c) => sink.control(a.j, a.at, &c),
-                Payload::Actuator {
-                    rec,
-                    v,
-                    error,
-                    latency_ns,
-                } => {
+            let Arrival {
+                at,
+                j,
+                rec,
+                v,
+                error,
+                latency_ns,
+                ..
+            } = self.window[i];
+            {
+                {
                     let checked = check(k, t, Signal::V, v, self.limit)
                         .and_then(|()| {
                             if error {
@@ -365,16 +391,16 @@ impl World {
                         self.window.clear();
                         return Err(d);
                     }
-                    sink.actuator(a.j, a.at, &rec, latency_ns);
-                    if self.in_force.0 == NONE || a.j > self.in_force.0 {
-                        self.in_force = (a.j, rec.u);
-                        if a.j == k {
+                    sink.actuator(j, at, &rec, latency_ns);
+                    if self.in_force.0 == NONE || j > self.in_force.0 {
+                        self.in_force = (j, rec.u);
+                        if j == k {
                             own = Some(rec.u);
                         }
-                        if bounds[nb - 1].0 == a.at {
+                        if bounds[nb - 1].0 == at {
                             bounds[nb - 1].1 = rec.u;
                         } else if nb < MAX_PIECES {
-                            bounds[nb] = (a.at, rec.u);
+                            bounds[nb] = (at, rec.u);
                             nb += 1;
                         } else {
                             bounds[nb - 1].1 = rec.u;
