@@ -104,8 +104,8 @@ fn bench_plant(s: &Scenario, iters: usize, reps: usize) -> f64 {
 /// Bouc–Wen model alone. Returns (steps/s, rows, method, actuator ns per
 /// sample).
 fn bench_sim(name: &str, steps: u64, reps: usize) -> (f64, u64, Method, f64) {
-    let base = shared_types::scenario::load(name, &shared_types::Overrides::default())
-        .expect("built-in");
+    let base =
+        shared_types::scenario::load(name, &shared_types::Overrides::default()).expect("built-in");
     let s = shared_types::scenario::load(
         name,
         &shared_types::Overrides {
@@ -214,6 +214,9 @@ fn main() {
     );
     for name in ["example2", "example1-noise0.1", "example1"] {
         let (rate, rows, method, act) = bench_sim(name, steps, reps);
-        println!("{name:<18} {rows:>8} {rate:>12.0} {:>8} {act:>14.1}", format!("{method:?}"));
+        println!(
+            "{name:<18} {rows:>8} {rate:>12.0} {:>8} {act:>14.1}",
+            format!("{method:?}")
+        );
     }
 }

@@ -291,7 +291,10 @@ fn cyclictest(rate_hz: u64, seconds: f64) -> Result<Entry, String> {
                 .filter_map(|v| v.parse::<u64>().ok())
                 .sum();
         } else if !l.starts_with('#') {
-            let f: Vec<u64> = l.split_whitespace().filter_map(|v| v.parse().ok()).collect();
+            let f: Vec<u64> = l
+                .split_whitespace()
+                .filter_map(|v| v.parse().ok())
+                .collect();
             if f.len() >= 2 {
                 buckets.push((f[0], f[1]));
             }
@@ -377,7 +380,11 @@ fn realtime_runs() -> Vec<(&'static str, Vec<&'static str>, f64)> {
         ("uds-1khz", vec!["--transport", "uds"], 1.0),
         ("iceoryx2-1khz-old-defaults", old, 1.0),
         ("iceoryx2-10khz", vec!["--rate-scale", "10"], 10.0),
-        ("uds-10khz", vec!["--rate-scale", "10", "--transport", "uds"], 10.0),
+        (
+            "uds-10khz",
+            vec!["--rate-scale", "10", "--transport", "uds"],
+            10.0,
+        ),
     ];
     let mut p10 = pinned.clone();
     p10.extend(["--rate-scale", "10"]);
@@ -394,7 +401,14 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, String> {
     let bins = Bins::in_dir(&cfg.bin_dir);
     let mut b = Bench::new();
     let secs = cfg.seconds;
-    let sw = ["--scenario", "example2", "--switching", "random:0.05", "--mode", "realtime"];
+    let sw = [
+        "--scenario",
+        "example2",
+        "--switching",
+        "random:0.05",
+        "--mode",
+        "realtime",
+    ];
     for (key, extra, factor) in realtime_runs() {
         eprintln!("cosim bench: {key}");
         let mut a = strings(&sw);
@@ -598,7 +612,10 @@ pub fn targets(b: &Bench) -> String {
             None => ("n/a".to_string(), "n/a".to_string()),
             Some(r) if r.is_infinite() || r.is_nan() => (format!("{r}"), "n/a (floor 0)".into()),
             Some(r) if r <= limit => (format!("{r:.2} ×"), "met".into()),
-            Some(r) => (format!("{r:.2} ×"), format!("MISSED ({:.2}× the limit)", r / limit)),
+            Some(r) => (
+                format!("{r:.2} ×"),
+                format!("MISSED ({:.2}× the limit)", r / limit),
+            ),
         };
         t += &format!("| {name} | {m} | {v} |\n");
     }
@@ -607,7 +624,12 @@ pub fn targets(b: &Bench) -> String {
 
 /// Write `BENCHMARKS.md`: the header, the table, the targets, and the
 /// hand-written notes kept below the marker of the existing file.
-pub fn write_markdown(path: &Path, b: &Bench, cfg: &BenchConfig, load: (&str, &str)) -> Result<(), String> {
+pub fn write_markdown(
+    path: &Path,
+    b: &Bench,
+    cfg: &BenchConfig,
+    load: (&str, &str),
+) -> Result<(), String> {
     const MARKER: &str = "<!-- notes: kept by cosim bench -->";
     let old = std::fs::read_to_string(path).unwrap_or_default();
     let notes = old

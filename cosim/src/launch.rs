@@ -225,13 +225,7 @@ impl LaunchSpec {
             domain: self.common.domain.clone(),
             generated_domain: self.generated_domain,
             timeout: Duration::from_secs_f64(self.common.timeout),
-            mode: self.common.mode,
-            dt: self
-                .common
-                .scenario
-                .load()
-                .map(|s| s.sim.dt)
-                .unwrap_or(0.0),
+            dt: self.common.scenario.load().map(|s| s.sim.dt).unwrap_or(0.0),
             status: self.status && self.common.mode == Mode::Realtime,
         })
     }
@@ -274,7 +268,6 @@ pub struct Running {
     domain: String,
     generated_domain: bool,
     timeout: Duration,
-    mode: Mode,
     dt: f64,
     status: bool,
 }
@@ -365,7 +358,7 @@ pub fn thousands(v: u64) -> String {
     let s = v.to_string();
     let mut out = String::new();
     for (i, c) in s.chars().enumerate() {
-        if i > 0 && (s.len() - i) % 3 == 0 {
+        if i > 0 && (s.len() - i).is_multiple_of(3) {
             out.push(',');
         }
         out.push(c);
@@ -575,7 +568,11 @@ impl Running {
                 (code, (!quiet).then_some(line))
             }
         };
-        let exit = if interrupted { exit_code::INTERRUPTED } else { exit };
+        let exit = if interrupted {
+            exit_code::INTERRUPTED
+        } else {
+            exit
+        };
         if let (Some(r), Some(s)) = (recovered, summary.as_mut()) {
             let _ = r;
             let _ = s;
@@ -612,7 +609,10 @@ fn shared_warnings(procs: &[ProcEnd]) -> Vec<String> {
     for p in procs {
         for l in &p.stderr {
             let body = strip_name(l, p.role);
-            let Some(w) = body.strip_prefix("warning: ").or(body.strip_prefix("note: ")) else {
+            let Some(w) = body
+                .strip_prefix("warning: ")
+                .or(body.strip_prefix("note: "))
+            else {
                 continue;
             };
             match seen.iter_mut().find(|(t, _)| t == w) {

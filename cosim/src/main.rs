@@ -302,9 +302,13 @@ fn bench(a: &BenchArgs) -> Result<u8> {
     let after = load();
     say(&cosim::bench::table(&b));
     say(&cosim::bench::targets(&b));
-    say(&format!("(load average before {before}, after {after}; figures in {})", out.display()));
+    say(&format!(
+        "(load average before {before}, after {after}; figures in {})",
+        out.display()
+    ));
     if let Some(md) = &cfg.markdown {
-        cosim::bench::write_markdown(md, &b, &cfg, (&before, &after)).map_err(anyhow::Error::msg)?;
+        cosim::bench::write_markdown(md, &b, &cfg, (&before, &after))
+            .map_err(anyhow::Error::msg)?;
         say(&format!("wrote {}", md.display()));
     }
     Ok(0)
@@ -322,7 +326,12 @@ fn launch_cmd(a: &LaunchArgs, domain_given: bool) -> Result<u8> {
         plant: a.plant.clone(),
         peer: a.peer.clone(),
         plant_wait: a.plant_wait,
-        pin: a.pin.as_deref().map(launch::parse_pin).transpose().map_err(anyhow::Error::msg)?,
+        pin: a
+            .pin
+            .as_deref()
+            .map(launch::parse_pin)
+            .transpose()
+            .map_err(anyhow::Error::msg)?,
         generated_domain: !domain_given,
         status: !a.no_status,
     };

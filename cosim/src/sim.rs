@@ -122,7 +122,6 @@ impl Simulation {
         step_models(&mut self.world, &mut self.ctrl, &mut self.act, sink)
     }
 
-
     /// The next row, in order (a late sample holds its row back until it
     /// arrives), then the end.
     pub fn next_row(&mut self) -> Next {
@@ -149,7 +148,12 @@ impl Simulation {
             if let Some(end) = &self.end {
                 return Next::End(end.clone());
             }
-            let r = step_models(&mut self.world, &mut self.ctrl, &mut self.act, &mut self.rows);
+            let r = step_models(
+                &mut self.world,
+                &mut self.ctrl,
+                &mut self.act,
+                &mut self.rows,
+            );
             match r {
                 Ok(true) => {}
                 Ok(false) => {
@@ -180,7 +184,6 @@ impl Simulation {
     }
 }
 
-
 /// One step of the three models into `sink` (see [`Simulation::step_into`]).
 #[inline]
 fn step_models<S: Sink>(
@@ -189,47 +192,47 @@ fn step_models<S: Sink>(
     act: &mut BoucWen,
     sink: &mut S,
 ) -> Result<bool, Divergence> {
-        let Some(b) = world.begin()? else {
-            return Ok(false);
+    let Some(b) = world.begin()? else {
+        return Ok(false);
+    };
+    let (k, n) = (b.k, world.order());
+    if b.skip == Skip::Ctrl {
+        world.missing(k, Missing::CtrlSkipped, sink);
+    } else {
+        let c = ctrl.step(b.t, &b.x[..n]);
+        let rec = ControlRecord {
+            yd: c.yd,
+            z: c.z,
+            theta: c.theta,
+            iota: c.iota,
+            vbar: c.vbar,
+            v: c.v,
         };
-        let (k, n) = (b.k, world.order());
-        if b.skip == Skip::Ctrl {
-            world.missing(k, Missing::CtrlSkipped, sink);
+        world.control(k, &rec, None, sink);
+        if b.skip == Skip::Act {
+            world.missing(k, Missing::ActSkipped, sink);
         } else {
-            let c = ctrl.step(b.t, &b.x[..n]);
-            let rec = ControlRecord {
-                yd: c.yd,
-                z: c.z,
-                theta: c.theta,
-                iota: c.iota,
-                vbar: c.vbar,
-                v: c.v,
+            let (a, error) = match act.step(c.v) {
+                Ok(a) => (
+                    ActuatorRecord {
+                        u: a.u,
+                        varsigma: a.varsigma,
+                    },
+                    false,
+                ),
+                Err(_) => (
+                    ActuatorRecord {
+                        u: f64::NAN,
+                        varsigma: f64::NAN,
+                    },
+                    true,
+                ),
             };
-            world.control(k, &rec, None, sink);
-            if b.skip == Skip::Act {
-                world.missing(k, Missing::ActSkipped, sink);
-            } else {
-                let (a, error) = match act.step(c.v) {
-                    Ok(a) => (
-                        ActuatorRecord {
-                            u: a.u,
-                            varsigma: a.varsigma,
-                        },
-                        false,
-                    ),
-                    Err(_) => (
-                        ActuatorRecord {
-                            u: f64::NAN,
-                            varsigma: f64::NAN,
-                        },
-                        true,
-                    ),
-                };
-                world.actuator(k, &a, c.v, error, None, sink);
-            }
+            world.actuator(k, &a, c.v, error, None, sink);
         }
-        world.finish(sink)?;
-        Ok(true)
+    }
+    world.finish(sink)?;
+    Ok(true)
 }
 
 /// The result of a recorded run.
@@ -294,9 +297,9 @@ pub fn run_in_process(s: &Valid, cfg: &WorldConfig, out: &Path) -> anyhow::Resul
             latency: sim.world().latency_text(),
         },
     );
-    summary.write(out).map_err(|e| {
-        anyhow::anyhow!("cannot write {}: {e}", out.join("summary.json").display())
-    })?;
+    summary
+        .write(out)
+        .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", out.join("summary.json").display()))?;
     Ok(RunOutcome {
         summary,
         divergence,

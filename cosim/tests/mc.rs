@@ -158,8 +158,7 @@ fn path_i_equals_run_in_process_when_diverging() {
         let f: Vec<&str> = row.split(',').collect();
         let s = scenario(&name, Some(5 + i as u64), None);
         let d = dir.path().join(format!("p{i}"));
-        let out =
-            cosim::run_in_process(&s, &plant_proc::WorldConfig::default(), &d).expect("run");
+        let out = cosim::run_in_process(&s, &plant_proc::WorldConfig::default(), &d).expect("run");
         let hash = mc::hash_trace_csv(&d.join("trace.csv")).expect("hash");
         assert_eq!(f[6], format!("{hash:016x}"));
         assert_eq!(f[3], out.summary.diverged.to_string());

@@ -23,7 +23,8 @@ fn stems(n: usize) -> Vec<String> {
 fn example_run_gives_valid_figures() {
     let dir = TempDir::new("plot-example2");
     let s = scenario("example2", Some(3), Some(2.0));
-    let out = cosim::run_in_process(&s, &plant_proc::WorldConfig::default(), dir.path()).expect("run");
+    let out =
+        cosim::run_in_process(&s, &plant_proc::WorldConfig::default(), dir.path()).expect("run");
     assert!(out.divergence.is_none());
     let files = plot::plot_dir(dir.path()).expect("plot");
     assert_eq!(files.len(), 2 * stems(2).len());
@@ -48,7 +49,8 @@ fn diverged_run_gives_valid_figures() {
     let dir = TempDir::new("plot-diverge");
     let src = TempDir::new("plot-diverge-src");
     let s = scenario(&diverging_scenario(src.path()), None, None);
-    let out = cosim::run_in_process(&s, &plant_proc::WorldConfig::default(), dir.path()).expect("run");
+    let out =
+        cosim::run_in_process(&s, &plant_proc::WorldConfig::default(), dir.path()).expect("run");
     assert!(
         out.divergence.is_some(),
         "the diverge scenario must diverge"
@@ -132,7 +134,12 @@ fn hgrm_files_written_by_the_plant_read_back_through_the_plotting_reader() {
     assert_eq!(back.name, "loop_latency");
     assert_eq!(back.dist.rows.len(), want.rows.len());
     for (a, b) in back.dist.rows.iter().zip(&want.rows) {
-        assert!((a.value - b.value).abs() <= 5e-4, "{} vs {}", a.value, b.value);
+        assert!(
+            (a.value - b.value).abs() <= 5e-4,
+            "{} vs {}",
+            a.value,
+            b.value
+        );
         // The text keeps 12 decimals of the percentile.
         assert!((a.percentile - b.percentile).abs() < 1e-12);
         assert_eq!(a.total, b.total);

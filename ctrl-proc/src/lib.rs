@@ -25,10 +25,9 @@
 
 use shared_types::{Scenario, MAX_ORDER};
 
-
+mod fuzzy;
 #[cfg(feature = "process")]
 pub mod node;
-mod fuzzy;
 mod reference;
 
 pub use fuzzy::{FuzzyBasis, MAX_RULES};

@@ -15,7 +15,14 @@ use shared_types::wire::{flags, ControlSample, Header, PlantSample, Stamps};
 pub fn main(c: &CommonArgs, p: &PeerArgs, ctx: &Context) -> Result<Finish, NodeError> {
     let s = c.scenario.load()?;
     let ctrl = Controller::from_scenario(&s).map_err(|e| NodeError::Input(e.to_string()))?;
-    stage::serve(c, p, ctx, &s, CtrlStage { ctrl, n: s.order() }, "plant samples")
+    stage::serve(
+        c,
+        p,
+        ctx,
+        &s,
+        CtrlStage { ctrl, n: s.order() },
+        "plant samples",
+    )
 }
 
 /// The controller as the middle stage of the ring: PlantSample k in,

@@ -190,7 +190,8 @@ fn read_replay(dir: &std::path::Path, s: &Valid) -> Result<Vec<TimingRow>, Strin
             s.sim.seed
         ));
     }
-    let rows = timing::read(&dir.join("timing.csv")).map_err(|e| format!("--latency replay: {e}"))?;
+    let rows =
+        timing::read(&dir.join("timing.csv")).map_err(|e| format!("--latency replay: {e}"))?;
     if rows.len() as u64 != sum.steps {
         return Err(format!(
             "--latency replay: {} has {} timing rows but its summary says {} steps",

@@ -371,41 +371,36 @@ impl World {
                 latency_ns,
                 ..
             } = self.window[i];
-            {
-                {
-                    let checked = check(k, t, Signal::V, v, self.limit)
-                        .and_then(|()| {
-                            if error {
-                                Err(Divergence {
-                                    k,
-                                    t,
-                                    signal: Signal::V,
-                                    value: v,
-                                })
-                            } else {
-                                Ok(())
-                            }
-                        })
-                        .and_then(|()| check(k, t, Signal::U, rec.u, self.limit));
-                    if let Err(d) = checked {
-                        self.window.clear();
-                        return Err(d);
-                    }
-                    sink.actuator(j, at, &rec, latency_ns);
-                    if self.in_force.0 == NONE || j > self.in_force.0 {
-                        self.in_force = (j, rec.u);
-                        if j == k {
-                            own = Some(rec.u);
-                        }
-                        if bounds[nb - 1].0 == at {
-                            bounds[nb - 1].1 = rec.u;
-                        } else if nb < MAX_PIECES {
-                            bounds[nb] = (at, rec.u);
-                            nb += 1;
-                        } else {
-                            bounds[nb - 1].1 = rec.u;
-                        }
-                    }
+            let actuator_error = if error {
+                Err(Divergence {
+                    k,
+                    t,
+                    signal: Signal::V,
+                    value: v,
+                })
+            } else {
+                Ok(())
+            };
+            let checked = check(k, t, Signal::V, v, self.limit)
+                .and(actuator_error)
+                .and_then(|()| check(k, t, Signal::U, rec.u, self.limit));
+            if let Err(d) = checked {
+                self.window.clear();
+                return Err(d);
+            }
+            sink.actuator(j, at, &rec, latency_ns);
+            if self.in_force.0 == NONE || j > self.in_force.0 {
+                self.in_force = (j, rec.u);
+                if j == k {
+                    own = Some(rec.u);
+                }
+                if bounds[nb - 1].0 == at {
+                    bounds[nb - 1].1 = rec.u;
+                } else if nb < MAX_PIECES {
+                    bounds[nb] = (at, rec.u);
+                    nb += 1;
+                } else {
+                    bounds[nb - 1].1 = rec.u;
                 }
             }
         }

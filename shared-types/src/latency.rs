@@ -36,9 +36,7 @@ impl std::str::FromStr for Actuation {
         match s {
             "ideal" => Ok(Actuation::Ideal),
             "arrival" => Ok(Actuation::Arrival),
-            _ => Err(format!(
-                "--actuation `{s}`: expected `arrival` or `ideal`"
-            )),
+            _ => Err(format!("--actuation `{s}`: expected `arrival` or `ideal`")),
         }
     }
 }
@@ -166,7 +164,9 @@ impl std::str::FromStr for LatencySpec {
             }
         };
         if matches!(delay, Delay::Replay(_)) && loss > 0.0 {
-            return Err(err("a replay takes its losses from the record; drop ,loss:P".into()));
+            return Err(err(
+                "a replay takes its losses from the record; drop ,loss:P".into(),
+            ));
         }
         Ok(LatencySpec {
             delay,
@@ -190,7 +190,10 @@ mod tests {
         assert_eq!(ok("const:300us").delay, Delay::Const(300_000));
         assert_eq!(ok("const:0.3ms").delay, Delay::Const(300_000));
         assert_eq!(ok("const:0us").delay, Delay::Const(0));
-        assert_eq!(ok("uniform:1ms:2ms").delay, Delay::Uniform(1_000_000, 2_000_000));
+        assert_eq!(
+            ok("uniform:1ms:2ms").delay,
+            Delay::Uniform(1_000_000, 2_000_000)
+        );
         let l = ok("const:1ms,loss:0.25");
         assert_eq!((l.delay, l.loss), (Delay::Const(1_000_000), 0.25));
         assert!(matches!(ok("hgrm:x.hgrm").delay, Delay::Hgrm(_)));
@@ -213,7 +216,10 @@ mod tests {
             "const:1e99s",
         ] {
             let e = bad.parse::<LatencySpec>().expect_err(bad);
-            assert!(!e.contains('\n') && e.starts_with("--latency"), "{bad}: {e}");
+            assert!(
+                !e.contains('\n') && e.starts_with("--latency"),
+                "{bad}: {e}"
+            );
         }
     }
 }

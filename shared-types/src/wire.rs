@@ -376,7 +376,6 @@ impl<T: Pod> Zeroed for T {
     }
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

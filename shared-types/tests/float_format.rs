@@ -32,7 +32,11 @@ impl SplitMix64 {
     }
 
     fn sign(&mut self) -> f64 {
-        if self.next_u64() & 1 == 0 { 1.0 } else { -1.0 }
+        if self.next_u64() & 1 == 0 {
+            1.0
+        } else {
+            -1.0
+        }
     }
 }
 
@@ -49,7 +53,7 @@ impl Checker {
         self.ours.clear();
         self.std.clear();
         push_f64(&mut self.ours, v);
-        write!(self.std, "{v}").unwrap();
+        write!(self.std, "{v}").expect("String write");
         assert!(
             self.ours == self.std.as_bytes(),
             "bits {:#018x}: std {:?}, fastfmt {:?}",
@@ -69,7 +73,7 @@ impl Checker {
 /// Significant digits of a decimal string in any notation (`-1.25e-7` ->
 /// `125`), to compare zmij's digit choice with std's.
 fn significant_digits(s: &str) -> String {
-    let mantissa = s.split('e').next().unwrap();
+    let mantissa = s.split('e').next().unwrap_or(s);
     let digits: String = mantissa.chars().filter(char::is_ascii_digit).collect();
     digits
         .trim_start_matches('0')
@@ -116,7 +120,7 @@ fn special_values() {
     ] {
         let mut out = Vec::new();
         push_f64(&mut out, v);
-        assert_eq!(String::from_utf8(out).unwrap(), expected);
+        assert_eq!(String::from_utf8(out).expect("UTF-8"), expected);
     }
     let mut out = Vec::new();
     push_f64(&mut out, 1e300);
@@ -175,7 +179,7 @@ fn powers_of_ten() {
     let mut c = Checker::default();
     for e in -320..=308 {
         for lead in 1..=9 {
-            let p: f64 = format!("{lead}e{e}").parse().unwrap();
+            let p: f64 = format!("{lead}e{e}").parse().expect("float literal");
             if !p.is_finite() {
                 continue;
             }
@@ -268,7 +272,10 @@ fn random_bit_patterns_100m() {
         let handles: Vec<_> = (0..2)
             .map(|t| s.spawn(move || check_random_bits(1000 + t, 50_000_000)))
             .collect();
-        handles.into_iter().map(|h| h.join().unwrap()).sum()
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("checker thread"))
+            .sum()
     });
     assert_eq!(total, 100_000_000);
     println!("random_bit_patterns_100m: {total} values checked");

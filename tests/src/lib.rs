@@ -97,7 +97,9 @@ pub fn bins() -> &'static Bins {
             if let Some(target) = dir.parent() {
                 cmd.env("CARGO_TARGET_DIR", target);
             }
-            let st = cmd.status().expect("cannot run cargo to build the processes");
+            let st = cmd
+                .status()
+                .expect("cannot run cargo to build the processes");
             assert!(st.success(), "building the three processes failed: {st}");
         }
         let b = Bins::in_dir(&dir);
@@ -256,7 +258,11 @@ pub fn summary(dir: &Path) -> Summary {
 /// The in-process trace of `args` (scenario flags, --latency, --actuation).
 pub fn reference(args: &[&str]) -> Vec<u8> {
     let f = Flags::of(&flags(args));
-    let s = f.common.scenario.load().unwrap_or_else(|e| panic!("scenario: {e}"));
+    let s = f
+        .common
+        .scenario
+        .load()
+        .unwrap_or_else(|e| panic!("scenario: {e}"));
     let cfg = plant_proc::WorldConfig {
         actuation: f
             .plant
@@ -394,14 +400,7 @@ pub fn mem_run(tag: &str, args: &[&str]) -> MemRun {
             match role {
                 Role::Ctrl => {
                     let ctrl = ctrl_proc::Controller::from_scenario(&s).expect("controller");
-                    stage::run(
-                        tr,
-                        &cfg,
-                        ctrl_proc::node::CtrlStage {
-                            ctrl,
-                            n: s.order(),
-                        },
-                    )
+                    stage::run(tr, &cfg, ctrl_proc::node::CtrlStage { ctrl, n: s.order() })
                 }
                 _ => {
                     let act = hysteresis_proc::BoucWen::new(

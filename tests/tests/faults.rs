@@ -7,11 +7,11 @@
 //! lockstep a prefix of the in-process run, in real time a prefix of its
 //! own replay. "Mid-run" is progress (committed steps), never a sleep.
 
-use cosim_tests::{
-    assert_prefix, bins, flags, reference, rows, scratch, summary, unique_domain,
-    wait_for_steps, Spec,
-};
 use cosim::launch::{cleanup_domain, LaunchOutcome};
+use cosim_tests::{
+    assert_prefix, bins, flags, reference, rows, scratch, summary, unique_domain, wait_for_steps,
+    Spec,
+};
 use shared_types::record::summary::EndedBy;
 use shared_types::services::Role;
 use std::process::{Command, Stdio};
@@ -22,7 +22,11 @@ const TIMEOUT: &str = "2";
 const TIMEOUT_S: f64 = 2.0;
 
 fn long(mode: &str, seed: &str) -> Vec<&'static str> {
-    let mode: &'static str = if mode == "lockstep" { "lockstep" } else { "realtime" };
+    let mode: &'static str = if mode == "lockstep" {
+        "lockstep"
+    } else {
+        "realtime"
+    };
     let seed: &'static str = Box::leak(seed.to_string().into_boxed_str());
     vec![
         "--scenario",
@@ -41,7 +45,10 @@ fn long(mode: &str, seed: &str) -> Vec<&'static str> {
 }
 
 fn one_line_naming(o: &LaunchOutcome, who: Role) -> String {
-    let f = o.fault.clone().unwrap_or_else(|| panic!("no fault line: {o:?}"));
+    let f = o
+        .fault
+        .clone()
+        .unwrap_or_else(|| panic!("no fault line: {o:?}"));
     assert!(!f.contains('\n'), "one line: {f}");
     assert!(f.starts_with(who.process_name()), "names {who}: {f}");
     f
@@ -63,9 +70,7 @@ fn reference_rows(seed: &str, n: usize) -> Vec<u8> {
 }
 
 /// The replay of a real-time run folder, in-process.
-fn replay_of(spec: &Spec, seed: &str, n: usize) -> Vec<u8> {
-    let d = format!("{}", (n as f64 + 10.0) * 1e-3);
-    let _ = d;
+fn replay_of(spec: &Spec, seed: &str) -> Vec<u8> {
     let replay = format!("replay:{}", spec.out.display());
     reference(&[
         "--scenario",
@@ -91,7 +96,10 @@ fn kill_mid_run(mode: &str, victim: Role, sig: i32, seed: &str) {
     let took = at.elapsed();
     let line = one_line_naming(&o, victim);
     if sig == libc::SIGKILL {
-        assert!(line.contains("killed by signal 9 (SIGKILL) at step"), "{line}");
+        assert!(
+            line.contains("killed by signal 9 (SIGKILL) at step"),
+            "{line}"
+        );
         assert_eq!(o.exit, 128 + 9);
         assert!(
             took < Duration::from_secs_f64(TIMEOUT_S + 1.5),
@@ -114,8 +122,12 @@ fn kill_mid_run(mode: &str, victim: Role, sig: i32, seed: &str) {
         assert_prefix(&t, &reference_rows(seed, rows(&t)));
     } else {
         let s = summary(&spec.out);
-        assert!(matches!(s.ended_by, EndedBy::Killed | EndedBy::Error), "{:?}", s.ended_by);
-        assert_prefix(&t, &replay_of(&spec, seed, rows(&t)));
+        assert!(
+            matches!(s.ended_by, EndedBy::Killed | EndedBy::Error),
+            "{victim} killed: plant ended {:?}; {o:?}",
+            s.ended_by
+        );
+        assert_prefix(&t, &replay_of(&spec, seed));
     }
     spec.done();
 }
@@ -151,7 +163,8 @@ fn a_stopped_peer_is_named_at_the_grace_in_real_time_and_at_the_timeout_in_locks
         let plant = o.proc(Role::Plant);
         let said = plant.stderr.join("\n");
         assert!(
-            said.contains("hysteresis-proc") && (said.contains("within") || said.contains("no ActuatorSample")),
+            said.contains("hysteresis-proc")
+                && (said.contains("within") || said.contains("no ActuatorSample")),
             "{mode}: the plant names the silent actuator: {said}"
         );
         assert_ne!(o.exit, 0);
@@ -199,10 +212,7 @@ fn ctrl_c_stops_all_three_cleanly() {
 }
 
 /// Start the given processes by hand (no supervisor) with per-role flags.
-fn by_hand(
-    roles: &[(Role, Vec<String>)],
-    deadline: Duration,
-) -> Vec<(Role, Option<i32>, String)> {
+fn by_hand(roles: &[(Role, Vec<String>)], deadline: Duration) -> Vec<(Role, Option<i32>, String)> {
     let b = bins();
     let mut kids: Vec<(Role, std::process::Child)> = roles
         .iter()
@@ -282,7 +292,10 @@ fn a_missing_peer_is_named_within_the_timeout() {
     assert!(start.elapsed() < Duration::from_secs_f64(TIMEOUT_S + 1.5));
     for (role, code, err) in &r {
         assert_eq!(*code, Some(1), "{role}: {err}");
-        assert!(err.contains("timed out") && err.contains("hysteresis-proc"), "{role}: {err}");
+        assert!(
+            err.contains("timed out") && err.contains("hysteresis-proc"),
+            "{role}: {err}"
+        );
         assert!(!err.contains("panicked"));
     }
     assert_eq!(rows(&cosim_tests::trace(&out)), 0);
@@ -333,9 +346,15 @@ fn an_unusable_run_folder_fails_before_tick_0_with_one_line() {
     };
     let at = Instant::now();
     let o = spec.run();
-    assert!(at.elapsed() < Duration::from_secs(3), "the others are stopped at once");
+    assert!(
+        at.elapsed() < Duration::from_secs(3),
+        "the others are stopped at once"
+    );
     let f = one_line_naming(&o, Role::Plant);
-    assert!(f.contains("before the first step") && f.contains("record"), "{f}");
+    assert!(
+        f.contains("before the first step") && f.contains("record"),
+        "{f}"
+    );
     assert_eq!(o.exit, 1);
 }
 
@@ -352,7 +371,10 @@ fn a_full_disk_while_rendering_says_so_and_keeps_the_log() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
-    assert!(err.contains("No space left") && err.contains("record.bin"), "{err}");
+    assert!(
+        err.contains("No space left") && err.contains("record.bin"),
+        "{err}"
+    );
     assert!(dir.join("record.bin").exists(), "the binary log is kept");
     // Rendered again elsewhere, it gives the run.
     std::fs::remove_file(dir.join("trace.csv")).expect("rm");

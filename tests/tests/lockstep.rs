@@ -70,7 +70,11 @@ fn three_processes_equal_the_in_process_run_over_iceoryx2_and_unix_sockets() {
         let o = spec.run();
         assert_ok(&o);
         let got = spec.trace();
-        assert_same_trace(&got, &reference(args), &format!("{args:?} over {transport}"));
+        assert_same_trace(
+            &got,
+            &reference(args),
+            &format!("{args:?} over {transport}"),
+        );
         let s = spec.summary();
         assert_eq!(s.steps as usize, rows(&got));
         assert_eq!(
@@ -83,15 +87,29 @@ fn three_processes_equal_the_in_process_run_over_iceoryx2_and_unix_sockets() {
 
 #[test]
 fn concurrent_runs_in_different_domains_both_match() {
-    let a = lockstep("ls-a", &["--scenario", "example2", "--seed", "3", "--duration", "4"]);
-    let b = lockstep("ls-b", &["--scenario", "example2", "--seed", "4", "--duration", "4"]);
+    let a = lockstep(
+        "ls-a",
+        &["--scenario", "example2", "--seed", "3", "--duration", "4"],
+    );
+    let b = lockstep(
+        "ls-b",
+        &["--scenario", "example2", "--seed", "4", "--duration", "4"],
+    );
     assert_ne!(a.domain, b.domain);
     let (ra, rb) = (a.start(), b.start());
     let (oa, ob) = (ra.wait(), rb.wait());
     assert_ok(&oa);
     assert_ok(&ob);
-    assert_same_trace(&a.trace(), &reference(&a.args[..6].iter().map(String::as_str).collect::<Vec<_>>()), "a");
-    assert_same_trace(&b.trace(), &reference(&b.args[..6].iter().map(String::as_str).collect::<Vec<_>>()), "b");
+    assert_same_trace(
+        &a.trace(),
+        &reference(&a.args[..6].iter().map(String::as_str).collect::<Vec<_>>()),
+        "a",
+    );
+    assert_same_trace(
+        &b.trace(),
+        &reference(&b.args[..6].iter().map(String::as_str).collect::<Vec<_>>()),
+        "b",
+    );
     a.done();
     b.done();
 }
@@ -172,7 +190,16 @@ fn each_launch_gets_a_domain_of_its_own() {
     let run = |name: &str| {
         let out = dir.join(name).display().to_string();
         std::thread::spawn(move || {
-            cosim_launch(&["--mode", "lockstep", "--duration", "2", "--seed", "5", "--out", &out])
+            cosim_launch(&[
+                "--mode",
+                "lockstep",
+                "--duration",
+                "2",
+                "--seed",
+                "5",
+                "--out",
+                &out,
+            ])
         })
     };
     let (a, b) = (run("a"), run("b"));

@@ -43,8 +43,14 @@ fn lockstep_over_memory_equals_the_in_process_run_and_todays_bytes() {
             ],
             Some(0x7fd6_9ddc_be8a_3165),
         ),
-        (&["--scenario", "example2", "--seed", "2", "--duration", "6"], None),
-        (&["--scenario", "example1", "--seed", "1", "--duration", "0.6"], None),
+        (
+            &["--scenario", "example2", "--seed", "2", "--duration", "6"],
+            None,
+        ),
+        (
+            &["--scenario", "example1", "--seed", "1", "--duration", "0.6"],
+            None,
+        ),
     ];
     for (args, golden) in cases {
         let want = reference(args);
@@ -54,12 +60,20 @@ fn lockstep_over_memory_equals_the_in_process_run_and_todays_bytes() {
         let mut a = args.to_vec();
         a.extend(["--mode", "lockstep"]);
         let r = mem_run("mem-eq", &a);
-        assert!(r.ctrl.1.is_ok() && r.act.1.is_ok(), "{:?} {:?}", r.ctrl, r.act);
+        assert!(
+            r.ctrl.1.is_ok() && r.act.1.is_ok(),
+            "{:?} {:?}",
+            r.ctrl,
+            r.act
+        );
         assert_same_trace(&r.trace(), &want, &format!("{args:?}"));
         let s = summary(&r.out);
         assert_eq!(s.ended_by, EndedBy::Completed);
         assert_eq!(s.steps as usize, rows(&want));
-        assert_eq!(s.process.as_ref().map(|p| p.transport.as_str()), Some("memory"));
+        assert_eq!(
+            s.process.as_ref().map(|p| p.transport.as_str()),
+            Some("memory")
+        );
         r.done();
     }
 }
@@ -75,7 +89,11 @@ fn every_wait_strategy_gives_the_same_trace_and_says_so() {
         assert_same_trace(&r.trace(), &want, wait);
         let s = summary(&r.out);
         let used = s.process.map(|p| p.wait).unwrap_or_default();
-        assert_eq!(used.parse::<shared_types::runtime::wait::WaitStrategy>(), wait.parse(), "{wait}: {used}");
+        assert_eq!(
+            used.parse::<shared_types::runtime::wait::WaitStrategy>(),
+            wait.parse(),
+            "{wait}: {used}"
+        );
         r.done();
     }
 }
@@ -88,7 +106,10 @@ fn a_latency_within_the_step_changes_nothing_under_ideal_actuation() {
     assert_same_trace(&reference(&a), &reference(&base), "700 us < dt, ideal");
     let mut a = base.to_vec();
     a.extend(["--latency", "const:700us", "--actuation", "arrival"]);
-    assert!(reference(&a) != reference(&base), "on arrival it acts later");
+    assert!(
+        reference(&a) != reference(&base),
+        "on arrival it acts later"
+    );
 }
 
 #[test]
@@ -153,7 +174,11 @@ fn a_realtime_run_with_misses_equals_its_replay() {
     a.extend(["--mode", "realtime", "--rate-scale", "20", "--grace", "5"]);
     let rt = mem_run("mem-rt", &a);
     let s = summary(&rt.out);
-    assert!(s.timing.deadline_misses > 0, "no misses forced: {:?}", s.timing);
+    assert!(
+        s.timing.deadline_misses > 0,
+        "no misses forced: {:?}",
+        s.timing
+    );
     assert_eq!(s.timing.unknown_fate, 0, "{:?}", s.timing);
     let got = rt.trace();
     let dir = rt.out.display().to_string();
@@ -164,7 +189,14 @@ fn a_realtime_run_with_misses_equals_its_replay() {
     assert_same_trace(&reference(&a), &got, "in-process replay");
     // Lockstep replay over the ring.
     let mut a = base.to_vec();
-    a.extend(["--mode", "lockstep", "--latency", &replay, "--actuation", "arrival"]);
+    a.extend([
+        "--mode",
+        "lockstep",
+        "--latency",
+        &replay,
+        "--actuation",
+        "arrival",
+    ]);
     let ls = mem_run("mem-replay", &a);
     assert_same_trace(&ls.trace(), &got, "lockstep replay");
     ls.done();

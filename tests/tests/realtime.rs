@@ -37,7 +37,14 @@ fn check_replay(spec: &Spec, seed: &str, duration: &str) {
     assert_eq!(s.steps as usize, rows(&got));
     assert_eq!(s.timing.unknown_fate, 0, "{:?}", s.timing);
     let replay = format!("replay:{}", spec.out.display());
-    let base = ["--scenario", "example2", "--seed", seed, "--duration", duration];
+    let base = [
+        "--scenario",
+        "example2",
+        "--seed",
+        seed,
+        "--duration",
+        duration,
+    ];
     let mut a = base.to_vec();
     a.extend(["--latency", &replay, "--actuation", "arrival"]);
     assert_same_trace(&reference(&a), &got, "in-process replay");
@@ -58,8 +65,16 @@ fn a_real_time_run_equals_its_replay() {
     assert_eq!(s.timing.actuation, "arrival");
     let rt = s.realtime.as_ref().expect("real-time stats");
     assert_eq!(rt.latency.tick_lateness_ns.count, s.steps);
-    for name in ["loop_latency", "loop_latency_co", "tick_lateness", "ctrl_compute"] {
-        assert!(spec.out.join(format!("{name}.hgrm")).exists(), "{name}.hgrm");
+    for name in [
+        "loop_latency",
+        "loop_latency_co",
+        "tick_lateness",
+        "ctrl_compute",
+    ] {
+        assert!(
+            spec.out.join(format!("{name}.hgrm")).exists(),
+            "{name}.hgrm"
+        );
     }
     check_replay(&spec, "11", "3");
     spec.done();
@@ -113,14 +128,28 @@ fn the_plant_loop_allocates_nothing_after_warm_up_with_the_hygiene_on() {
 fn each_hygiene_item_can_be_turned_off_and_is_reported() {
     let mut spec = rt("rt-off", "15", "1", "0.5", "iceoryx2");
     spec.args.extend(
-        ["--no-fifo", "--no-pm-qos", "--no-mlockall", "--no-timer-slack", "--no-pin"]
-            .map(String::from),
+        [
+            "--no-fifo",
+            "--no-pm-qos",
+            "--no-mlockall",
+            "--no-timer-slack",
+            "--no-pin",
+        ]
+        .map(String::from),
     );
     let o = spec.run();
     assert_ok(&o);
-    assert!(o.warnings.is_empty(), "nothing to warn about: {:?}", o.warnings);
+    assert!(
+        o.warnings.is_empty(),
+        "nothing to warn about: {:?}",
+        o.warnings
+    );
     let rt = spec.summary().realtime.expect("real-time stats");
-    for (who, h) in [("plant", &rt.rt.plant), ("ctrl", &rt.rt.ctrl), ("act", &rt.rt.act)] {
+    for (who, h) in [
+        ("plant", &rt.rt.plant),
+        ("ctrl", &rt.rt.ctrl),
+        ("act", &rt.rt.act),
+    ] {
         assert_eq!(h.policy, "SCHED_OTHER", "{who}");
         assert!(!h.mlockall && !h.pm_qos, "{who}: {h:?}");
         assert_eq!(h.timer_slack_ns, 50_000, "{who}: the kernel default");
@@ -134,14 +163,19 @@ fn the_hygiene_that_cannot_be_had_is_warned_once_and_the_run_goes_on() {
     // A PM QoS device that cannot be opened: every process warns, the
     // supervisor says it once, and the run completes.
     let mut spec = rt("rt-warn", "16", "1", "0.5", "iceoryx2");
-    spec.args.extend(["--no-fifo", "--no-pin"].map(String::from));
+    spec.args
+        .extend(["--no-fifo", "--no-pin"].map(String::from));
     std::env::set_var("COSIM_PM_QOS_DEVICE", "/nonexistent/cpu_dma_latency");
     let o = spec.run();
     std::env::remove_var("COSIM_PM_QOS_DEVICE");
     assert_ok(&o);
     let qos: Vec<&String> = o.warnings.iter().filter(|w| w.contains("PM QoS")).collect();
     assert_eq!(qos.len(), 1, "{:?}", o.warnings);
-    assert!(qos[0].contains("plant-proc, ctrl-proc, hysteresis-proc"), "{}", qos[0]);
+    assert!(
+        qos[0].contains("plant-proc, ctrl-proc, hysteresis-proc"),
+        "{}",
+        qos[0]
+    );
     let rt = summary(&spec.out).realtime.expect("stats");
     assert!(!rt.rt.plant.pm_qos);
     assert_eq!(rows(&trace(&spec.out)), 1000);
@@ -159,11 +193,22 @@ fn a_non_root_user_gets_warnings_not_failures() {
     let dir = std::env::temp_dir().join(format!("cosim-nobody-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("dir");
-    let _ = std::process::Command::new("chmod").args(["777"]).arg(&dir).status();
+    let _ = std::process::Command::new("chmod")
+        .args(["777"])
+        .arg(&dir)
+        .status();
     let out = std::process::Command::new("/usr/bin/setpriv")
         .args(["--reuid=65534", "--regid=65534", "--clear-groups", "--"])
         .arg(cosim_tests::cosim_bin())
-        .args(["launch", "--duration", "1", "--rate-scale", "0.5", "--no-status", "--out"])
+        .args([
+            "launch",
+            "--duration",
+            "1",
+            "--rate-scale",
+            "0.5",
+            "--no-status",
+            "--out",
+        ])
         .arg(dir.join("run"))
         .current_dir(&dir)
         .output()

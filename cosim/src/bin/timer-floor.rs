@@ -40,7 +40,10 @@ struct Args {
 
 fn run(a: &Args) -> Result<(), String> {
     if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 1e6) {
-        return Err(format!("--rate must be a number in (0, 1e6], got {}", a.rate));
+        return Err(format!(
+            "--rate must be a number in (0, 1e6], got {}",
+            a.rate
+        ));
     }
     if !(a.seconds.is_finite() && a.seconds > 0.0 && a.seconds <= 86_400.0) {
         return Err(format!(

@@ -40,8 +40,8 @@ pub use stats::{
 };
 
 use crate::sim::{BuildError, Next, Simulation};
-use plant_proc::WorldConfig;
 use anyhow::{bail, Context, Result};
+use plant_proc::WorldConfig;
 use rayon::prelude::*;
 use report::{McTiming, MergedTiming, PartialFile, RunKey, ShardSpan, Timing};
 use shared_types::{Divergence, Scenario, StepRecord, TraceStats, Valid};

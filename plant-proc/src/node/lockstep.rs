@@ -56,10 +56,7 @@ pub fn run<Tr: Transport>(
     };
     let waiter = Waiter::new(cfg.wait, cfg.timeout);
     let n = world.order() as u32;
-    let (ctrl_pid, act_pid) = (
-        ports.peers.pid(Role::Ctrl),
-        ports.peers.pid(Role::Actuator),
-    );
+    let (ctrl_pid, act_pid) = (ports.peers.pid(Role::Ctrl), ports.peers.pid(Role::Actuator));
     let mut round_trip = LatencyHist::new();
     let mut seg: [LatencyHist; 5] = Default::default();
     let mut cap_hits = 0;
@@ -92,7 +89,10 @@ pub fn run<Tr: Transport>(
             break End::Failed(e);
         }
         let expect = |peer, pid, what| Expect { peer, pid, what, k };
-        let c = match waiter.recv(&mut ports.rx_ctrl, expect(Role::Ctrl, ctrl_pid, "ControlSample")) {
+        let c = match waiter.recv(
+            &mut ports.rx_ctrl,
+            expect(Role::Ctrl, ctrl_pid, "ControlSample"),
+        ) {
             Ok(c) => c,
             Err(e) => break End::Failed(e),
         };

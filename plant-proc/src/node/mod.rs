@@ -181,12 +181,18 @@ fn run_opened<Tr: Transport>(
     cfg: &PlantConfig,
 ) -> Result<Outcome, NodeError> {
     // The record first: a run folder that cannot hold it fails at once.
-    let world = World::new(&cfg.scenario, &cfg.world).map_err(|e| NodeError::Input(e.to_string()))?;
+    let world =
+        World::new(&cfg.scenario, &cfg.world).map_err(|e| NodeError::Input(e.to_string()))?;
     let mut rec = Recorder::create(&cfg.out, &cfg.log_meta(world.steps()))?;
     rec.keep_log(cfg.keep_log);
     match tr {
         Ok(tr) => Ok(run(tr, cfg, world, rec)),
-        Err(e) => Ok(Outcome::finish(LoopResult::failed(e, "-"), rec, &world, cfg)),
+        Err(e) => Ok(Outcome::finish(
+            LoopResult::failed(e, "-"),
+            rec,
+            &world,
+            cfg,
+        )),
     }
 }
 

@@ -7,9 +7,9 @@ use super::PlantConfig;
 use crate::world::World;
 use shared_types::record::log::Rendered;
 use shared_types::record::summary::{EndedBy, LockstepStats, ProcessInfo, RealtimeStats, RunFacts};
-use shared_types::runtime::Mode;
 use shared_types::record::{Divergence, Recorder, RunMode, Summary};
 use shared_types::runtime::process::Finish;
+use shared_types::runtime::Mode;
 use shared_types::runtime::NodeError;
 use shared_types::services::Role;
 

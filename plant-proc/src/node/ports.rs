@@ -25,6 +25,12 @@ pub struct Ports<Tr: Transport> {
     pub peers: Peers,
 }
 
+impl<Tr: Transport> std::fmt::Debug for Ports<Tr> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Ports").finish_non_exhaustive()
+    }
+}
+
 /// Open, shake hands, wait for every connection.
 pub fn connect<Tr: Transport>(
     tr: &mut Tr,
@@ -63,10 +69,7 @@ impl<Tr: Transport> Ports<Tr> {
         });
         let ack = waiter.timeout.min(Duration::from_secs(1));
         let at_fault = fault(end);
-        let (ctrl_pid, act_pid) = (
-            self.peers.pid(Role::Ctrl),
-            self.peers.pid(Role::Actuator),
-        );
+        let (ctrl_pid, act_pid) = (self.peers.pid(Role::Ctrl), self.peers.pid(Role::Actuator));
         if at_fault != Some(Role::Ctrl) {
             drain_until_end(waiter, &mut self.rx_ctrl, Role::Ctrl, ctrl_pid, ack);
             if at_fault != Some(Role::Actuator) {

@@ -304,5 +304,9 @@ fn parse_exponent(s: &[u8]) -> i32 {
     let magnitude = digits
         .iter()
         .fold(0_i32, |acc, &d| acc * 10 + i32::from(d - b'0'));
-    if negative { -magnitude } else { magnitude }
+    if negative {
+        -magnitude
+    } else {
+        magnitude
+    }
 }

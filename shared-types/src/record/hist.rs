@@ -250,7 +250,9 @@ impl Hgrm {
                         "Mean" => h.mean = num()?,
                         "StdDeviation" => h.stdev = num()?,
                         "Max" => h.max = num()?,
-                        "Total count" => h.count = v.parse().map_err(|_| bad("malformed footer"))?,
+                        "Total count" => {
+                            h.count = v.parse().map_err(|_| bad("malformed footer"))?
+                        }
                         "Buckets" => h.buckets = v.parse().map_err(|_| bad("malformed footer"))?,
                         "SubBuckets" => {
                             h.sub_buckets = v.parse().map_err(|_| bad("malformed footer"))?
@@ -363,7 +365,12 @@ mod tests {
         assert_eq!(last.total, 100);
         // Values are written with 3 decimals of µs.
         for (a, b) in back.rows.iter().zip(&g.rows) {
-            assert!((a.value - b.value).abs() <= 5e-4, "{} vs {}", a.value, b.value);
+            assert!(
+                (a.value - b.value).abs() <= 5e-4,
+                "{} vs {}",
+                a.value,
+                b.value
+            );
             assert_eq!(a.total, b.total);
         }
         assert!((back.max - 1000.0).abs() < 1.0, "{}", back.max);

@@ -424,7 +424,9 @@ impl Recorder {
                 f.stop.store(true, Ordering::Release);
                 match f.thread.join() {
                     Ok(r) => r?,
-                    Err(_) => Renderer::new(LogView::from_mapping(Arc::clone(&self.m))?, &self.dir)?,
+                    Err(_) => {
+                        Renderer::new(LogView::from_mapping(Arc::clone(&self.m))?, &self.dir)?
+                    }
                 }
             }
             None => Renderer::new(LogView::from_mapping(Arc::clone(&self.m))?, &self.dir)?,
@@ -574,14 +576,11 @@ impl Sink for Recorder {
         let n = self.n;
         let Some(p) = self.slot(k) else { return };
         put(p, 0, u64::from(sigma));
-        for i in 0..n {
-            put(p, 1 + i, x[i].to_bits());
+        for (i, xi) in x.iter().take(n).enumerate() {
+            put(p, 1 + i, xi.to_bits());
         }
         put(p, n + 1, dw.to_bits());
-        self.m
-            .header()
-            .committed
-            .store(k + 1, Ordering::Release);
+        self.m.header().committed.store(k + 1, Ordering::Release);
     }
 }
 
@@ -650,7 +649,9 @@ pub struct LogView {
 
 impl std::fmt::Debug for LogView {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("LogView").field("path", &self.m.path).finish()
+        f.debug_struct("LogView")
+            .field("path", &self.m.path)
+            .finish()
     }
 }
 
@@ -724,7 +725,10 @@ impl LogView {
             return Err(bad("no COSIMLOG magic".into()));
         }
         if h.version != VERSION {
-            return Err(bad(format!("version {} (this build reads {VERSION})", h.version)));
+            return Err(bad(format!(
+                "version {} (this build reads {VERSION})",
+                h.version
+            )));
         }
         let n = h.n as usize;
         if n == 0 || n > MAX_ORDER || h.slot_words as usize != slot_words(n) {
@@ -914,7 +918,9 @@ pub struct Renderer {
 
 impl std::fmt::Debug for Renderer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Renderer").field("next", &self.next).finish()
+        f.debug_struct("Renderer")
+            .field("next", &self.next)
+            .finish()
     }
 }
 

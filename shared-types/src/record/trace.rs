@@ -284,11 +284,7 @@ pub fn parse_trace<R: BufRead>(r: R, name: &str) -> Result<Trace, TraceError> {
 pub fn parse_row(line: &str, n: usize) -> Result<StepRecord, String> {
     let f: Vec<&str> = line.split(',').collect();
     if f.len() != columns(n) {
-        return Err(format!(
-            "expected {} fields, found {}",
-            columns(n),
-            f.len()
-        ));
+        return Err(format!("expected {} fields, found {}", columns(n), f.len()));
     }
     let names = header(n);
     let names: Vec<&str> = names.split(',').collect();

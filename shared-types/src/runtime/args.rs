@@ -362,7 +362,10 @@ pub struct PeerArgs {
 }
 
 fn join(c: &[usize]) -> String {
-    c.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(",")
+    c.iter()
+        .map(|c| c.to_string())
+        .collect::<Vec<_>>()
+        .join(",")
 }
 
 impl PlantArgs {
@@ -442,8 +445,7 @@ impl CommonArgs {
 
     /// The wait strategy of `role`.
     pub fn wait(&self, role: Role) -> WaitStrategy {
-        self.wait
-            .unwrap_or_else(|| defaults::wait(self.mode, role))
+        self.wait.unwrap_or_else(|| defaults::wait(self.mode, role))
     }
 
     /// The hygiene `role` asks for.

@@ -169,4 +169,3 @@ impl HelloCollector {
         names.join(" and ")
     }
 }
-

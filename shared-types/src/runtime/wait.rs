@@ -185,7 +185,6 @@ impl std::str::FromStr for WaitStrategy {
     }
 }
 
-
 /// Longest single block of the block phase (the stop flag, the peer and
 /// the timeout are checked between blocks).
 const BLOCK_SLICE: Duration = Duration::from_millis(20);
@@ -324,4 +323,3 @@ pub fn poll_until<F: FnMut() -> Result<bool, NodeError>>(
         std::thread::sleep(Duration::from_millis(1));
     }
 }
-

@@ -449,7 +449,6 @@ impl fmt::Display for SwitchingSpec {
     }
 }
 
-
 /// A scenario that passed [`Scenario::validate`]: the only way to get one
 /// is [`Scenario::into_valid`] (or [`load`]), so a `&Valid` in a signature
 /// says the checks were made. Derefs to the [`Scenario`].

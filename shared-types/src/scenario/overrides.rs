@@ -84,7 +84,6 @@ pub fn parse_switching_override(
     }
 }
 
-
 impl Scenario {
     /// Apply the command-line overrides shared by every front end.
     pub fn apply_overrides(&mut self, o: &Overrides) -> Result<(), ScenarioError> {

@@ -186,7 +186,6 @@ impl Scenario {
         }
         Ok(())
     }
-
 }
 
 impl SwitchingSpec {

@@ -45,9 +45,23 @@ pub struct Inbox {
     grace_s: f64,
 }
 
+impl std::fmt::Debug for Inbox {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Inbox")
+            .field("grace_ns", &self.grace_ns)
+            .field("cap_hits", &self.cap_hits)
+            .finish_non_exhaustive()
+    }
+}
+
 impl Inbox {
     /// Everything allocated here, before the loop.
-    pub fn new<Tr: Transport>(world: World, rec: Recorder, cfg: &PlantConfig, _p: &Ports<Tr>) -> Self {
+    pub fn new<Tr: Transport>(
+        world: World,
+        rec: Recorder,
+        cfg: &PlantConfig,
+        _p: &Ports<Tr>,
+    ) -> Self {
         let steps = world.steps();
         let dt_ns = world.dt_ns();
         Inbox {

@@ -117,7 +117,13 @@ pub fn run<Tr: Transport>(mut tr: Tr, cfg: &PlantConfig, world: World, rec: Reco
             break End::Failed(e);
         }
         let near_switch = last_switch.is_some_and(|ks| k - ks < after_switch_steps);
-        let got = match inbox.await_step(&mut ports, k, pacer.deadline(k + 1), tick.scheduled_ns, near_switch) {
+        let got = match inbox.await_step(
+            &mut ports,
+            k,
+            pacer.deadline(k + 1),
+            tick.scheduled_ns,
+            near_switch,
+        ) {
             Ok(g) => g,
             Err(e) => break End::Failed(e),
         };
@@ -135,7 +141,10 @@ pub fn run<Tr: Transport>(mut tr: Tr, cfg: &PlantConfig, world: World, rec: Reco
         if let Some(e) = inbox.rec.error() {
             break End::Failed(NodeError::Record(e.clone()));
         }
-        inbox.h.plant_compute.record(mono_ns().saturating_sub(compute));
+        inbox
+            .h
+            .plant_compute
+            .record(mono_ns().saturating_sub(compute));
     };
     let loop_end = mono_ns();
     let allocs = warm.map(AllocSnapshot::since);

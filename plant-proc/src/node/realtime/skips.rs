@@ -132,7 +132,10 @@ mod tests {
         c.link(0, 1, |m| new.push(m));
         c.link(1, 4, |m| new.push(m));
         assert_eq!(new, vec![2, 3]);
-        assert_eq!(&c.state[..5], &[STEPPED, STEPPED, SKIPPED, SKIPPED, STEPPED]);
+        assert_eq!(
+            &c.state[..5],
+            &[STEPPED, STEPPED, SKIPPED, SKIPPED, STEPPED]
+        );
         assert_eq!(c.last, Some(4));
         c.link(6, 7, |m| new.push(m)); // 5 unknown, 6 stepped
         assert_eq!(&c.state[5..8], &[UNKNOWN, STEPPED, STEPPED]);

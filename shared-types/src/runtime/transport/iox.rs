@@ -506,4 +506,3 @@ impl Transport for Iox {
         "iceoryx2"
     }
 }
-

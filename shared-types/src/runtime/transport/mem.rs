@@ -11,7 +11,7 @@ use crate::runtime::args::Mode;
 use crate::runtime::error::NodeError;
 use crate::runtime::handshake::{check_peers, HelloCollector};
 use crate::services::{Link, Role};
-use crate::wire::{Hello, Pod};
+use crate::wire::Hello;
 use std::collections::{HashMap, VecDeque};
 use std::marker::PhantomData;
 use std::sync::atomic::{AtomicBool, Ordering};

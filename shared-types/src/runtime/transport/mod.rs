@@ -54,8 +54,14 @@ pub fn validate_domain(d: &str) -> Result<(), NodeError> {
 }
 
 /// A type that can travel on a data link.
-pub trait Wire: Pod + iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend + Debug + Send {}
-impl<T: Pod + iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend + Debug + Send> Wire for T {}
+pub trait Wire:
+    Pod + iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend + Debug + Send
+{
+}
+impl<T: Pod + iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend + Debug + Send> Wire
+    for T
+{
+}
 
 /// The sending end of a link.
 pub trait Tx<T: Wire> {
@@ -121,4 +127,3 @@ pub trait Transport {
     /// Transport name for the summary.
     fn name(&self) -> &'static str;
 }
-
