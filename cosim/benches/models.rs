@@ -64,7 +64,7 @@ fn bench_ctrl(s: &Valid, iters: usize, reps: usize) -> f64 {
     let n = s.order();
     let mut times = Vec::with_capacity(reps);
     for _ in 0..reps {
-        let mut c = Controller::from_scenario(s).expect("controller");
+        let mut c = Controller::from_scenario(s);
         let mut x = [0.0; MAX_ORDER];
         x[..n].copy_from_slice(&s.plant.x0);
         let dt = s.sim.dt;
@@ -79,7 +79,7 @@ fn bench_ctrl(s: &Valid, iters: usize, reps: usize) -> f64 {
     median(times)
 }
 
-fn bench_plant(s: &Scenario, iters: usize, reps: usize) -> f64 {
+fn bench_plant(s: &Valid, iters: usize, reps: usize) -> f64 {
     let n = s.order();
     let mut times = Vec::with_capacity(reps);
     for _ in 0..reps {
@@ -131,10 +131,10 @@ fn bench_sim(name: &str, steps: u64, reps: usize) -> (f64, u64, Method, f64) {
         rates.push(rows as f64 / start.elapsed().as_secs_f64());
         done = rows;
     }
-    let method = BoucWen::from_scenario(&s).expect("actuator").method();
+    let method = BoucWen::from_scenario(&s).method();
     let mut act_ns = Vec::with_capacity(reps);
     for _ in 0..reps {
-        let mut bw = BoucWen::from_scenario(&s).expect("actuator");
+        let mut bw = BoucWen::from_scenario(&s);
         let start = Instant::now();
         for v in &vs {
             black_box(bw.step(black_box(*v)).ok());
@@ -173,7 +173,7 @@ fn bench_actuator(n: f64, method: Method, iters: usize, reps: usize) -> f64 {
 fn bench_example_plant(name: &str, integrator: Integrator, iters: usize, reps: usize) -> f64 {
     let mut s = Scenario::load(name).expect("built-in").scenario;
     s.sim.integrator = integrator;
-    bench_plant(&s, iters, reps)
+    bench_plant(&s.into_valid().expect("valid"), iters, reps)
 }
 
 fn main() {

@@ -8,7 +8,7 @@ pub mod mc;
 pub mod plot;
 pub mod sim;
 
-pub use sim::{run_in_process, BuildError, Next, RunOutcome, Simulation};
+pub use sim::{run_in_process, Next, RunOutcome, Simulation};
 
 use shared_types::{Overrides, ScenarioError, Valid};
 

@@ -9,8 +9,8 @@
 //! or the in-memory row assembler behind [`Simulation::next_row`] for the
 //! Monte Carlo and the tests.
 
-use ctrl_proc::{Controller, CtrlError};
-use hysteresis_proc::{BoucWen, BoucWenError, BoucWenParams};
+use ctrl_proc::Controller;
+use hysteresis_proc::BoucWen;
 use plant_proc::{Skip, World, WorldConfig, WorldError};
 use shared_types::record::summary::{EndedBy, RunFacts};
 use shared_types::record::{
@@ -20,20 +20,6 @@ use shared_types::record::{
 use shared_types::Valid;
 use std::path::Path;
 use std::time::Instant;
-
-/// A model could not be built from the scenario.
-#[derive(Debug, thiserror::Error)]
-pub enum BuildError {
-    /// The world (plant expressions, latency model).
-    #[error(transparent)]
-    World(#[from] WorldError),
-    /// Controller parameters.
-    #[error(transparent)]
-    Ctrl(#[from] CtrlError),
-    /// Actuator parameters.
-    #[error(transparent)]
-    Actuator(#[from] BoucWenError),
-}
 
 /// What [`Simulation::next_row`] hands out.
 #[derive(Debug, Clone, PartialEq)]
@@ -98,19 +84,19 @@ impl Sink for Direct {
 
 impl Simulation {
     /// The three models of a validated scenario, zero latency, ideal actuation.
-    pub fn new(s: &Valid) -> Result<Self, BuildError> {
+    pub fn new(s: &Valid) -> Result<Self, WorldError> {
         Self::with_config(s, &WorldConfig::default())
     }
 
     /// The three models with an actuation rule and a latency model.
-    pub fn with_config(s: &Valid, cfg: &WorldConfig) -> Result<Self, BuildError> {
+    pub fn with_config(s: &Valid, cfg: &WorldConfig) -> Result<Self, WorldError> {
         let world = World::new(s, cfg)?;
         Ok(Simulation {
             rows: RowAssembler::new(s.order(), s.sim.dt, world.dt_ns()),
             direct: world.zero_latency().then(Direct::default),
             world,
-            ctrl: Controller::from_scenario(s)?,
-            act: BoucWen::new(BoucWenParams::from_scenario(s))?,
+            ctrl: Controller::from_scenario(s),
+            act: BoucWen::from_scenario(s),
             end: None,
         })
     }

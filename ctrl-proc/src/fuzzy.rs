@@ -1,9 +1,6 @@
 //! The fuzzy basis Y(X) of SPEC §3, evaluated in the log domain.
 
-use crate::CtrlError;
-
-/// Largest number of fuzzy rules (centres c_l).
-pub const MAX_RULES: usize = 32;
+use shared_types::scenario::MAX_RULES;
 
 /// Fuzzy basis with N rules: rule l uses μ_l(s) = exp(−(s − c_l)²/w) on every
 /// input, and
@@ -33,34 +30,18 @@ pub struct FuzzyBasis {
 }
 
 impl FuzzyBasis {
-    /// `centres`: c_l, 1..=[`MAX_RULES`] finite values; `width`: w > 0.
-    pub fn new(centres: &[f64], width: f64) -> Result<Self, CtrlError> {
-        if centres.is_empty() || centres.len() > MAX_RULES {
-            return Err(CtrlError::InvalidParam {
-                name: "centres",
-                why: format!("need 1..={MAX_RULES} fuzzy centres, got {}", centres.len()),
-            });
-        }
-        if let Some(c) = centres.iter().find(|c| !c.is_finite()) {
-            return Err(CtrlError::InvalidParam {
-                name: "centres",
-                why: format!("every centre must be finite, got {c}"),
-            });
-        }
-        if !width.is_finite() || width <= 0.0 {
-            return Err(CtrlError::InvalidParam {
-                name: "width",
-                why: format!("the fuzzy width w must be finite and > 0, got {width}"),
-            });
-        }
+    /// `centres`: c_l, 1..=[`MAX_RULES`] finite values (more panic);
+    /// `width`: w > 0. Values are not checked here (the scenario validator
+    /// does).
+    pub fn new(centres: &[f64], width: f64) -> Self {
         let mut c = [0.0; MAX_RULES];
         c[..centres.len()].copy_from_slice(centres);
-        Ok(FuzzyBasis {
+        FuzzyBasis {
             centres: c,
             rules: centres.len(),
             width,
             inv_width: 1.0 / width,
-        })
+        }
     }
 
     /// N: number of rules.

@@ -23,16 +23,17 @@
 //! allocate: the same inputs give the same bits in every process running
 //! this code.
 
-use shared_types::{Scenario, MAX_ORDER};
+use shared_types::{Valid, MAX_ORDER};
 
 mod fuzzy;
 #[cfg(feature = "process")]
 pub mod node;
 mod reference;
 
-pub use fuzzy::{FuzzyBasis, MAX_RULES};
+pub use fuzzy::FuzzyBasis;
 pub use reference::Reference;
 pub use shared_types::scenario::SineTerm;
+pub use shared_types::scenario::MAX_RULES;
 
 /// Largest fuzzy input dimension: X_n ∈ R^{3n}.
 pub const MAX_INPUTS: usize = 3 * MAX_ORDER;
@@ -57,23 +58,6 @@ pub struct ControlOut {
     pub vbar: f64,
     /// v_k = N(ι_k) v̄_k + v₀.
     pub v: f64,
-}
-
-/// Errors of the controller model.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum CtrlError {
-    /// A parameter is out of range or of the wrong length.
-    #[error("controller parameter {name}: {why}")]
-    InvalidParam {
-        /// Parameter name.
-        name: &'static str,
-        /// What is wrong.
-        why: String,
-    },
-}
-
-fn invalid(name: &'static str, why: String) -> CtrlError {
-    CtrlError::InvalidParam { name, why }
 }
 
 /// Everything the controller needs (symbols of SPEC §3). The order n is
@@ -111,11 +95,11 @@ pub struct ControllerParams {
 }
 
 impl ControllerParams {
-    /// From a scenario: `[controller]`, `[reference]` and dt = `sim.dt`.
-    /// `x0_next` empty means zeros.
-    pub fn from_scenario(s: &Scenario) -> Result<Self, CtrlError> {
+    /// From a validated scenario: `[controller]`, `[reference]` and
+    /// dt = `sim.dt`. `x0_next` empty means zeros.
+    pub fn from_scenario(s: &Valid) -> Self {
         let c = &s.controller;
-        Ok(ControllerParams {
+        ControllerParams {
             k: c.k.clone(),
             a: c.a.clone(),
             lambda: c.lambda.clone(),
@@ -129,8 +113,8 @@ impl ControllerParams {
             width: c.width,
             substeps: c.substeps,
             dt: s.sim.dt,
-            reference: Reference::from_spec(&s.reference)?,
-        })
+            reference: Reference::from_spec(&s.reference),
+        }
     }
 
     /// The order n = `k.len()`.
@@ -174,44 +158,6 @@ pub struct Controller {
     params: ControllerParams,
 }
 
-fn check_vec(name: &'static str, v: &[f64], len: usize, positive: bool) -> Result<(), CtrlError> {
-    if v.len() != len {
-        return Err(invalid(
-            name,
-            format!("expected {len} values (n = {len}), got {}", v.len()),
-        ));
-    }
-    for (i, x) in v.iter().enumerate() {
-        if !x.is_finite() {
-            return Err(invalid(
-                name,
-                format!("entry {} must be finite, got {x}", i + 1),
-            ));
-        }
-        if positive && *x <= 0.0 {
-            return Err(invalid(
-                name,
-                format!("entry {} must be > 0, got {x}", i + 1),
-            ));
-        }
-        if !positive && *x < 0.0 {
-            return Err(invalid(
-                name,
-                format!("entry {} must be >= 0, got {x}", i + 1),
-            ));
-        }
-    }
-    Ok(())
-}
-
-fn check_finite(name: &'static str, v: f64) -> Result<(), CtrlError> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(invalid(name, format!("must be finite, got {v}")))
-    }
-}
-
 fn to_array(v: &[f64]) -> [f64; MAX_ORDER] {
     let mut a = [0.0; MAX_ORDER];
     a[..v.len()].copy_from_slice(v);
@@ -219,61 +165,20 @@ fn to_array(v: &[f64]) -> [f64; MAX_ORDER] {
 }
 
 impl Controller {
-    /// Validate `p` and build the controller with θ̂ = θ̂(0), ι = ι(0).
+    /// The controller with θ̂ = θ̂(0), ι = ι(0).
     ///
-    /// Checks: 1 ≤ n ≤ [`MAX_ORDER`]; k, a, λ, γ_i, θ̂(0) of length n, finite,
-    /// k_i, a_i > 0, λ_i, γ_i, θ̂_i(0) ≥ 0; x⁰ empty or of length n−1;
-    /// γ, ι(0), v₀ finite; 1..=[`MAX_RULES`] finite centres, w > 0;
-    /// substeps ≥ 1; dt finite and > 0.
-    pub fn new(p: ControllerParams) -> Result<Self, CtrlError> {
+    /// `p` is not checked here: the ranges are those of each field's doc,
+    /// which the scenario validator enforces (build from a
+    /// [`Valid`] scenario with [`Controller::from_scenario`]). Vectors longer
+    /// than [`MAX_ORDER`], or more than [`MAX_RULES`] centres, panic.
+    pub fn new(p: ControllerParams) -> Self {
         let n = p.order();
-        if n == 0 || n > MAX_ORDER {
-            return Err(invalid(
-                "k",
-                format!("order n = k.len() = {n} out of range 1..={MAX_ORDER}"),
-            ));
-        }
-        check_vec("k", &p.k, n, true)?;
-        check_vec("a", &p.a, n, true)?;
-        check_vec("lambda", &p.lambda, n, false)?;
-        check_vec("gamma_i", &p.gamma_i, n, false)?;
-        check_vec("theta0", &p.theta0, n, false)?;
-        if !p.x0_next.is_empty() && p.x0_next.len() != n - 1 {
-            return Err(invalid(
-                "x0_next",
-                format!(
-                    "expected {} values (n - 1) or none, got {}",
-                    n - 1,
-                    p.x0_next.len()
-                ),
-            ));
-        }
-        for (i, x) in p.x0_next.iter().enumerate() {
-            if !x.is_finite() {
-                return Err(invalid(
-                    "x0_next",
-                    format!("entry {} must be finite, got {x}", i + 1),
-                ));
-            }
-        }
-        check_finite("gamma", p.gamma)?;
-        check_finite("iota0", p.iota0)?;
-        check_finite("v0", p.v0)?;
-        if p.substeps == 0 {
-            return Err(invalid("substeps", "must be >= 1".into()));
-        }
-        if !p.dt.is_finite() || p.dt <= 0.0 {
-            return Err(invalid(
-                "dt",
-                format!("must be finite and > 0, got {}", p.dt),
-            ));
-        }
-        let basis = FuzzyBasis::new(&p.centres, p.width)?;
+        let basis = FuzzyBasis::new(&p.centres, p.width);
         let mut two_a2 = [0.0; MAX_ORDER];
         for (t, a) in two_a2.iter_mut().zip(&p.a) {
             *t = 2.0 * a * a;
         }
-        Ok(Controller {
+        Controller {
             n,
             k: to_array(&p.k),
             two_a2,
@@ -289,12 +194,12 @@ impl Controller {
             basis,
             reference: p.reference.clone(),
             params: p,
-        })
+        }
     }
 
-    /// Build from a validated scenario.
-    pub fn from_scenario(s: &Scenario) -> Result<Self, CtrlError> {
-        Self::new(ControllerParams::from_scenario(s)?)
+    /// The controller of a validated scenario.
+    pub fn from_scenario(s: &Valid) -> Self {
+        Self::new(ControllerParams::from_scenario(s))
     }
 
     /// n: the plant order.

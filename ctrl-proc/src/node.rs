@@ -14,7 +14,7 @@ use shared_types::wire::{flags, ControlSample, Header, PlantSample, Stamps};
 /// The process: load the scenario, build the controller, serve.
 pub fn main(c: &CommonArgs, p: &PeerArgs, ctx: &Context) -> Result<Finish, NodeError> {
     let s = c.scenario.load()?;
-    let ctrl = Controller::from_scenario(&s).map_err(|e| NodeError::Input(e.to_string()))?;
+    let ctrl = Controller::from_scenario(&s);
     stage::serve(
         c,
         p,

@@ -3,8 +3,6 @@
 
 use shared_types::scenario::{ReferenceSpec, SineTerm};
 
-use crate::CtrlError;
-
 /// y_d(t) = offset + Σ_j amp_j sin(ω_j t + φ_j).
 ///
 /// Derivatives are analytic, from one sin and one cos per term:
@@ -19,33 +17,14 @@ pub struct Reference {
 }
 
 impl Reference {
-    /// A reference from its offset and terms; all values must be finite.
-    pub fn new(offset: f64, terms: Vec<SineTerm>) -> Result<Self, CtrlError> {
-        if !offset.is_finite() {
-            return Err(CtrlError::InvalidParam {
-                name: "reference.offset",
-                why: format!("must be finite, got {offset}"),
-            });
-        }
-        for (j, t) in terms.iter().enumerate() {
-            if !(t.amp.is_finite() && t.freq.is_finite() && t.phase.is_finite()) {
-                return Err(CtrlError::InvalidParam {
-                    name: "reference.terms",
-                    why: format!(
-                        "term {} (amp {}, freq {}, phase {}) must be finite",
-                        j + 1,
-                        t.amp,
-                        t.freq,
-                        t.phase
-                    ),
-                });
-            }
-        }
-        Ok(Reference { offset, terms })
+    /// A reference from its offset and terms (finite values; the scenario
+    /// validator checks them).
+    pub fn new(offset: f64, terms: Vec<SineTerm>) -> Self {
+        Reference { offset, terms }
     }
 
     /// From the scenario's `[reference]`.
-    pub fn from_spec(spec: &ReferenceSpec) -> Result<Self, CtrlError> {
+    pub fn from_spec(spec: &ReferenceSpec) -> Self {
         Self::new(spec.offset, spec.terms.clone())
     }
 

@@ -3,9 +3,14 @@
 #![allow(clippy::unwrap_used)]
 
 use ctrl_proc::{
-    nussbaum, Controller, ControllerParams, CtrlError, FuzzyBasis, Reference, SineTerm, MAX_RULES,
+    nussbaum, Controller, ControllerParams, FuzzyBasis, Reference, SineTerm, MAX_RULES,
 };
-use shared_types::{Scenario, MAX_ORDER};
+use shared_types::scenario::{load, Overrides};
+use shared_types::Valid;
+
+fn valid(name: &str) -> Valid {
+    load(name, &Overrides::default()).expect("built-in scenario")
+}
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol * (1.0 + b.abs())
@@ -37,7 +42,7 @@ const PAPER_CENTRES: [f64; 7] = [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5];
 
 #[test]
 fn basis_matches_product_formula_for_moderate_inputs() {
-    let fb = FuzzyBasis::new(&PAPER_CENTRES, 2.0).unwrap();
+    let fb = FuzzyBasis::new(&PAPER_CENTRES, 2.0);
     let x = [0.3, -0.7, 1.1];
     // direct: ξ_l = Π_j μ_l(X_j) / Σ_r Π_j μ_r(X_j), μ_l(s) = exp(−(s − c_l)²/w)
     let prods: Vec<f64> = PAPER_CENTRES
@@ -59,7 +64,7 @@ fn basis_matches_product_formula_for_moderate_inputs() {
 
 #[test]
 fn basis_sums_to_one_without_nan_far_from_centres() {
-    let fb = FuzzyBasis::new(&PAPER_CENTRES, 2.0).unwrap();
+    let fb = FuzzyBasis::new(&PAPER_CENTRES, 2.0);
     let mut cases: Vec<[f64; 9]> = Vec::new();
     for m in [
         0.0,
@@ -114,19 +119,14 @@ fn basis_sums_to_one_without_nan_far_from_centres() {
 
 #[test]
 fn basis_nan_input_gives_nan() {
-    let fb = FuzzyBasis::new(&PAPER_CENTRES, 2.0).unwrap();
+    let fb = FuzzyBasis::new(&PAPER_CENTRES, 2.0);
     assert!(fb.s_value(&[0.0, f64::NAN, 1.0]).is_nan());
 }
 
 #[test]
-fn basis_validation() {
-    assert!(FuzzyBasis::new(&[], 2.0).is_err());
-    assert!(FuzzyBasis::new(&[0.0; MAX_RULES + 1], 2.0).is_err());
-    assert!(FuzzyBasis::new(&[0.0; MAX_RULES], 2.0).is_ok());
-    assert!(FuzzyBasis::new(&[0.0, f64::NAN], 2.0).is_err());
-    assert!(FuzzyBasis::new(&[0.0], 0.0).is_err());
-    assert!(FuzzyBasis::new(&[0.0], f64::INFINITY).is_err());
-    let one = FuzzyBasis::new(&[0.0], 1.0).unwrap();
+fn basis_of_one_and_of_most_rules() {
+    assert_eq!(FuzzyBasis::new(&[0.0; MAX_RULES], 2.0).rules(), MAX_RULES);
+    let one = FuzzyBasis::new(&[0.0], 1.0);
     assert_eq!(one.s_value(&[5.0, -3.0]), 1.0, "a single rule gives S = 1");
 }
 
@@ -134,7 +134,7 @@ fn basis_validation() {
 
 #[test]
 fn reference_exact_derivatives_of_a_sine() {
-    let r = Reference::new(0.0, vec![sine(1.0, 2.0, 0.0)]).unwrap();
+    let r = Reference::new(0.0, vec![sine(1.0, 2.0, 0.0)]);
     let mut d = [0.0; 7];
     r.derivatives(0.0, &mut d);
     // sin(2t) at 0: 0, 2, 0, −8, 0, 32, 0
@@ -151,8 +151,7 @@ fn reference_derivatives_against_finite_differences() {
             sine(1.0, 1.5, 0.0),
             sine(0.3, 3.0, 0.7),
         ],
-    )
-    .unwrap();
+    );
     let eps = 1e-5;
     for t in [0.0, 0.37, 2.0, 11.3, 100.0] {
         let mut d = [0.0; 8];
@@ -178,10 +177,8 @@ fn reference_derivatives_against_finite_differences() {
 }
 
 #[test]
-fn reference_rejects_non_finite() {
-    assert!(Reference::new(f64::NAN, vec![]).is_err());
-    assert!(Reference::new(0.0, vec![sine(1.0, f64::INFINITY, 0.0)]).is_err());
-    let flat = Reference::new(1.5, vec![]).unwrap();
+fn constant_reference_has_zero_derivatives() {
+    let flat = Reference::new(1.5, vec![]);
     let mut d = [9.0; 3];
     flat.derivatives(4.0, &mut d);
     assert_eq!(d, [1.5, 0.0, 0.0]);
@@ -221,13 +218,13 @@ fn params_n1(substeps: u32) -> ControllerParams {
         width: 1.0,
         substeps,
         dt: 0.1,
-        reference: Reference::new(0.0, vec![sine(1.0, 1.0, 0.0)]).unwrap(),
+        reference: Reference::new(0.0, vec![sine(1.0, 1.0, 0.0)]),
     }
 }
 
 #[test]
 fn n1_by_hand() {
-    let mut c = Controller::new(params_n1(1)).unwrap();
+    let mut c = Controller::new(params_n1(1));
 
     // step 0: t = 0, x1 = 0.5; y_d = sin 0 = 0
     let o = c.step(0.0, &[0.5]);
@@ -280,7 +277,7 @@ fn n1_by_hand() {
 
 #[test]
 fn n1_substeps_by_hand() {
-    let mut c = Controller::new(params_n1(2)).unwrap();
+    let mut c = Controller::new(params_n1(2));
     let o = c.step(0.0, &[0.5]);
     // the record is the same as with one sub-step
     assert_eq!(o.vbar, -1.03125);
@@ -312,13 +309,13 @@ fn params_n2() -> ControllerParams {
         width: 1.0,
         substeps: 1,
         dt: 0.01,
-        reference: Reference::new(0.5, vec![sine(1.0, 2.0, 0.0)]).unwrap(),
+        reference: Reference::new(0.5, vec![sine(1.0, 2.0, 0.0)]),
     }
 }
 
 #[test]
 fn n2_by_hand() {
-    let mut c = Controller::new(params_n2()).unwrap();
+    let mut c = Controller::new(params_n2());
     // 2a² = (2, 8)
 
     // step 0: t = 0, x = (1, −0.5); y_d = 0.5 + sin 0 = 0.5
@@ -379,8 +376,8 @@ fn n2_fuzzy_inputs_are_used() {
     let mut p = params_n2();
     p.centres = PAPER_CENTRES.to_vec();
     p.width = 2.0;
-    let fb = FuzzyBasis::new(&PAPER_CENTRES, 2.0).unwrap();
-    let mut c = Controller::new(p).unwrap();
+    let fb = FuzzyBasis::new(&PAPER_CENTRES, 2.0);
+    let mut c = Controller::new(p);
     let t = 0.3;
     let x = [0.8, -0.2];
     let o = c.step(t, &x);
@@ -407,9 +404,8 @@ fn n2_fuzzy_inputs_are_used() {
 #[test]
 fn n3_example1_runs_without_nan() {
     // Example 1, mode 1, noise off, u = v (no actuator), dt = 1e-4, 2 s
-    let loaded = Scenario::load("example1").unwrap();
-    let s = loaded.scenario;
-    let mut c = Controller::from_scenario(&s).unwrap();
+    let s = valid("example1");
+    let mut c = Controller::from_scenario(&s);
     assert_eq!(c.order(), 3);
     let dt = s.sim.dt;
     let mut x = s.plant.x0.clone();
@@ -437,12 +433,12 @@ fn n3_example1_runs_without_nan() {
 
 #[test]
 fn from_scenario_example2() {
-    let s = Scenario::load("example2").unwrap().scenario;
-    let p = ControllerParams::from_scenario(&s).unwrap();
+    let s = valid("example2");
+    let p = ControllerParams::from_scenario(&s);
     assert_eq!(p.order(), 2);
     assert_eq!(p.dt, s.sim.dt);
     assert_eq!(p.theta0, vec![0.2, 0.3]);
-    let mut c = Controller::new(p).unwrap();
+    let mut c = Controller::new(p);
     assert_eq!(c.basis().rules(), 7);
     let o = c.step(0.0, &s.plant.x0);
     // y_d(0) = sin 0 + sin 0 = 0, z1 = x1(0) = 0
@@ -451,53 +447,20 @@ fn from_scenario_example2() {
     // ι(0) = 0 so N = 0 and v = v₀ = 0
     assert_eq!(o.v, 0.0);
     // linear1 too (x0_next omitted = zeros)
-    let s = Scenario::load("linear1").unwrap().scenario;
-    assert!(Controller::from_scenario(&s).is_ok());
-}
-
-#[test]
-fn invalid_params_rejected() {
-    type Edit = fn(&mut ControllerParams);
-    let cases: [(&str, Edit); 13] = [
-        ("k", |p| p.k.clear()),
-        ("k", |p| p.k = vec![1.0; MAX_ORDER + 1]),
-        ("a", |p| p.a = vec![1.0]),
-        ("k", |p| p.k[0] = 0.0),
-        ("a", |p| p.a[1] = -1.0),
-        ("lambda", |p| p.lambda[0] = f64::NAN),
-        ("theta0", |p| p.theta0[0] = -0.1),
-        ("x0_next", |p| p.x0_next = vec![0.0, 0.0]),
-        ("gamma", |p| p.gamma = f64::INFINITY),
-        ("centres", |p| p.centres = vec![0.0; MAX_RULES + 1]),
-        ("width", |p| p.width = 0.0),
-        ("substeps", |p| p.substeps = 0),
-        ("dt", |p| p.dt = 0.0),
-    ];
-    for (want, edit) in cases {
-        let mut p = params_n2();
-        edit(&mut p);
-        match Controller::new(p) {
-            Err(CtrlError::InvalidParam { name, why }) => {
-                assert_eq!(name, want, "{why}");
-            }
-            Ok(_) => panic!("{want}: accepted"),
-        }
-    }
-    let mut p = params_n2();
-    p.x0_next.clear();
-    assert!(Controller::new(p).is_ok(), "empty x0_next = zeros");
+    let s = valid("linear1");
+    assert_eq!(Controller::from_scenario(&s).order(), 1);
 }
 
 #[test]
 fn short_state_gives_nan_not_panic() {
-    let mut c = Controller::new(params_n2()).unwrap();
+    let mut c = Controller::new(params_n2());
     let o = c.step(0.0, &[1.0]);
     assert!(o.v.is_nan());
 }
 
 #[test]
 fn bit_reproducible_and_reset() {
-    let s = Scenario::load("example2").unwrap().scenario;
+    let s = valid("example2");
     let run = |c: &mut Controller| {
         let mut bits = Vec::new();
         for k in 0..3000u32 {
@@ -508,8 +471,8 @@ fn bit_reproducible_and_reset() {
         }
         bits
     };
-    let mut a = Controller::from_scenario(&s).unwrap();
-    let mut b = Controller::from_scenario(&s).unwrap();
+    let mut a = Controller::from_scenario(&s);
+    let mut b = Controller::from_scenario(&s);
     let ra = run(&mut a);
     assert_eq!(ra, run(&mut b));
     a.reset();

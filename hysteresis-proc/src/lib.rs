@@ -70,7 +70,7 @@
 #[cfg(feature = "process")]
 pub mod node;
 
-use shared_types::Scenario;
+use shared_types::Valid;
 
 /// Largest RK4 piece, as a fraction of the bound (1/(β+χ))^{1/n}.
 pub const PIECE_FRACTION: f64 = 0.05;
@@ -96,8 +96,9 @@ pub struct BoucWenParams {
 }
 
 impl BoucWenParams {
-    /// From `[actuator]` (and `controller.v0` for v_{−1}).
-    pub fn from_scenario(s: &Scenario) -> Self {
+    /// From a validated scenario's `[actuator]` (and `controller.v0` for
+    /// v_{−1}).
+    pub fn from_scenario(s: &Valid) -> Self {
         let a = &s.actuator;
         BoucWenParams {
             mu1: a.mu1,
@@ -108,48 +109,6 @@ impl BoucWenParams {
             max_pieces: a.max_pieces,
             v_init: s.controller.v0,
         }
-    }
-
-    /// Check the parameters: all finite, β + χ > 0, n ≥ 1, max_pieces ≥ 1.
-    pub fn validate(&self) -> Result<(), BoucWenError> {
-        for (name, value) in [
-            ("mu1", self.mu1),
-            ("mu2", self.mu2),
-            ("beta", self.beta),
-            ("chi", self.chi),
-            ("n", self.n),
-            ("v_init", self.v_init),
-        ] {
-            if !value.is_finite() {
-                return Err(BoucWenError::InvalidParam {
-                    name,
-                    value,
-                    why: "must be a finite number",
-                });
-            }
-        }
-        if self.beta + self.chi <= 0.0 {
-            return Err(BoucWenError::InvalidParam {
-                name: "beta + chi",
-                value: self.beta + self.chi,
-                why: "must be > 0 (the bound (1/(beta+chi))^(1/n) must exist)",
-            });
-        }
-        if self.n < 1.0 {
-            return Err(BoucWenError::InvalidParam {
-                name: "n",
-                value: self.n,
-                why: "the Bouc-Wen exponent must be >= 1",
-            });
-        }
-        if self.max_pieces == 0 {
-            return Err(BoucWenError::InvalidParam {
-                name: "max_pieces",
-                value: 0.0,
-                why: "must be >= 1",
-            });
-        }
-        Ok(())
     }
 
     /// The bound (1/(β+χ))^{1/n} on |ς| (meaningful only for valid params).
@@ -531,6 +490,15 @@ enum Kernel {
     },
 }
 
+impl Kernel {
+    fn rk4(p: &BoucWenParams) -> Kernel {
+        Kernel::Rk4 {
+            shape: Shape::of(p.n),
+            max_h: PIECE_FRACTION * p.bound(),
+        }
+    }
+}
+
 /// The Bouc–Wen model state.
 #[derive(Debug, Clone)]
 pub struct BoucWen {
@@ -545,61 +513,54 @@ pub struct BoucWen {
 
 impl BoucWen {
     /// New model with ς = 0 and v_{−1} = `p.v_init`, using
-    /// [`Method::for_params`]. Rejects invalid parameters (see
-    /// [`BoucWenParams::validate`]).
-    pub fn new(p: BoucWenParams) -> Result<Self, BoucWenError> {
-        Self::with_method(p, Method::for_params(&p))
+    /// [`Method::for_params`]. `p` is not checked here: its ranges are
+    /// those of each field's doc (finite, β + χ > 0 with a finite bound,
+    /// n ≥ 1, max_pieces ≥ 1), which the scenario validator enforces.
+    pub fn new(p: BoucWenParams) -> Self {
+        let kernel = Closed::of(&p).map_or_else(|| Kernel::rk4(&p), Kernel::Exact);
+        Self::with_kernel(p, kernel)
     }
 
     /// As [`BoucWen::new`] with the method chosen by the caller, e.g.
     /// [`Method::Rk4`] for n = 2 to compare both. [`Method::Exact`] for
     /// parameters without a closed form is refused.
     pub fn with_method(p: BoucWenParams, method: Method) -> Result<Self, BoucWenError> {
-        p.validate()?;
-        let bound = p.bound();
-        if !bound.is_finite() || bound <= 0.0 {
-            return Err(BoucWenError::InvalidParam {
-                name: "bound (1/(beta+chi))^(1/n)",
-                value: bound,
-                why: "must be finite and > 0",
-            });
-        }
-        let kernel = match method {
-            Method::Rk4 => Kernel::Rk4 {
-                shape: Shape::of(p.n),
-                max_h: PIECE_FRACTION * bound,
-            },
-            Method::Exact => match Closed::of(&p) {
-                Some(k) => Kernel::Exact(k),
-                None if p.beta < 0.0 => {
-                    return Err(BoucWenError::InvalidParam {
-                        name: "beta",
-                        value: p.beta,
-                        why: "the exact method needs beta >= 0",
-                    })
-                }
-                None => {
-                    return Err(BoucWenError::InvalidParam {
-                        name: "n",
-                        value: p.n,
-                        why: "the exact method needs n = 1 or n = 2",
-                    })
-                }
-            },
+        let kernel = match (method, Closed::of(&p)) {
+            (Method::Rk4, _) => Kernel::rk4(&p),
+            (Method::Exact, Some(k)) => Kernel::Exact(k),
+            (Method::Exact, None) if p.beta < 0.0 => {
+                return Err(BoucWenError::InvalidParam {
+                    name: "beta",
+                    value: p.beta,
+                    why: "the exact method needs beta >= 0",
+                })
+            }
+            (Method::Exact, None) => {
+                return Err(BoucWenError::InvalidParam {
+                    name: "n",
+                    value: p.n,
+                    why: "the exact method needs n = 1 or n = 2",
+                })
+            }
         };
-        Ok(BoucWen {
+        Ok(Self::with_kernel(p, kernel))
+    }
+
+    fn with_kernel(p: BoucWenParams, kernel: Kernel) -> Self {
+        BoucWen {
             p,
             varsigma: 0.0,
             v_prev: p.v_init,
-            bound,
+            bound: p.bound(),
             kernel,
             cap_hits: 0,
             last_pieces: 0,
-        })
+        }
     }
 
-    /// Build from a validated scenario (`[actuator]` and `controller.v0`).
-    pub fn from_scenario(s: &Scenario) -> Result<Self, BoucWenError> {
+    /// The actuator of a validated scenario (`[actuator]` and
+    /// `controller.v0`).
+    pub fn from_scenario(s: &Valid) -> Self {
         Self::new(BoucWenParams::from_scenario(s))
     }
 

@@ -5,7 +5,7 @@
 //! check of v_k stops the run, as in the in-process run). The loop is the
 //! runtime's stage loop; this file supplies the model step.
 
-use crate::{ActuatorOut, BoucWen, BoucWenParams};
+use crate::{ActuatorOut, BoucWen};
 use shared_types::runtime::process::{Context, Finish};
 use shared_types::runtime::stage::{self, Stage};
 use shared_types::runtime::{CommonArgs, NodeError, PeerArgs};
@@ -15,8 +15,7 @@ use shared_types::wire::{flags, ActuatorSample, ControlSample, Header, Stamps};
 /// The process: load the scenario, build the actuator, serve.
 pub fn main(c: &CommonArgs, p: &PeerArgs, ctx: &Context) -> Result<Finish, NodeError> {
     let s = c.scenario.load()?;
-    let act = BoucWen::new(BoucWenParams::from_scenario(&s))
-        .map_err(|e| NodeError::Input(e.to_string()))?;
+    let act = BoucWen::from_scenario(&s);
     stage::serve(c, p, ctx, &s, ActStage(act), "control samples")
 }
 

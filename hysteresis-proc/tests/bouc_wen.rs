@@ -34,7 +34,7 @@ fn param_sets() -> Vec<BoucWenParams> {
 
 /// Models for `p`: its default method, and RK4 when that is not the default.
 fn models(p: BoucWenParams) -> Vec<BoucWen> {
-    let mut out = vec![BoucWen::new(p).unwrap()];
+    let mut out = vec![BoucWen::new(p)];
     if out[0].method() != Method::Rk4 {
         out.push(BoucWen::with_method(p, Method::Rk4).unwrap());
     }
@@ -135,8 +135,7 @@ fn cap_hits_counted() {
     let mut bw = BoucWen::new(BoucWenParams {
         max_pieces: 10,
         ..params(2.0, 1.0, 2.0)
-    })
-    .unwrap();
+    });
     assert_eq!(bw.method(), Method::Exact);
     bw.step(0.4 * bw.bound()).unwrap();
     bw.step(300.0).unwrap();
@@ -320,7 +319,7 @@ fn zero_increment_leaves_state() {
         assert_eq!(bw.last_pieces(), 0);
     }
     // the very first sample at v = v_init
-    let mut bw = BoucWen::new(params(2.0, 1.0, 2.0)).unwrap();
+    let mut bw = BoucWen::new(params(2.0, 1.0, 2.0));
     let out = bw.step(0.0).unwrap();
     assert_eq!(out.varsigma, 0.0);
     assert_eq!(out.u, 0.0);
@@ -354,50 +353,11 @@ fn non_finite_refused_state_unchanged() {
 }
 
 #[test]
-fn parameter_validation() {
-    assert!(
-        BoucWen::new(params(1.0, 0.5, 1.0)).is_ok(),
-        "n = 1 accepted"
-    );
-    let mut bw = BoucWen::new(params(1.0, 0.5, 1.0)).unwrap();
+fn exponent_one_keeps_the_bound() {
+    let mut bw = BoucWen::new(params(1.0, 0.5, 1.0));
     assert_eq!(bw.bound(), 1.0 / 1.5);
     for v in [0.5, 3.0, -4.0] {
         assert!(bw.step(v).unwrap().varsigma.abs() <= bw.bound());
-    }
-    let rejects = [
-        ("n", params(1.0, 0.5, 0.5)),
-        ("n", params(1.0, 0.5, 0.0)),
-        ("n", params(1.0, 0.5, f64::NAN)),
-        ("beta + chi", params(1.0, -1.0, 2.0)),
-        ("beta + chi", params(-1.0, 0.5, 2.0)),
-        ("beta", params(f64::INFINITY, 0.5, 2.0)),
-        (
-            "mu1",
-            BoucWenParams {
-                mu1: f64::NAN,
-                ..params(1.0, 0.5, 2.0)
-            },
-        ),
-        (
-            "v_init",
-            BoucWenParams {
-                v_init: f64::INFINITY,
-                ..params(1.0, 0.5, 2.0)
-            },
-        ),
-        (
-            "max_pieces",
-            BoucWenParams {
-                max_pieces: 0,
-                ..params(1.0, 0.5, 2.0)
-            },
-        ),
-    ];
-    for (want, p) in rejects {
-        match BoucWen::new(p) {
-            Err(BoucWenError::InvalidParam { name, .. }) => assert_eq!(name, want),
-            other => panic!("{want}: expected InvalidParam, got {other:?}"),
-        }
     }
 }
 
@@ -427,8 +387,8 @@ fn bit_reproducible() {
 
 #[test]
 fn from_scenario_example2() {
-    let loaded = shared_types::Scenario::load("example2").unwrap();
-    let bw = BoucWen::from_scenario(&loaded.scenario).unwrap();
+    let s = shared_types::scenario::load("example2", &Default::default()).unwrap();
+    let bw = BoucWen::from_scenario(&s);
     let p = bw.params();
     assert_eq!(
         (p.mu1, p.mu2, p.beta, p.chi, p.n),

@@ -342,7 +342,7 @@ fn method_is_reported() {
     ] {
         let p = params(beta, chi, n);
         assert_eq!(Method::for_params(&p), want, "beta {beta} chi {chi} n {n}");
-        assert_eq!(BoucWen::new(p).unwrap().method(), want);
+        assert_eq!(BoucWen::new(p).method(), want);
         assert_eq!(
             BoucWen::with_method(p, Method::Rk4).unwrap().method(),
             Method::Rk4
@@ -363,14 +363,6 @@ fn method_is_reported() {
             Err(e) => panic!("{e}"),
         }
     }
-    // invalid parameters are still refused first, whatever the method
-    assert!(matches!(
-        BoucWen::with_method(params(1.0, -1.0, 2.0), Method::Rk4),
-        Err(BoucWenError::InvalidParam {
-            name: "beta + chi",
-            ..
-        })
-    ));
 }
 
 #[test]
@@ -382,7 +374,7 @@ fn exact_step_uses_no_pieces_and_matches_exact_increment() {
                 max_pieces: 1,
                 ..params(beta, chi, n)
             };
-            let mut bw = BoucWen::new(p).unwrap();
+            let mut bw = BoucWen::new(p);
             assert_eq!(bw.method(), Method::Exact);
             let mut s = 0.0;
             let mut v_prev = 0.0;
@@ -482,7 +474,7 @@ fn exact_edge_cases() {
 #[test]
 fn exact_non_finite_refused_state_unchanged() {
     for n in [1.0, 2.0] {
-        let mut bw = BoucWen::new(params(2.0, 1.0, n)).unwrap();
+        let mut bw = BoucWen::new(params(2.0, 1.0, n));
         bw.step(0.4).unwrap();
         let (s, vp) = (bw.varsigma(), bw.v_prev());
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
@@ -509,7 +501,7 @@ fn exact_tracks_rk4_on_a_long_run() {
     for n in [1.0, 2.0] {
         for (beta, chi) in SHAPES {
             let p = params(beta, chi, n);
-            let mut exact = BoucWen::new(p).unwrap();
+            let mut exact = BoucWen::new(p);
             let mut rk4 = BoucWen::with_method(p, Method::Rk4).unwrap();
             let mut worst = 0.0f64;
             for k in 0..20_000 {
@@ -529,7 +521,7 @@ fn exact_tracks_rk4_on_a_long_run() {
 fn exact_bit_reproducible() {
     for n in [1.0, 2.0] {
         let run = || {
-            let mut bw = BoucWen::new(params(1.0, 2.0, n)).unwrap();
+            let mut bw = BoucWen::new(params(1.0, 2.0, n));
             let mut x = 0x2545_F491_4F6C_DD1Du64;
             let mut v = 0.0;
             (0..5000)

@@ -10,14 +10,15 @@
 //! ```
 
 use shared_types::scenario::{Integrator, PlantSpec, MAX_ORDER};
-use shared_types::Scenario;
+use shared_types::Valid;
 
 use crate::expr::{CompiledExpr, MAX_SLOTS};
 
-/// Errors of the plant model.
+/// An expression that does not compile (parse, variables, constant
+/// evaluation, or ∂ψ/∂x for Milstein).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantError {
-    /// An expression that does not compile (field path, message).
+    /// The field path (e.g. `plant.modes[2].psi[1]`) and what is wrong.
     #[error("scenario field `{field}`: {message}")]
     Expression {
         /// e.g. `plant.modes[2].psi[1]`.
@@ -25,22 +26,6 @@ pub enum PlantError {
         /// What is wrong.
         message: String,
     },
-    /// A plant spec or step parameter that cannot be used (field path,
-    /// message), e.g. an order above [`MAX_ORDER`] or a wrong list length.
-    #[error("scenario field `{field}`: {message}")]
-    Invalid {
-        /// e.g. `plant.x0` or `plant.modes[1].f`.
-        field: String,
-        /// What is wrong.
-        message: String,
-    },
-}
-
-fn invalid(field: impl Into<String>, message: impl Into<String>) -> PlantError {
-    PlantError::Invalid {
-        field: field.into(),
-        message: message.into(),
-    }
 }
 
 /// The compiled functions of one mode σ.
@@ -77,11 +62,13 @@ impl Plant {
     ///
     /// * `s` — the scenario; uses `plant`, `sim.dt` (dt), `sim.noise_scale`
     ///   (s) and `sim.integrator`.
-    pub fn from_scenario(s: &Scenario) -> Result<Self, PlantError> {
+    pub fn from_scenario(s: &Valid) -> Result<Self, PlantError> {
         Self::new(&s.plant, s.sim.dt, s.sim.noise_scale, s.sim.integrator)
     }
 
-    /// Compile a plant spec.
+    /// Compile a plant spec. Only what compiling finds is refused; the
+    /// ranges (1 ≤ n ≤ MAX_ORDER, n expressions per list, dt > 0, s ≥ 0) are
+    /// the scenario validator's.
     ///
     /// * `spec` — `[plant]`: x(0) (its length is the order n) and the
     ///   expressions f_{i,σ}, g_{i,σ}, ψ_{i,σ} of every mode σ = 1..m.
@@ -95,27 +82,6 @@ impl Plant {
         integrator: Integrator,
     ) -> Result<Self, PlantError> {
         let n = spec.x0.len();
-        if n == 0 || n > MAX_ORDER {
-            return Err(invalid(
-                "plant.x0",
-                format!("order n = {n} out of range 1..={MAX_ORDER}"),
-            ));
-        }
-        if spec.modes.is_empty() {
-            return Err(invalid("plant.modes", "needs at least one mode"));
-        }
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(invalid(
-                "sim.dt",
-                format!("must be finite and > 0, got {dt}"),
-            ));
-        }
-        if !(noise_scale.is_finite() && noise_scale >= 0.0) {
-            return Err(invalid(
-                "sim.noise_scale",
-                format!("must be finite and >= 0, got {noise_scale}"),
-            ));
-        }
         let milstein = integrator == Integrator::Milstein;
         let mut modes = Vec::with_capacity(spec.modes.len());
         for (j, ms) in spec.modes.iter().enumerate() {
@@ -124,12 +90,6 @@ impl Plant {
                 let field = format!("{base}.{name}");
                 if texts.is_empty() && !required {
                     return Ok(vec![CompiledExpr::ZERO; n]);
-                }
-                if texts.len() != n {
-                    return Err(invalid(
-                        field,
-                        format!("expected {n} expressions (n = {n}), got {}", texts.len()),
-                    ));
                 }
                 texts
                     .iter()

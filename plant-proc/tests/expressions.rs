@@ -2,7 +2,7 @@
 
 use plant_proc::{Plant, PlantError};
 use shared_types::scenario::{Integrator, ModeSpec, PlantSpec};
-use shared_types::Scenario;
+use shared_types::{Scenario, Valid};
 
 fn strings(v: &[&str]) -> Vec<String> {
     v.iter().map(|s| s.to_string()).collect()
@@ -22,10 +22,14 @@ fn spec(x0: Vec<f64>, modes: Vec<(Vec<&str>, Vec<&str>, Vec<&str>)>) -> PlantSpe
     }
 }
 
-fn example(name: &str) -> Scenario {
-    let s = Scenario::load(name).expect("built-in scenario").scenario;
-    s.validate().expect("valid");
-    s
+fn example(name: &str) -> Valid {
+    example_with(name, |_| {})
+}
+
+fn example_with(name: &str, edit: impl FnOnce(&mut Scenario)) -> Valid {
+    let mut s = Scenario::load(name).expect("built-in scenario").scenario;
+    edit(&mut s);
+    s.into_valid().expect("valid")
 }
 
 #[test]
@@ -181,8 +185,7 @@ fn milstein_term_matches_hand_formula() {
 
 #[test]
 fn zero_noise_scale_is_the_ode_step() {
-    let mut s = example("example2");
-    s.sim.noise_scale = 0.0;
+    let s = example_with("example2", |s| s.sim.noise_scale = 0.0);
     let mut p = Plant::from_scenario(&s).expect("compiles");
     let mut x = [0.7, -0.4];
     p.step(&mut x, 1.0, 2, 123.0);
@@ -205,13 +208,9 @@ fn errors_name_the_field() {
     let ok = (vec!["x2", "u"], vec![], vec![]);
     // unknown variable in mode 2, psi 1
     let e = err_of(vec![ok.clone(), (vec!["x2", "u"], vec![], vec!["x3", "0"])]);
-    match &e {
-        PlantError::Expression { field, message } => {
-            assert_eq!(field, "plant.modes[2].psi[1]");
-            assert!(message.contains("x3"), "{message}");
-        }
-        other => panic!("{other:?}"),
-    }
+    let PlantError::Expression { field, message } = &e;
+    assert_eq!(field, "plant.modes[2].psi[1]");
+    assert!(message.contains("x3"), "{message}");
     // u is not allowed in ψ
     let e = err_of(vec![(vec!["x2", "u"], vec![], vec!["0", "u*x1"])]);
     assert!(matches!(&e, PlantError::Expression { field, .. } if field == "plant.modes[1].psi[2]"));
@@ -226,17 +225,13 @@ fn errors_name_the_field() {
     // x0 is not a state
     let e = err_of(vec![ok.clone(), (vec!["x2", "u"], vec!["x0", "0"], vec![])]);
     assert!(matches!(&e, PlantError::Expression { field, .. } if field == "plant.modes[2].g[1]"));
-    // wrong list length
-    let e = err_of(vec![(vec!["x2"], vec![], vec![])]);
-    assert!(matches!(&e, PlantError::Invalid { field, .. } if field == "plant.modes[1].f"));
 }
 
 #[test]
 fn all_builtin_scenarios_compile() {
     for (name, _) in shared_types::scenario::BUILTIN {
-        let mut s = example(name);
-        Plant::from_scenario(&s).unwrap_or_else(|e| panic!("{name}: {e}"));
-        s.sim.integrator = Integrator::Milstein;
+        Plant::from_scenario(&example(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let s = example_with(name, |s| s.sim.integrator = Integrator::Milstein);
         Plant::from_scenario(&s).unwrap_or_else(|e| panic!("{name} (Milstein): {e}"));
     }
 }

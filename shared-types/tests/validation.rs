@@ -230,3 +230,51 @@ fn missing_file_is_clear() {
     );
     assert!(e.contains("example2"), "lists built-ins: {e}");
 }
+
+#[test]
+fn controller_ranges() {
+    let many = vec!["0.0"; shared_types::scenario::MAX_RULES + 1].join(", ");
+    let centres = "centres = [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5]";
+    expect_err(
+        &replace(centres, &format!("centres = [{many}]")),
+        &["controller.centres", "1..=32", "got 33"],
+    );
+    expect_err(
+        &replace(centres, "centres = []"),
+        &["controller.centres", "got 0"],
+    );
+    expect_err(
+        &replace(centres, "centres = [0.0, nan]"),
+        &["controller.centres[2]", "finite"],
+    );
+    expect_err(
+        &replace("width = 2.0", "width = 0.0"),
+        &["controller.width", "> 0"],
+    );
+    expect_err(
+        &replace("width = 2.0", "width = inf"),
+        &["controller.width", "finite"],
+    );
+    expect_err(
+        &replace("substeps = 1", "substeps = 0"),
+        &["controller.substeps", ">= 1"],
+    );
+    expect_err(
+        &replace("k = [2.0, 4.0]", "k = [0.0, 4.0]"),
+        &["controller.k[1]", "> 0"],
+    );
+    expect_err(
+        &replace("theta0 = [0.2, 0.3]", "theta0 = [-0.1, 0.3]"),
+        &["controller.theta0[1]", ">= 0"],
+    );
+    expect_err(
+        &replace("gamma = 1.0", "gamma = inf"),
+        &["controller.gamma", "finite"],
+    );
+}
+
+#[test]
+fn bouc_wen_bound_must_be_finite() {
+    let t = replace("beta = 2.0", "beta = 1e-320").replacen("chi = 1.0", "chi = 0.0", 1);
+    expect_err(&t, &["actuator.beta", "bound"]);
+}

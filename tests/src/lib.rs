@@ -399,14 +399,11 @@ pub fn mem_run(tag: &str, args: &[&str]) -> MemRun {
             };
             match role {
                 Role::Ctrl => {
-                    let ctrl = ctrl_proc::Controller::from_scenario(&s).expect("controller");
+                    let ctrl = ctrl_proc::Controller::from_scenario(&s);
                     stage::run(tr, &cfg, ctrl_proc::node::CtrlStage { ctrl, n: s.order() })
                 }
                 _ => {
-                    let act = hysteresis_proc::BoucWen::new(
-                        hysteresis_proc::BoucWenParams::from_scenario(&s),
-                    )
-                    .expect("actuator");
+                    let act = hysteresis_proc::BoucWen::from_scenario(&s);
                     stage::run(tr, &cfg, hysteresis_proc::node::ActStage(act))
                 }
             }

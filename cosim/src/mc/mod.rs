@@ -39,9 +39,9 @@ pub use stats::{
     HIST_BINS, HIST_DELTA, HIST_EPS, HIST_HALF, MAX_GRID_POINTS,
 };
 
-use crate::sim::{BuildError, Next, Simulation};
+use crate::sim::{Next, Simulation};
 use anyhow::{bail, Context, Result};
-use plant_proc::WorldConfig;
+use plant_proc::{WorldConfig, WorldError};
 use rayon::prelude::*;
 use report::{McTiming, MergedTiming, PartialFile, RunKey, ShardSpan, Timing};
 use shared_types::{Divergence, Scenario, StepRecord, TraceStats, Valid};
@@ -167,7 +167,7 @@ pub fn run_path(
     world: &WorldConfig,
     index: u64,
     grid_steps: u64,
-) -> Result<PathResult, BuildError> {
+) -> Result<PathResult, WorldError> {
     let n = s.order();
     let mut sim = Simulation::with_config(s, world)?;
     let mut stats = TraceStats::new(s.sim.duration);

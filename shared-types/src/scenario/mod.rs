@@ -27,6 +27,8 @@ use std::path::Path;
 pub const MAX_ORDER: usize = 16;
 /// Largest number of plant modes m.
 pub const MAX_MODES: usize = 64;
+/// Largest number of fuzzy rules (controller centres c_l).
+pub const MAX_RULES: usize = 32;
 /// Variables a plant expression may use besides `x1..xn`.
 pub const INPUT_VAR: &str = "u";
 

@@ -5,6 +5,7 @@
 
 use super::{
     invalid, Scenario, ScenarioError, SwitchingSpec, Valid, INPUT_VAR, MAX_MODES, MAX_ORDER,
+    MAX_RULES,
 };
 
 impl Scenario {
@@ -120,6 +121,17 @@ impl Scenario {
                 format!("Bouc-Wen exponent must be >= 1, got {}", a.n),
             ));
         }
+        let bound = (1.0 / (a.beta + a.chi)).powf(1.0 / a.n);
+        if !bound.is_finite() || bound <= 0.0 {
+            return Err(invalid(
+                "actuator.beta",
+                format!(
+                    "the bound (1/(beta+chi))^(1/n) is not a positive finite number for beta + chi = {:e}, n = {}",
+                    a.beta + a.chi,
+                    a.n
+                ),
+            ));
+        }
         if a.max_pieces == 0 {
             return Err(invalid("actuator.max_pieces", "must be >= 1"));
         }
@@ -165,8 +177,11 @@ impl Scenario {
             ));
         }
         finite_vec("controller.x0_next", &c.x0_next)?;
-        if c.centres.is_empty() {
-            return Err(invalid("controller.centres", "needs at least one centre"));
+        if c.centres.is_empty() || c.centres.len() > MAX_RULES {
+            return Err(invalid(
+                "controller.centres",
+                format!("needs 1..={MAX_RULES} centres, got {}", c.centres.len()),
+            ));
         }
         finite_vec("controller.centres", &c.centres)?;
         finite("controller.width", c.width)?;
