@@ -166,9 +166,20 @@ fn cosim_launch(args: &[&str]) -> (Option<i32>, String) {
 fn the_supervisor_exit_codes() {
     let dir = scratch("launch-codes");
     let o = dir.join("ok").display().to_string();
-    let (code, err) = cosim_launch(&["--mode", "lockstep", "--duration", "1", "--out", &o]);
+    let (code, err) = cosim_launch(&[
+        "--mode",
+        "lockstep",
+        "--duration",
+        "1",
+        "--out",
+        &o,
+        "--plot",
+    ]);
     assert_eq!(code, Some(0), "{err}");
     assert!(summary(&dir.join("ok")).steps == 1000);
+    for fig in ["y_yd.svg", "z1.png", "hysteresis.svg"] {
+        assert!(dir.join("ok").join(fig).is_file(), "--plot draws {fig}");
+    }
     let d = dir.join("div").display().to_string();
     let (code, err) = cosim_launch(&["--mode", "lockstep", "--scenario", "diverge", "--out", &d]);
     assert_eq!(code, Some(3), "{err}");
