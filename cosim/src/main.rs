@@ -99,6 +99,13 @@ struct BenchArgs {
     /// Do not write BENCHMARKS.md.
     #[arg(long)]
     no_markdown: bool,
+    /// Instead: time the lockstep configurations side by side (wait
+    /// strategies, placements, FIFO), `--repeats` runs each.
+    #[arg(long)]
+    lockstep_study: bool,
+    /// Runs per configuration of the lockstep study.
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
 }
 
 #[derive(Args, Debug)]
@@ -285,6 +292,13 @@ fn bench(a: &BenchArgs) -> Result<u8> {
             .map(|l| l.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
             .unwrap_or_default()
     };
+    if a.lockstep_study {
+        let bins = cosim::launch::Bins::in_dir(&bin_dir);
+        let study = cosim::bench::lockstep_study::run(&bins, &out, a.repeats.max(1), 100.0)
+            .map_err(anyhow::Error::msg)?;
+        println!("{}", cosim::bench::lockstep_study::table(&study));
+        return Ok(0);
+    }
     let before = load();
     let cfg = cosim::bench::BenchConfig {
         seconds: a.seconds,

@@ -6,7 +6,10 @@
 //! the external floor, lockstep and in-process throughput. It reads every
 //! run's typed `summary.json`, writes `bench.json` ([`Bench`]) and
 //! `BENCHMARKS.md` (the table, each row's hygiene, the targets as ratios).
-//! `--lockstep-study` instead times lockstep configurations side by side.
+//! `--lockstep-study` instead times lockstep configurations side by side
+//! ([`lockstep_study`]).
+
+pub mod lockstep_study;
 
 use crate::launch::{Bins, LaunchSpec};
 use serde::{Deserialize, Serialize};
@@ -219,6 +222,16 @@ struct Flags {
 }
 
 fn launch(bins: &Bins, out: &Path, args: &[String]) -> Result<Summary, String> {
+    launch_with_pin(bins, out, args, None)
+}
+
+/// One launch with the supervisor's pinning (None: the mode's default).
+fn launch_with_pin(
+    bins: &Bins,
+    out: &Path,
+    args: &[String],
+    pin: Option<[Vec<usize>; 3]>,
+) -> Result<Summary, String> {
     use clap::Parser;
     let mut v = vec!["bench".to_string()];
     v.extend(args.iter().cloned());
@@ -230,7 +243,7 @@ fn launch(bins: &Bins, out: &Path, args: &[String]) -> Result<Summary, String> {
         plant: f.plant,
         peer: f.peer,
         plant_wait: None,
-        pin: None,
+        pin,
         generated_domain: true,
         status: false,
     };
@@ -421,7 +434,7 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, String> {
         }
         let spec_out = cfg.out.join(key);
         let s = if key.ends_with("pinned") {
-            launch_pinned(&bins, &spec_out, &a)
+            launch_with_pin(&bins, &spec_out, &a, Some([vec![0], vec![1], vec![1]]))
         } else {
             launch(&bins, &spec_out, &a)
         };
@@ -497,30 +510,6 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, String> {
     std::fs::write(cfg.out.join("bench.json"), text)
         .map_err(|e| format!("cannot write bench.json: {e}"))?;
     Ok(b)
-}
-
-/// The pinned variant: plant alone on CPU 0, the peers on CPU 1.
-fn launch_pinned(bins: &Bins, out: &Path, args: &[String]) -> Result<Summary, String> {
-    use clap::Parser;
-    let mut v = vec!["bench".to_string()];
-    v.extend(args.iter().cloned());
-    v.extend(["--domain".into(), crate::launch::unique_domain()]);
-    v.extend(["--out".into(), out.display().to_string()]);
-    let f = Flags::try_parse_from(&v).map_err(|e| e.to_string())?;
-    let spec = LaunchSpec {
-        common: f.common,
-        plant: f.plant,
-        peer: f.peer,
-        plant_wait: None,
-        pin: Some([vec![0], vec![1], vec![1]]),
-        generated_domain: true,
-        status: false,
-    };
-    let o = spec.start(bins)?.wait();
-    if let Some(f) = &o.fault {
-        eprintln!("cosim bench: {f}");
-    }
-    Summary::read(out)
 }
 
 fn us(v: Option<u64>) -> String {
