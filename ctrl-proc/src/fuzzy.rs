@@ -1,4 +1,4 @@
-//! The fuzzy basis Y(X) of SPEC §3, evaluated in the log domain.
+//! The fuzzy basis Y(X) of docs/MODEL.md §7.3, evaluated in the log domain.
 
 use crate::CtrlError;
 

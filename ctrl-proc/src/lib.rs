@@ -1,4 +1,4 @@
-//! Adaptive fuzzy backstepping controller with a Nussbaum gain (SPEC §3) as a
+//! Adaptive fuzzy backstepping controller with a Nussbaum gain (docs/MODEL.md §7) as a
 //! pure model.
 //!
 //! For i = 1..n, with the state (θ̂_k, ι_k) at sample k:
@@ -76,7 +76,7 @@ fn invalid(name: &'static str, why: String) -> CtrlError {
     CtrlError::InvalidParam { name, why }
 }
 
-/// Everything the controller needs (symbols of SPEC §3). The order n is
+/// Everything the controller needs (symbols of docs/MODEL.md §7). The order n is
 /// `k.len()`; every per-step vector has n entries.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerParams {
@@ -334,7 +334,7 @@ impl Controller {
     }
 
     /// One sample: from x_k at t_k compute v_k (and the record), then update
-    /// θ̂ and ι to step k+1 (SPEC §3 per-sample order).
+    /// θ̂ and ι to step k+1 (docs/MODEL.md §7.5 per-sample order).
     ///
     /// `t`: t_k [s]; `x`: the measured state x_k, at least n entries (extra
     /// entries are ignored; a missing entry reads as NaN, which propagates

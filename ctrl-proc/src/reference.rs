@@ -1,5 +1,5 @@
 //! The reference y_d(t) = offset + Σ_j amp_j sin(ω_j t + φ_j) with analytic
-//! derivatives (SPEC §3).
+//! derivatives (docs/MODEL.md §7.1).
 
 use shared_types::scenario::{ReferenceSpec, SineTerm};
 

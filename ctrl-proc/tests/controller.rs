@@ -1,4 +1,4 @@
-//! Checks of the controller model (SPEC §3): fuzzy basis, reference,
+//! Checks of the controller model (docs/MODEL.md §7): fuzzy basis, reference,
 //! Nussbaum function, and the control law against values computed by hand.
 #![allow(clippy::unwrap_used)]
 

@@ -87,7 +87,7 @@ impl Plant {
     ///   expressions f_{i,σ}, g_{i,σ}, ψ_{i,σ} of every mode σ = 1..m.
     /// * `dt` — dt, the integration step [s].
     /// * `noise_scale` — s, the factor on ψ (1 = the paper, 0 = ODE).
-    /// * `integrator` — Euler–Maruyama or Milstein (SPEC §1).
+    /// * `integrator` — Euler–Maruyama or Milstein (docs/MODEL.md §3).
     pub fn new(
         spec: &PlantSpec,
         dt: f64,

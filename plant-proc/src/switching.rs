@@ -1,4 +1,4 @@
-//! The switching signal σ_k = σ(t_k), t_k = k·dt, 1-based modes (SPEC §1).
+//! The switching signal σ_k = σ(t_k), t_k = k·dt, 1-based modes (docs/MODEL.md §5).
 //!
 //! A switch at continuous time T takes effect at the first grid point with
 //! t_k ≥ T − 1e-9·dt (the tolerance absorbs the rounding of k·dt, so a

@@ -154,7 +154,7 @@ fn variable_order_x10_before_x2() {
 
 #[test]
 fn milstein_term_matches_hand_formula() {
-    // ψ_i depends on x̄_i only (SPEC §1); ψ3 uses x1 and x3.
+    // ψ_i depends on x̄_i only (docs/MODEL.md §2); ψ3 uses x1 and x3.
     let psi = vec!["0.5*x1", "x1*x2", "x1^2 + x3"];
     let mut p = Plant::new(
         &spec(vec![0.0; 3], vec![(vec!["x2", "x3", "u"], vec![], psi)]),

@@ -66,15 +66,15 @@ pub struct Scenario {
     pub description: String,
     /// Time grid, seed, noise, integrator.
     pub sim: SimSpec,
-    /// The switched pure-feedback Itô plant (SPEC §1).
+    /// The switched pure-feedback Itô plant (docs/MODEL.md §2).
     pub plant: PlantSpec,
-    /// The switching signal σ(t) (SPEC §1, "arbitrary").
+    /// The switching signal σ(t) (docs/MODEL.md §5, "arbitrary").
     pub switching: SwitchingSpec,
-    /// The Bouc–Wen actuator (SPEC §2).
+    /// The Bouc–Wen actuator (docs/MODEL.md §6).
     pub actuator: ActuatorSpec,
-    /// The adaptive fuzzy backstepping controller (SPEC §3).
+    /// The adaptive fuzzy backstepping controller (docs/MODEL.md §7).
     pub controller: ControllerSpec,
-    /// The reference y_d(t) (SPEC §3).
+    /// The reference y_d(t) (docs/MODEL.md §7.1).
     pub reference: ReferenceSpec,
 }
 
@@ -92,7 +92,7 @@ pub struct SimSpec {
     /// s: noise scale multiplying ψ (1 = the paper, 0 = deterministic ODE).
     #[serde(default = "one")]
     pub noise_scale: f64,
-    /// Euler–Maruyama or Milstein (SPEC §1).
+    /// Euler–Maruyama or Milstein (docs/MODEL.md §3).
     #[serde(default)]
     pub integrator: Integrator,
     /// A state, v or u with |value| above this stops the run as diverged.
@@ -184,7 +184,7 @@ pub enum SwitchingSpec {
     },
 }
 
-/// `[actuator]`: Bouc–Wen hysteresis u = μ1 v + μ2 ς (SPEC §2).
+/// `[actuator]`: Bouc–Wen hysteresis u = μ1 v + μ2 ς (docs/MODEL.md §6).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActuatorSpec {
@@ -204,7 +204,7 @@ pub struct ActuatorSpec {
     pub max_pieces: u32,
 }
 
-/// `[controller]`: gains of SPEC §3. Vectors have one entry per step i = 1..n.
+/// `[controller]`: gains of docs/MODEL.md §7. Vectors have one entry per step i = 1..n.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSpec {
