@@ -109,7 +109,11 @@ pub fn run(bins: &Bins, out: &Path, repeats: usize, duration_s: f64) -> Result<S
             let dir = out.join(format!("{}-{}", c.key, r + 1));
             let s = launch_with_pin(bins, &dir, &a, c.pin.clone())?;
             let rate = s.steps as f64 / s.wall_s;
-            eprintln!("cosim bench: lockstep {} #{}: {rate:.0} steps/s", c.key, r + 1);
+            eprintln!(
+                "cosim bench: lockstep {} #{}: {rate:.0} steps/s",
+                c.key,
+                r + 1
+            );
             rates[i].push(rate);
             let _ = std::fs::remove_file(dir.join("trace.csv"));
         }
