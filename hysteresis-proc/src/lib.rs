@@ -1,4 +1,4 @@
-//! Bouc–Wen hysteresis actuator as a pure model (docs/MODEL.md, Bouc–Wen).
+//! Bouc–Wen hysteresis actuator as a pure model (docs/MODEL.md §6).
 //!
 //! Data path: [`BoucWen::step`] takes the controller output v_k, moves the
 //! internal state ς along the increment Δv = v_k − v_{k−1} (v_{−1} =
@@ -75,7 +75,7 @@ use shared_types::Valid;
 /// Largest RK4 piece, as a fraction of the bound (1/(β+χ))^{1/n}.
 pub const PIECE_FRACTION: f64 = 0.05;
 
-/// Parameters (symbols of docs/MODEL.md, Bouc–Wen).
+/// Parameters (symbols of docs/MODEL.md §6).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BoucWenParams {
     /// μ1: linear gain on v.

@@ -1,4 +1,4 @@
-//! Checks of the Bouc–Wen actuator model (docs/MODEL.md, Bouc–Wen) through
+//! Checks of the Bouc–Wen actuator model (docs/MODEL.md §6) through
 //! its public API, for both methods: the closed form (n = 1, 2 with β ≥ 0,
 //! the default there) and RK4 (other n, β < 0, or chosen with
 //! [`BoucWen::with_method`]). The closed form's accuracy per branch is

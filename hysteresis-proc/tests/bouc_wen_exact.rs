@@ -1,6 +1,6 @@
 //! Checks of the closed-form Bouc–Wen increments ([`Method::Exact`], n = 1
 //! and n = 2) against a converged RK4 integration split at the zero
-//! crossing, and their structural properties (docs/MODEL.md, Bouc–Wen).
+//! crossing, and their structural properties (docs/MODEL.md §6).
 #![allow(clippy::unwrap_used)]
 
 use hysteresis_proc::{

@@ -1,4 +1,4 @@
-//! The stochastic switched pure-feedback plant (docs/MODEL.md, plant) as a
+//! The stochastic switched pure-feedback plant (docs/MODEL.md §2) as a
 //! pure model: the compiled f, g, ψ (and ∂ψ/∂x for Milstein) of every mode
 //! and one integrator step (Euler–Maruyama or Milstein), with the input
 //! either constant over the step or piecewise constant (actuation on

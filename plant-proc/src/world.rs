@@ -1,4 +1,4 @@
-//! One co-simulation step, written once (docs/MODEL.md, one step): the
+//! One co-simulation step, written once (docs/MODEL.md §8): the
 //! world — plant, noise, switching, clock and actuation — that `cosim sim`,
 //! the lockstep loop and the real-time loop all drive the same way:
 //!

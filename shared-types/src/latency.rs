@@ -10,7 +10,7 @@
 
 use std::path::PathBuf;
 
-/// When a sample's input acts on the plant (docs/MODEL.md, actuation timing).
+/// When a sample's input acts on the plant (docs/MODEL.md §9).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Actuation {
     /// u_k over the whole step [t_k, t_{k+1}) if it arrived before t_{k+1},

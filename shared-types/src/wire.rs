@@ -1,4 +1,4 @@
-//! The samples the three processes exchange (docs/MODEL.md, one step), as fixed-size
+//! The samples the three processes exchange (docs/MODEL.md §8), as fixed-size
 //! `#[repr(C)]` types that iceoryx2 can place in shared memory as they are.
 //!
 //! ```text
