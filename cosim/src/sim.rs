@@ -21,12 +21,13 @@ use shared_types::Valid;
 use std::path::Path;
 use std::time::Instant;
 
-/// What [`Simulation::next_row`] hands out.
+/// What [`Simulation::next_row`] hands out: a row lent until the next
+/// call (a row is ~500 bytes; lending it instead of moving it is a fifth of
+/// a zero-latency step).
 #[derive(Debug, Clone, PartialEq)]
-#[allow(clippy::large_enum_variant)]
-pub enum Next {
+pub enum Next<'a> {
     /// The next row of the trace.
-    Row(StepRecord),
+    Row(&'a StepRecord),
     /// No more rows: the run completed (None) or diverged.
     End(Option<Divergence>),
 }
@@ -41,26 +42,44 @@ pub struct Simulation {
     /// Zero latency: each row is whole at its own step, so it is taken
     /// straight from the step's events instead of the assembler.
     direct: Option<Direct>,
+    /// The row lent by [`Simulation::next_row`] (assembler path).
+    out: Option<StepRecord>,
     end: Option<Option<Divergence>>,
 }
 
-/// The events of one step, when every sample arrives at its own step.
+/// The events of one step, when every sample arrives at its own step,
+/// written in place into one of two rows: the step being built and the
+/// last whole one (a step that diverges half-way leaves the latter intact).
 #[derive(Debug, Default)]
 struct Direct {
-    ctrl: Option<ControlRecord>,
-    act: Option<ActuatorRecord>,
-    row: Option<StepRecord>,
+    rows: [StepRecord; 2],
+    /// Index of the row being built.
+    cur: usize,
+    /// Whether `rows[1 - cur]` is a whole row.
+    has_last: bool,
+}
+
+impl Direct {
+    fn begin(&mut self) {
+        let r = &mut self.rows[self.cur];
+        r.ctrl = None;
+        r.act = None;
+    }
+
+    fn last(&self) -> Option<&StepRecord> {
+        self.has_last.then(|| &self.rows[1 - self.cur])
+    }
 }
 
 impl Sink for Direct {
     #[inline]
     fn control(&mut self, _j: u64, _arrival_ns: u64, c: &ControlRecord) {
-        self.ctrl = Some(*c);
+        self.rows[self.cur].ctrl = Some(*c);
     }
 
     #[inline]
     fn actuator(&mut self, _j: u64, _arrival_ns: u64, a: &ActuatorRecord, _latency_ns: u64) {
-        self.act = Some(*a);
+        self.rows[self.cur].act = Some(*a);
     }
 
     #[inline]
@@ -68,17 +87,11 @@ impl Sink for Direct {
 
     #[inline]
     fn step(&mut self, k: u64, sigma: u32, x: &[f64], dw: f64) {
-        let mut xs = [0.0; shared_types::MAX_ORDER];
-        xs[..x.len()].copy_from_slice(x);
-        self.row = Some(StepRecord {
-            k,
-            t: 0.0,
-            sigma,
-            x: xs,
-            dw,
-            ctrl: self.ctrl.take(),
-            act: self.act.take(),
-        });
+        let r = &mut self.rows[self.cur];
+        r.k = k;
+        r.sigma = sigma;
+        r.x[..x.len()].copy_from_slice(x);
+        r.dw = dw;
     }
 }
 
@@ -94,6 +107,7 @@ impl Simulation {
         Ok(Simulation {
             rows: RowAssembler::new(s.order(), s.sim.dt, world.dt_ns()),
             direct: world.zero_latency().then(Direct::default),
+            out: None,
             world,
             ctrl: Controller::from_scenario(s),
             act: BoucWen::from_scenario(s),
@@ -110,16 +124,19 @@ impl Simulation {
 
     /// The next row, in order (a late sample holds its row back until it
     /// arrives), then the end.
-    pub fn next_row(&mut self) -> Next {
+    pub fn next_row(&mut self) -> Next<'_> {
         if let Some(d) = &mut self.direct {
             if self.end.is_none() {
                 let dt = self.world.dt();
+                d.begin();
                 match step_models(&mut self.world, &mut self.ctrl, &mut self.act, d) {
                     Ok(true) => {
-                        if let Some(mut r) = d.row.take() {
-                            r.t = r.k as f64 * dt;
-                            return Next::Row(r);
-                        }
+                        let i = d.cur;
+                        d.cur = 1 - i;
+                        d.has_last = true;
+                        let r = &mut d.rows[i];
+                        r.t = r.k as f64 * dt;
+                        return Next::Row(&d.rows[i]);
                     }
                     Ok(false) => self.end = Some(None),
                     Err(e) => self.end = Some(Some(e)),
@@ -129,7 +146,7 @@ impl Simulation {
         }
         loop {
             if let Some(r) = self.rows.pop() {
-                return Next::Row(r);
+                return Next::Row(self.out.insert(r));
             }
             if let Some(end) = &self.end {
                 return Next::End(end.clone());
@@ -151,6 +168,14 @@ impl Simulation {
                     self.end = Some(Some(d));
                 }
             }
+        }
+    }
+
+    /// The last row [`Simulation::next_row`] lent, if any.
+    pub fn last_row(&self) -> Option<&StepRecord> {
+        match &self.direct {
+            Some(d) => d.last(),
+            None => self.out.as_ref(),
         }
     }
 

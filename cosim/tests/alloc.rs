@@ -41,7 +41,7 @@ fn model_loop_allocates_nothing_after_warm_up() {
         // warm-up: the first 1000 steps
         for _ in 0..1000 {
             if let Next::Row(r) = sim.next_row() {
-                stats.add(&r);
+                stats.add(r);
             }
         }
         let before = AllocSnapshot::now();
@@ -50,7 +50,7 @@ fn model_loop_allocates_nothing_after_warm_up() {
             let t0 = mono_ns();
             match sim.next_row() {
                 Next::Row(r) => {
-                    stats.add(&r);
+                    stats.add(r);
                     rows += 1;
                 }
                 Next::End(None) => break,

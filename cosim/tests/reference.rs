@@ -34,7 +34,7 @@ fn rows(s: &Valid) -> (Vec<StepRecord>, bool) {
     let mut rows = Vec::new();
     loop {
         match sim.next_row() {
-            Next::Row(r) => rows.push(r),
+            Next::Row(r) => rows.push(*r),
             Next::End(d) => return (rows, d.is_some()),
         }
     }

@@ -174,23 +174,22 @@ pub fn run_path(
     let mut hasher = TraceHasher::default();
     let cap = (s.steps() / grid_steps.max(1) + 1) as usize;
     let (mut z1, mut sum_z4) = (Vec::with_capacity(cap), Vec::with_capacity(cap));
-    let mut last = None;
     let divergence = loop {
         match sim.next_row() {
             Next::Row(r) => {
-                stats.add(&r);
-                hasher.add(&r, n);
+                stats.add(r);
+                hasher.add(r, n);
                 if r.k % grid_steps == 0 {
                     // Outside a replay the controller's record is always there.
                     let z = r.ctrl.map_or([f64::NAN; shared_types::MAX_ORDER], |c| c.z);
                     z1.push(z[0]);
                     sum_z4.push(z[..n].iter().map(|z| (z * z) * (z * z)).sum());
                 }
-                last = Some(r);
             }
             Next::End(d) => break d,
         }
     };
+    let last = sim.last_row().copied();
     Ok(PathResult {
         index,
         seed: s.sim.seed,

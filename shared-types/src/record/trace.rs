@@ -46,7 +46,7 @@ pub struct ActuatorRecord {
 }
 
 /// One row of `trace.csv`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct StepRecord {
     /// Step index k.
     pub k: u64,
