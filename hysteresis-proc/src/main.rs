@@ -1,34 +1,15 @@
-//! `hysteresis-proc`: the Bouc–Wen actuator process of the three-process co-simulation; the node
-//! is [`hysteresis_proc::node`].
+//! `hysteresis-proc`: the Bouc–Wen actuator process of the three-process co-simulation; the node is [`hysteresis_proc::node`], the skeleton
+//! (flags, signals, hygiene, exit codes) `shared_types::runtime::process`.
 
-use clap::Parser;
 use shared_types::runtime::alloc_count::CountingAlloc;
-use shared_types::runtime::process::{self, ProcessArgs};
-use shared_types::runtime::{CommonArgs, PeerArgs};
+use shared_types::runtime::process;
+use shared_types::runtime::PeerArgs;
 use shared_types::services::Role;
 use std::process::ExitCode;
 
 #[global_allocator]
 static ALLOC: CountingAlloc = CountingAlloc;
 
-/// The Bouc-Wen actuator process of the three-process co-simulation.
-#[derive(Parser, Debug)]
-#[command(name = "hysteresis-proc", version)]
-struct Cli {
-    #[command(flatten)]
-    common: CommonArgs,
-    #[command(flatten)]
-    peer: PeerArgs,
-}
-
-impl ProcessArgs for Cli {
-    fn common(&self) -> &CommonArgs {
-        &self.common
-    }
-}
-
 fn main() -> ExitCode {
-    process::main::<Cli, _>(Role::Actuator, |cli, ctx| {
-        hysteresis_proc::node::main(&cli.common, &cli.peer, ctx)
-    })
+    process::main::<PeerArgs, _>(Role::Actuator, hysteresis_proc::node::main)
 }

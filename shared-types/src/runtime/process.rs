@@ -27,10 +27,14 @@ pub enum Finish {
     Failed,
 }
 
-/// A process's flags: the common ones and its own.
-pub trait ProcessArgs: clap::Parser {
-    /// The flags all three share.
-    fn common(&self) -> &CommonArgs;
+/// A process's flags: the common ones and its role's own
+/// ([`super::PlantArgs`] or [`super::PeerArgs`]).
+#[derive(clap::Parser, Debug)]
+struct Cli<R: clap::Args> {
+    #[command(flatten)]
+    common: CommonArgs,
+    #[command(flatten)]
+    own: R,
 }
 
 /// What the skeleton hands to a node.
@@ -87,16 +91,28 @@ pub fn settle_wait(wanted: WaitStrategy, fifo: bool) -> (WaitStrategy, Option<St
     )
 }
 
-/// Run a process: `node` gets the parsed flags and the context.
-pub fn main<A, F>(role: Role, node: F) -> ExitCode
+/// Run the process of `role`: `node` gets the common flags, the role's own
+/// flags `R` and the context.
+pub fn main<R, F>(role: Role, node: F) -> ExitCode
 where
-    A: ProcessArgs,
-    F: FnOnce(&A, &Context) -> Result<Finish, NodeError>,
+    R: clap::Args,
+    F: FnOnce(&CommonArgs, &R, &Context) -> Result<Finish, NodeError>,
 {
-    let args = A::parse();
-    install_signal_handlers();
+    use clap::{CommandFactory, FromArgMatches};
     let name = role.process_name();
-    let common = args.common();
+    let cmd = Cli::<R>::command()
+        .name(name)
+        .bin_name(name)
+        .version(env!("CARGO_PKG_VERSION"))
+        .about(format!(
+            "{name}: one of the three processes of the co-simulation (`cosim launch` starts them)"
+        ));
+    let args = match Cli::<R>::from_arg_matches(&cmd.get_matches()) {
+        Ok(a) => a,
+        Err(e) => e.exit(),
+    };
+    install_signal_handlers();
+    let common = &args.common;
     if let Err(e) = common.check() {
         eprintln!("{name}: {e}");
         return ExitCode::from(exit_code::FAILURE);
@@ -114,7 +130,7 @@ where
         hygiene: applied,
         wait,
     };
-    let code = match node(&args, &ctx) {
+    let code = match node(common, &args.own, &ctx) {
         Ok(Finish::Completed) => 0,
         Ok(Finish::Diverged) => exit_code::DIVERGED,
         Ok(Finish::Interrupted) => exit_code::INTERRUPTED,
