@@ -211,15 +211,7 @@ fn step_models<S: Sink>(
         world.missing(k, Missing::CtrlSkipped, sink);
     } else {
         let c = ctrl.step(b.t, &b.x[..n]);
-        let rec = ControlRecord {
-            yd: c.yd,
-            z: c.z,
-            theta: c.theta,
-            iota: c.iota,
-            vbar: c.vbar,
-            v: c.v,
-        };
-        world.control(k, &rec, None, sink);
+        world.control(k, &c, None, sink);
         if b.skip == Skip::Act {
             world.missing(k, Missing::ActSkipped, sink);
         } else {

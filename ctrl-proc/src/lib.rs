@@ -43,22 +43,9 @@ pub fn nussbaum(iota: f64) -> f64 {
     iota * iota * iota.cos()
 }
 
-/// Output of one controller sample (all values at step k).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ControlOut {
-    /// y_d(t_k).
-    pub yd: f64,
-    /// z_{i,k}, i = 1..n (rest zero).
-    pub z: [f64; MAX_ORDER],
-    /// θ̂_{i,k}: the estimates used at step k (before the update).
-    pub theta: [f64; MAX_ORDER],
-    /// ι_k: the Nussbaum argument used at step k (before the update).
-    pub iota: f64,
-    /// v̄_k.
-    pub vbar: f64,
-    /// v_k = N(ι_k) v̄_k + v₀.
-    pub v: f64,
-}
+/// Output of one controller sample (all values at step k): the row the
+/// record keeps of it.
+pub use shared_types::record::ControlRecord as ControlOut;
 
 /// Everything the controller needs (symbols of docs/MODEL.md §7). The order n is
 /// `k.len()`; every per-step vector has n entries.
