@@ -7,19 +7,9 @@
 #   cosim bench [flags]          e.g. scripts/bench.sh --seconds 30
 #
 # with the same flags and its exit code. The configurations, their hygiene
-# and the targets live in Rust (cosim/src/bench.rs); `scripts/bench.sh --help`
+# and the targets live in Rust (cosim/src/bench/); `scripts/bench.sh --help`
 # prints cosim bench's flags.
-set -euo pipefail
-ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-BIN="${CARGO_TARGET_DIR:-$ROOT/target}/release"
-build=1
-args=()
-for a in "$@"; do
-  case "$a" in
-    --no-build) build=0 ;;
-    *) args+=("$a") ;;
-  esac
-done
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 if ! command -v cyclictest >/dev/null 2>&1; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
     echo "bench.sh: installing rt-tests (cyclictest)" >&2
@@ -29,10 +19,5 @@ if ! command -v cyclictest >/dev/null 2>&1; then
     echo "bench.sh: cyclictest (rt-tests) is absent and cannot be installed here; its rows will be absent" >&2
   fi
 fi
-if [ "$build" = 1 ] && command -v cargo >/dev/null 2>&1; then
-  (cd "$ROOT" && cargo build --release --quiet -p plant-proc -p ctrl-proc -p hysteresis-proc -p cosim) \
-    || { echo "bench.sh: cargo build failed" >&2; exit 1; }
-fi
-[ -x "$BIN/cosim" ] || { echo "bench.sh: missing $BIN/cosim (run: cargo build --release)" >&2; exit 1; }
 cd "$ROOT"
-exec "$BIN/cosim" bench "${args[@]}"
+build_then_exec cosim -p plant-proc -p ctrl-proc -p hysteresis-proc -p cosim -- bench "$@"

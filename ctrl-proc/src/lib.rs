@@ -23,6 +23,7 @@
 //! allocate: the same inputs give the same bits in every process running
 //! this code.
 
+use shared_types::scenario::ControllerSpec;
 use shared_types::{Valid, MAX_ORDER};
 
 mod fuzzy;
@@ -47,34 +48,15 @@ pub fn nussbaum(iota: f64) -> f64 {
 /// record keeps of it.
 pub use shared_types::record::ControlRecord as ControlOut;
 
-/// Everything the controller needs (symbols of docs/MODEL.md §7). The order n is
-/// `k.len()`; every per-step vector has n entries.
+/// Everything the controller needs (symbols of docs/MODEL.md §7): the
+/// scenario's `[controller]` gains (ranges as documented on
+/// [`ControllerSpec`]; order n = `gains.k.len()`, every per-step vector
+/// has n entries), the sample period and y_d.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerParams {
-    /// k_i > 0, i = 1..n: linear feedback gains.
-    pub k: Vec<f64>,
-    /// a_i > 0: design constants of the fuzzy term θ̂_i z_i³ S_i / (2 a_i²).
-    pub a: Vec<f64>,
-    /// λ_i ≥ 0: adaptation gains of θ̂_i.
-    pub lambda: Vec<f64>,
-    /// γ_i ≥ 0: leakage (σ-modification) of θ̂_i.
-    pub gamma_i: Vec<f64>,
-    /// γ: adaptation gain of the Nussbaum argument, dι/dt = γ v̄ z_n³.
-    pub gamma: f64,
-    /// θ̂_i(0) ≥ 0: initial estimates.
-    pub theta0: Vec<f64>,
-    /// ι(0): initial Nussbaum argument.
-    pub iota0: f64,
-    /// x⁰_{i+1}, i = 1..n−1: offsets added to α_i; empty = all zero.
-    pub x0_next: Vec<f64>,
-    /// v₀: offset of v = N(ι) v̄ + v₀.
-    pub v0: f64,
-    /// c_l: centres of the fuzzy memberships (one rule each, ≤ [`MAX_RULES`]).
-    pub centres: Vec<f64>,
-    /// w > 0: width of μ_l(s) = exp(−(s − c_l)²/w).
-    pub width: f64,
-    /// Explicit-Euler sub-steps of the adaptation laws per sample (≥ 1).
-    pub substeps: u32,
+    /// k, a, λ, γ_i, γ, θ̂(0), ι(0), x⁰, v₀, the fuzzy centres and width,
+    /// the sub-steps of the adaptation laws.
+    pub gains: ControllerSpec,
     /// dt > 0: the sample period [s].
     pub dt: f64,
     /// y_d(t) and its derivatives.
@@ -83,30 +65,18 @@ pub struct ControllerParams {
 
 impl ControllerParams {
     /// From a validated scenario: `[controller]`, `[reference]` and
-    /// dt = `sim.dt`. `x0_next` empty means zeros.
+    /// dt = `sim.dt`.
     pub fn from_scenario(s: &Valid) -> Self {
-        let c = &s.controller;
         ControllerParams {
-            k: c.k.clone(),
-            a: c.a.clone(),
-            lambda: c.lambda.clone(),
-            gamma_i: c.gamma_i.clone(),
-            gamma: c.gamma,
-            theta0: c.theta0.clone(),
-            iota0: c.iota0,
-            x0_next: c.x0_next.clone(),
-            v0: c.v0,
-            centres: c.centres.clone(),
-            width: c.width,
-            substeps: c.substeps,
+            gains: s.controller.clone(),
             dt: s.sim.dt,
             reference: Reference::from_spec(&s.reference),
         }
     }
 
-    /// The order n = `k.len()`.
+    /// The order n = `gains.k.len()`.
     pub fn order(&self) -> usize {
-        self.k.len()
+        self.gains.k.len()
     }
 }
 
@@ -160,24 +130,25 @@ impl Controller {
     /// than [`MAX_ORDER`], or more than [`MAX_RULES`] centres, panic.
     pub fn new(p: ControllerParams) -> Self {
         let n = p.order();
-        let basis = FuzzyBasis::new(&p.centres, p.width);
+        let g = &p.gains;
+        let basis = FuzzyBasis::new(&g.centres, g.width);
         let mut two_a2 = [0.0; MAX_ORDER];
-        for (t, a) in two_a2.iter_mut().zip(&p.a) {
+        for (t, a) in two_a2.iter_mut().zip(&g.a) {
             *t = 2.0 * a * a;
         }
         Controller {
             n,
-            k: to_array(&p.k),
+            k: to_array(&g.k),
             two_a2,
-            lambda: to_array(&p.lambda),
-            gamma_i: to_array(&p.gamma_i),
-            x0_next: to_array(&p.x0_next),
-            gamma: p.gamma,
-            v0: p.v0,
-            h: p.dt / f64::from(p.substeps),
-            substeps: p.substeps,
-            theta: to_array(&p.theta0),
-            iota: p.iota0,
+            lambda: to_array(&g.lambda),
+            gamma_i: to_array(&g.gamma_i),
+            x0_next: to_array(&g.x0_next),
+            gamma: g.gamma,
+            v0: g.v0,
+            h: p.dt / f64::from(g.substeps),
+            substeps: g.substeps,
+            theta: to_array(&g.theta0),
+            iota: g.iota0,
             basis,
             reference: p.reference.clone(),
             params: p,
@@ -221,8 +192,8 @@ impl Controller {
 
     /// Back to θ̂ = θ̂(0), ι = ι(0).
     pub fn reset(&mut self) {
-        self.theta = to_array(&self.params.theta0);
-        self.iota = self.params.iota0;
+        self.theta = to_array(&self.params.gains.theta0);
+        self.iota = self.params.gains.iota0;
     }
 
     /// One sample: from x_k at t_k compute v_k (and the record), then update

@@ -5,7 +5,7 @@
 use ctrl_proc::{
     nussbaum, Controller, ControllerParams, FuzzyBasis, Reference, SineTerm, MAX_RULES,
 };
-use shared_types::scenario::{load, Overrides};
+use shared_types::scenario::{load, ControllerSpec, Overrides};
 use shared_types::Valid;
 
 fn valid(name: &str) -> Valid {
@@ -205,18 +205,20 @@ fn nussbaum_values() {
 /// n = 1 with one fuzzy rule (centre 0), so S = 1 for every input.
 fn params_n1(substeps: u32) -> ControllerParams {
     ControllerParams {
-        k: vec![2.0],
-        a: vec![1.0],
-        lambda: vec![1.0],
-        gamma_i: vec![0.5],
-        gamma: 1.0,
-        theta0: vec![0.5],
-        iota0: 1.0,
-        x0_next: vec![],
-        v0: 0.0,
-        centres: vec![0.0],
-        width: 1.0,
-        substeps,
+        gains: ControllerSpec {
+            k: vec![2.0],
+            a: vec![1.0],
+            lambda: vec![1.0],
+            gamma_i: vec![0.5],
+            gamma: 1.0,
+            theta0: vec![0.5],
+            iota0: 1.0,
+            x0_next: vec![],
+            v0: 0.0,
+            centres: vec![0.0],
+            width: 1.0,
+            substeps,
+        },
         dt: 0.1,
         reference: Reference::new(0.0, vec![sine(1.0, 1.0, 0.0)]),
     }
@@ -296,18 +298,20 @@ fn n1_substeps_by_hand() {
 /// n = 2, one fuzzy rule (S = 1), every other parameter non-trivial.
 fn params_n2() -> ControllerParams {
     ControllerParams {
-        k: vec![2.0, 3.0],
-        a: vec![1.0, 2.0],
-        lambda: vec![1.0, 2.0],
-        gamma_i: vec![0.5, 0.25],
-        gamma: 2.0,
-        theta0: vec![0.5, 1.0],
-        iota0: 1.0,
-        x0_next: vec![0.1],
-        v0: 0.2,
-        centres: vec![0.0],
-        width: 1.0,
-        substeps: 1,
+        gains: ControllerSpec {
+            k: vec![2.0, 3.0],
+            a: vec![1.0, 2.0],
+            lambda: vec![1.0, 2.0],
+            gamma_i: vec![0.5, 0.25],
+            gamma: 2.0,
+            theta0: vec![0.5, 1.0],
+            iota0: 1.0,
+            x0_next: vec![0.1],
+            v0: 0.2,
+            centres: vec![0.0],
+            width: 1.0,
+            substeps: 1,
+        },
         dt: 0.01,
         reference: Reference::new(0.5, vec![sine(1.0, 2.0, 0.0)]),
     }
@@ -374,8 +378,8 @@ fn n2_fuzzy_inputs_are_used() {
     // on X_2 = [x1, x2, θ̂1, y_d, y_d', y_d'']: check α1 and v̄ against the
     // basis evaluated by hand on those vectors
     let mut p = params_n2();
-    p.centres = PAPER_CENTRES.to_vec();
-    p.width = 2.0;
+    p.gains.centres = PAPER_CENTRES.to_vec();
+    p.gains.width = 2.0;
     let fb = FuzzyBasis::new(&PAPER_CENTRES, 2.0);
     let mut c = Controller::new(p);
     let t = 0.3;
@@ -437,7 +441,7 @@ fn from_scenario_example2() {
     let p = ControllerParams::from_scenario(&s);
     assert_eq!(p.order(), 2);
     assert_eq!(p.dt, s.sim.dt);
-    assert_eq!(p.theta0, vec![0.2, 0.3]);
+    assert_eq!(p.gains.theta0, vec![0.2, 0.3]);
     let mut c = Controller::new(p);
     assert_eq!(c.basis().rules(), 7);
     let o = c.step(0.0, &s.plant.x0);

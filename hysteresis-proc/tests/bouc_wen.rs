@@ -5,19 +5,12 @@
 //! checked in `bouc_wen_exact.rs`.
 #![allow(clippy::unwrap_used)]
 
-use hysteresis_proc::{integrate_increment, BoucWen, BoucWenError, BoucWenParams, Method};
+mod common;
 
-fn params(beta: f64, chi: f64, n: f64) -> BoucWenParams {
-    BoucWenParams {
-        mu1: 1.0,
-        mu2: 2.0,
-        beta,
-        chi,
-        n,
-        max_pieces: 100_000,
-        v_init: 0.0,
-    }
-}
+use common::params;
+use hysteresis_proc::{integrate_increment, BoucWen, BoucWenError, BoucWenParams, Method};
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Lcg128Xsl64;
 
 /// The parameter sets exercised: Example 2, Example 1 (β < χ), n = 1, a
 /// negative χ (all closed form), a non-integer n, a negative β (both RK4).
@@ -41,22 +34,6 @@ fn models(p: BoucWenParams) -> Vec<BoucWen> {
     out
 }
 
-/// splitmix64: a tiny deterministic generator for the tests.
-struct Rng(u64);
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 /// A converged integration: RK4 pieces of 1e-3·bound (at least 1000).
 fn converged(s0: f64, dv: f64, p: &BoucWenParams) -> f64 {
     let b = p.bound();
@@ -75,16 +52,16 @@ fn bound_respected_for_any_input() {
             let p = *bw.params();
             let method = bw.method();
             let b = bw.bound();
-            let mut rng = Rng(42 + idx as u64);
+            let mut rng = Lcg128Xsl64::seed_from_u64(42 + idx as u64);
             let mut v = 0.0f64;
             for k in 0..20_000 {
                 // log-uniform magnitude 1e-9 .. 1e3, sometimes far larger
                 let mag = if k % 997 == 0 {
-                    10f64.powf(3.0 + 9.0 * rng.unit())
+                    10f64.powf(3.0 + 9.0 * rng.random::<f64>())
                 } else {
-                    10f64.powf(-9.0 + 12.0 * rng.unit())
+                    10f64.powf(-9.0 + 12.0 * rng.random::<f64>())
                 };
-                let dv = if rng.unit() < 0.5 { -mag } else { mag };
+                let dv = if rng.random::<f64>() < 0.5 { -mag } else { mag };
                 // keep v moderate so Δv stays finite
                 v = if (v + dv).abs() > 1e13 { 0.0 } else { v + dv };
                 let out = bw.step(v).unwrap();
@@ -371,11 +348,11 @@ fn bit_reproducible() {
     ] {
         let run = || {
             let mut bw = BoucWen::with_method(p, method).unwrap();
-            let mut rng = Rng(7);
+            let mut rng = Lcg128Xsl64::seed_from_u64(7);
             let mut bits = Vec::new();
             let mut v = 0.0;
             for _ in 0..5000 {
-                v += (rng.unit() - 0.5) * 10f64.powf(-6.0 + 8.0 * rng.unit());
+                v += (rng.random::<f64>() - 0.5) * 10f64.powf(-6.0 + 8.0 * rng.random::<f64>());
                 let out = bw.step(v).unwrap();
                 bits.push((out.u.to_bits(), out.varsigma.to_bits()));
             }

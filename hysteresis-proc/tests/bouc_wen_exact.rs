@@ -3,22 +3,13 @@
 //! crossing, and their structural properties (docs/MODEL.md §6).
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::{crossing, params};
 use hysteresis_proc::{
     exact_increment, integrate_increment, BoucWen, BoucWenError, BoucWenParams, Method,
 };
 use std::collections::BTreeMap;
-
-fn params(beta: f64, chi: f64, n: f64) -> BoucWenParams {
-    BoucWenParams {
-        mu1: 1.0,
-        mu2: 2.0,
-        beta,
-        chi,
-        n,
-        max_pieces: 100_000,
-        v_init: 0.0,
-    }
-}
 
 /// (β, χ): Example 2 (β > χ, c₋ < 0), Example 1 (β < χ, c₋ > 0), β = χ
 /// (c₋ = 0).
@@ -56,19 +47,8 @@ fn march_negative(p: &BoucWenParams, eta0: f64, w: f64, h: f64) -> (f64, Option<
     while k < pieces {
         let next = rk4_neg(p, eta, hp);
         if next >= 0.0 {
-            let (mut lo, mut hi) = (0.0f64, hp);
-            for _ in 0..200 {
-                let mid = 0.5 * (lo + hi);
-                if mid <= lo || mid >= hi {
-                    break;
-                }
-                if rk4_neg(p, eta, mid) < 0.0 {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
-            return (0.0, Some(k * hp + 0.5 * (lo + hi)));
+            let at = crossing(hp, |h| rk4_neg(p, eta, h) < 0.0);
+            return (0.0, Some(k * hp + at));
         }
         eta = next;
         k += 1.0;
@@ -157,19 +137,8 @@ fn compensated(s0: f64, dv: f64, p: &BoucWenParams, frac: f64) -> f64 {
         while k < pieces {
             let (next, next_comp) = rk4_kahan(|e| f_neg(p, e), eta, comp, hp);
             if next >= 0.0 {
-                let (mut lo, mut hi) = (0.0f64, hp);
-                for _ in 0..200 {
-                    let mid = 0.5 * (lo + hi);
-                    if mid <= lo || mid >= hi {
-                        break;
-                    }
-                    if rk4_kahan(|e| f_neg(p, e), eta, comp, mid).0 < 0.0 {
-                        lo = mid;
-                    } else {
-                        hi = mid;
-                    }
-                }
-                rest = w - (k * hp + 0.5 * (lo + hi));
+                let at = crossing(hp, |h| rk4_kahan(|e| f_neg(p, e), eta, comp, h).0 < 0.0);
+                rest = w - (k * hp + at);
                 crossed = true;
                 break;
             }

@@ -209,41 +209,24 @@ pub trait HasHeader {
     fn header_mut(&mut self) -> &mut Header;
 }
 
-impl HasHeader for PlantSample {
-    #[inline]
-    fn header(&self) -> &Header {
-        &self.header
-    }
+/// The one implementation: every sample type keeps its header in `header`.
+macro_rules! has_header {
+    ($($t:ty),+) => {$(
+        impl HasHeader for $t {
+            #[inline]
+            fn header(&self) -> &Header {
+                &self.header
+            }
 
-    #[inline]
-    fn header_mut(&mut self) -> &mut Header {
-        &mut self.header
-    }
+            #[inline]
+            fn header_mut(&mut self) -> &mut Header {
+                &mut self.header
+            }
+        }
+    )+};
 }
 
-impl HasHeader for ControlSample {
-    #[inline]
-    fn header(&self) -> &Header {
-        &self.header
-    }
-
-    #[inline]
-    fn header_mut(&mut self) -> &mut Header {
-        &mut self.header
-    }
-}
-
-impl HasHeader for ActuatorSample {
-    #[inline]
-    fn header(&self) -> &Header {
-        &self.header
-    }
-
-    #[inline]
-    fn header_mut(&mut self) -> &mut Header {
-        &mut self.header
-    }
-}
+has_header!(PlantSample, ControlSample, ActuatorSample);
 
 /// Length of the scenario name carried in [`Hello`] (for error messages).
 pub const HELLO_NAME_LEN: usize = 48;

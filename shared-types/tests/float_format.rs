@@ -2,41 +2,24 @@
 
 use std::fmt::Write as _;
 
+use rand::{Rng, RngExt, SeedableRng};
+use rand_pcg::Lcg128Xsl64;
 use shared_types::record::float::{push_f64, push_u32, push_u64};
 
-/// Deterministic SplitMix64 generator.
-struct SplitMix64(u64);
+/// The tests' generator: seeded, so every run checks the same values.
+type TestRng = Lcg128Xsl64;
 
-impl SplitMix64 {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
+/// Log-uniform in `[lo, hi)`, both positive.
+fn log_uniform(rng: &mut TestRng, lo: f64, hi: f64) -> f64 {
+    (lo.ln() + (hi.ln() - lo.ln()) * rng.random::<f64>()).exp()
+}
 
-    /// Uniform in `[0, 1)`.
-    fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1_u64 << 53) as f64
-    }
-
-    /// Uniform in `[lo, hi)`.
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-
-    /// Log-uniform in `[lo, hi)`, both positive.
-    fn log_uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        (lo.ln() + (hi.ln() - lo.ln()) * self.unit()).exp()
-    }
-
-    fn sign(&mut self) -> f64 {
-        if self.next_u64() & 1 == 0 {
-            1.0
-        } else {
-            -1.0
-        }
+/// ±1 with equal odds.
+fn sign(rng: &mut TestRng) -> f64 {
+    if rng.random_bool(0.5) {
+        1.0
+    } else {
+        -1.0
     }
 }
 
@@ -218,7 +201,7 @@ fn binary_exponent_boundaries() {
 /// exercised, not just that it exists.
 #[test]
 fn midpoint_ties() {
-    let mut rng = SplitMix64(7);
+    let mut rng = TestRng::seed_from_u64(7);
     let mut c = Checker::default();
     let mut zmij_differs = 0_u64;
     let mut zmij = zmij::Buffer::new();
@@ -249,7 +232,7 @@ fn midpoint_ties() {
 }
 
 fn check_random_bits(seed: u64, n: u64) -> u64 {
-    let mut rng = SplitMix64(seed);
+    let mut rng = TestRng::seed_from_u64(seed);
     let mut c = Checker::default();
     for _ in 0..n {
         c.check(f64::from_bits(rng.next_u64()));
@@ -283,19 +266,19 @@ fn random_bit_patterns_100m() {
 
 #[test]
 fn random_typical_values() {
-    let mut rng = SplitMix64(2);
+    let mut rng = TestRng::seed_from_u64(2);
     let mut c = Checker::default();
     for i in 0..1_000_000_u64 {
         let v = match i % 10 {
-            0 => rng.uniform(-1e3, 1e3),
-            1 => rng.sign() * rng.log_uniform(1e-12, 1e-3),
-            2 => rng.sign() * rng.log_uniform(1e-3, 1e2),
-            3 => rng.unit(),
-            4 => (rng.uniform(-1e6, 1e6)).round(),
-            5 => (rng.uniform(-1e3, 1e3) * 1e3).round() / 1e3,
+            0 => rng.random_range(-1e3..1e3),
+            1 => sign(&mut rng) * log_uniform(&mut rng, 1e-12, 1e-3),
+            2 => sign(&mut rng) * log_uniform(&mut rng, 1e-3, 1e2),
+            3 => rng.random::<f64>(),
+            4 => (rng.random_range(-1e6..1e6_f64)).round(),
+            5 => (rng.random_range(-1e3..1e3_f64) * 1e3).round() / 1e3,
             6 => (rng.next_u64() % 1_000_000) as f64 / 1024.0,
-            7 => rng.sign() * rng.log_uniform(1e-300, 1e300),
-            8 => rng.uniform(-1.0, 1.0) * 1e-9,
+            7 => sign(&mut rng) * log_uniform(&mut rng, 1e-300, 1e300),
+            8 => rng.random_range(-1.0..1.0) * 1e-9,
             _ => (rng.next_u64() % 100) as f64 * 0.1,
         };
         c.check(v);
@@ -305,7 +288,7 @@ fn random_typical_values() {
 
 #[test]
 fn integers() {
-    let mut rng = SplitMix64(3);
+    let mut rng = TestRng::seed_from_u64(3);
     let mut out = Vec::new();
     let mut check_u64 = |v: u64| {
         out.clear();
@@ -347,7 +330,7 @@ fn integers() {
 /// Integral values take a separate path below 1e15.
 #[test]
 fn integral_values() {
-    let mut rng = SplitMix64(4);
+    let mut rng = TestRng::seed_from_u64(4);
     let mut c = Checker::default();
     for i in 0..100_000 {
         c.check_both_signs(f64::from(i));
@@ -368,7 +351,7 @@ fn integral_values() {
     for _ in 0..1_000_000 {
         let digits = rng.next_u64() % 16 + 1;
         let v = (rng.next_u64() % 10_u64.pow(digits as u32)) as f64;
-        c.check(v * rng.sign());
+        c.check(v * sign(&mut rng));
     }
     println!("integral_values: {} values checked", c.count);
 }

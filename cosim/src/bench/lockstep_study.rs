@@ -5,7 +5,7 @@
 //! over all of them); each run's typed `summary.json` gives steps / wall_s.
 //! Writes `lockstep_study.json` ([`Study`]) and prints the table.
 
-use super::{launch_with_pin, strings};
+use super::{launch_with_pin, strings, workload};
 use crate::launch::Bins;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -96,15 +96,7 @@ pub fn run(bins: &Bins, out: &Path, repeats: usize, duration_s: f64) -> Result<S
     let mut rates: Vec<Vec<f64>> = vec![Vec::new(); cfgs.len()];
     for r in 0..repeats {
         for (i, c) in cfgs.iter().enumerate() {
-            let mut a = strings(&[
-                "--scenario",
-                "example2",
-                "--switching",
-                "random:0.05",
-                "--mode",
-                "lockstep",
-            ]);
-            a.extend(["--duration".into(), duration_s.to_string()]);
+            let mut a = workload("lockstep", duration_s);
             a.extend(strings(&c.flags));
             let dir = out.join(format!("{}-{}", c.key, r + 1));
             let s = launch_with_pin(bins, &dir, &a, c.pin.clone())?;

@@ -254,6 +254,17 @@ fn launch_with_pin(
     Summary::read(out)
 }
 
+/// The benchmark's workload: example2 under random switching (rate 0.05 /s).
+const WORKLOAD: [&str; 4] = ["--scenario", "example2", "--switching", "random:0.05"];
+
+/// The launch flags of the workload in `mode` for `duration_s` simulated seconds.
+fn workload(mode: &str, duration_s: f64) -> Vec<String> {
+    let mut a = strings(&WORKLOAD);
+    a.extend(["--mode", mode, "--duration"].map(String::from));
+    a.push(duration_s.to_string());
+    a
+}
+
 fn strings(a: &[&str]) -> Vec<String> {
     a.iter().map(|s| s.to_string()).collect()
 }
@@ -414,18 +425,9 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, String> {
     let bins = Bins::in_dir(&cfg.bin_dir);
     let mut b = Bench::new();
     let secs = cfg.seconds;
-    let sw = [
-        "--scenario",
-        "example2",
-        "--switching",
-        "random:0.05",
-        "--mode",
-        "realtime",
-    ];
     for (key, extra, factor) in realtime_runs() {
         eprintln!("cosim bench: {key}");
-        let mut a = strings(&sw);
-        a.extend(["--duration".into(), format!("{}", secs * factor)]);
+        let mut a = workload("realtime", secs * factor);
         a.extend(strings(&extra));
         // The pinned variant puts the peers on the other CPU.
         if key.ends_with("pinned") {
@@ -468,16 +470,7 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, String> {
         ("lockstep-uds", vec!["--transport", "uds"]),
     ] {
         eprintln!("cosim bench: {key}");
-        let mut a = strings(&[
-            "--scenario",
-            "example2",
-            "--switching",
-            "random:0.05",
-            "--mode",
-            "lockstep",
-            "--duration",
-            "100",
-        ]);
+        let mut a = workload("lockstep", 100.0);
         a.extend(strings(&extra));
         match launch(&bins, &cfg.out.join(key), &a) {
             Ok(s) => {
@@ -490,10 +483,10 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, String> {
     let st = Command::new(cfg.bin_dir.join("cosim"))
         .args([
             "sim",
-            "--scenario",
-            "example2",
-            "--switching",
-            "random:0.05",
+            WORKLOAD[0],
+            WORKLOAD[1],
+            WORKLOAD[2],
+            WORKLOAD[3],
             "--duration",
             "200",
             "--out",

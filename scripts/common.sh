@@ -1,0 +1,37 @@
+# Sourced by the scripts that run a release binary: sets ROOT (the
+# checkout), BIN (its release folder) and SCRIPT, and defines
+#
+#   build_then_exec BINARY [CARGO_BUILD_ARGS...] -- [ARGS...]
+#
+# which drops --no-build from ARGS, builds with `cargo build --release
+# --quiet CARGO_BUILD_ARGS` unless --no-build was given or cargo is
+# absent, checks that BIN/BINARY exists, and execs it with the rest of
+# ARGS (in the caller's folder).
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[1]}")/.." && pwd)"
+BIN="${CARGO_TARGET_DIR:-$ROOT/target}/release"
+SCRIPT="$(basename "${BASH_SOURCE[1]}")"
+
+build_then_exec() {
+  local binary="$1" build=1
+  shift
+  local cargo_args=()
+  while [ "$#" -gt 0 ] && [ "$1" != "--" ]; do
+    cargo_args+=("$1")
+    shift
+  done
+  [ "$#" -gt 0 ] && shift
+  local args=()
+  for a in "$@"; do
+    case "$a" in
+      --no-build) build=0 ;;
+      *) args+=("$a") ;;
+    esac
+  done
+  if [ "$build" = 1 ] && command -v cargo >/dev/null 2>&1; then
+    (cd "$ROOT" && cargo build --release --quiet "${cargo_args[@]}") \
+      || { echo "$SCRIPT: cargo build failed" >&2; exit 1; }
+  fi
+  [ -x "$BIN/$binary" ] || { echo "$SCRIPT: missing $BIN/$binary (run: cargo build --release)" >&2; exit 1; }
+  exec "$BIN/$binary" "${args[@]}"
+}
