@@ -96,6 +96,9 @@ pub struct LaunchSpec {
     pub plant_wait: Option<WaitStrategy>,
     /// CPUs of plant, controller, actuator (instead of the defaults).
     pub pin: Option<[Vec<usize>; 3]>,
+    /// SCHED_FIFO priorities (1..=99) of plant, controller, actuator
+    /// (instead of `--fifo` or the default layout).
+    pub prio: Option<[i32; 3]>,
     /// Whether the domain was made up for this launch (removed after).
     pub generated_domain: bool,
     /// Show the live status line (only on a terminal).
@@ -115,6 +118,23 @@ pub fn unique_domain() -> String {
         std::process::id(),
         N.fetch_add(1, Ordering::Relaxed)
     )
+}
+
+/// Parse `--prio P:C:A`: three SCHED_FIFO priorities in 1..=99.
+pub fn parse_prio(s: &str) -> Result<[i32; 3], String> {
+    let parts: Vec<&str> = s.split(':').collect();
+    let prio = |p: &str| -> Result<i32, String> {
+        match p.trim().parse::<i32>() {
+            Ok(v) if (1..=99).contains(&v) => Ok(v),
+            _ => Err(format!(
+                "--prio `{s}`: `{p}` is not a SCHED_FIFO priority in 1..=99"
+            )),
+        }
+    };
+    match parts[..] {
+        [p, c, a] => Ok([prio(p)?, prio(c)?, prio(a)?]),
+        _ => Err(format!("--prio `{s}`: expected P:C:A, e.g. 81:80:80")),
+    }
 }
 
 /// Parse `--pin P:C:A` (each a comma-separated CPU list).
@@ -167,6 +187,14 @@ impl LaunchSpec {
                 }
                 .clone(),
             );
+        }
+        if let Some(p) = self.prio {
+            hy.no_fifo = false;
+            hy.fifo = Some(match role {
+                Role::Plant => p[0],
+                Role::Ctrl => p[1],
+                Role::Actuator => p[2],
+            });
         }
         a.extend(hy.to_args());
         match role {

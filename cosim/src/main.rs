@@ -140,6 +140,10 @@ struct LaunchArgs {
     /// CPUs of plant, controller and actuator, e.g. 0:1:1 (instead of the defaults).
     #[arg(long)]
     pin: Option<String>,
+    /// SCHED_FIFO priorities of plant, controller and actuator, e.g. 81:80:80
+    /// (instead of --fifo or the default layout).
+    #[arg(long, value_parser = launch::parse_prio)]
+    prio: Option<[i32; 3]>,
     /// No live status line.
     #[arg(long)]
     no_status: bool,
@@ -346,6 +350,7 @@ fn launch_cmd(a: &LaunchArgs, domain_given: bool) -> Result<u8> {
             .map(launch::parse_pin)
             .transpose()
             .map_err(anyhow::Error::msg)?,
+        prio: a.prio,
         generated_domain: !domain_given,
         status: !a.no_status,
     };

@@ -192,6 +192,7 @@ impl Spec {
             peer: f.peer,
             plant_wait: None,
             pin: None,
+            prio: None,
             generated_domain: true,
             status: false,
         }

@@ -5,20 +5,20 @@
 //! over all of them); each run's typed `summary.json` gives steps / wall_s.
 //! Writes `lockstep_study.json` ([`Study`]) and prints the table.
 
-use super::{launch_with_pin, strings, workload};
+use super::{launch_with, strings, workload, Placement};
 use crate::launch::Bins;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// One configuration: a name, the launch flags, the supervisor's pinning.
+/// One configuration: a name, the launch flags, the supervisor's placement.
 #[derive(Debug, Clone)]
 pub struct Config {
     /// Key in the table.
     pub key: &'static str,
     /// Flags after the common ones.
     pub flags: Vec<&'static str>,
-    /// CPUs of plant, controller, actuator (None: the mode's default).
-    pub pin: Option<[Vec<usize>; 3]>,
+    /// CPUs (and priorities) of plant, controller, actuator.
+    pub place: Placement,
 }
 
 /// The configurations measured: the default first.
@@ -26,7 +26,7 @@ pub fn configs() -> Vec<Config> {
     let c = |key, flags: &[&'static str], pin: Option<[usize; 3]>| Config {
         key,
         flags: flags.to_vec(),
-        pin: pin.map(|[p, c, a]| [vec![p], vec![c], vec![a]]),
+        place: pin.map(Placement::pinned).unwrap_or_default(),
     };
     vec![
         c("default", &[], None),
@@ -99,7 +99,7 @@ pub fn run(bins: &Bins, out: &Path, repeats: usize, duration_s: f64) -> Result<S
             let mut a = workload("lockstep", duration_s);
             a.extend(strings(&c.flags));
             let dir = out.join(format!("{}-{}", c.key, r + 1));
-            let s = launch_with_pin(bins, &dir, &a, c.pin.clone())?;
+            let s = launch_with(bins, &dir, &a, &c.place)?;
             let rate = s.steps as f64 / s.wall_s;
             eprintln!(
                 "cosim bench: lockstep {} #{}: {rate:.0} steps/s",
@@ -132,16 +132,7 @@ pub fn run(bins: &Bins, out: &Path, repeats: usize, duration_s: f64) -> Result<S
 }
 
 fn flags_text(c: &Config) -> String {
-    let mut f = c.flags.join(" ");
-    if let Some([p, ct, a]) = &c.pin {
-        let j = |v: &Vec<usize>| {
-            v.iter()
-                .map(ToString::to_string)
-                .collect::<Vec<_>>()
-                .join(",")
-        };
-        f = format!("{f} --pin {}:{}:{}", j(p), j(ct), j(a));
-    }
+    let f = format!("{} {}", c.flags.join(" "), c.place.flags());
     if f.trim().is_empty() {
         "(defaults)".into()
     } else {

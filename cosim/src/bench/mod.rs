@@ -222,15 +222,53 @@ struct Flags {
 }
 
 fn launch(bins: &Bins, out: &Path, args: &[String]) -> Result<Summary, String> {
-    launch_with_pin(bins, out, args, None)
+    launch_with(bins, out, args, &Placement::default())
 }
 
-/// One launch with the supervisor's pinning (None: the mode's default).
-fn launch_with_pin(
+/// Where the supervisor puts the three and at which priorities (None:
+/// the mode's defaults).
+#[derive(Debug, Clone, Default)]
+pub struct Placement {
+    /// CPUs of plant, controller, actuator.
+    pub pin: Option<[Vec<usize>; 3]>,
+    /// SCHED_FIFO priorities of plant, controller, actuator.
+    pub prio: Option<[i32; 3]>,
+}
+
+impl Placement {
+    /// As `cosim launch` flags (`--pin P:C:A --prio P:C:A`; empty for the defaults).
+    pub fn flags(&self) -> String {
+        let mut f = Vec::new();
+        if let Some(pin) = &self.pin {
+            let cpus = pin.each_ref().map(|v| {
+                v.iter()
+                    .map(ToString::to_string)
+                    .collect::<Vec<_>>()
+                    .join(",")
+            });
+            f.push(format!("--pin {}", cpus.join(":")));
+        }
+        if let Some([p, c, a]) = self.prio {
+            f.push(format!("--prio {p}:{c}:{a}"));
+        }
+        f.join(" ")
+    }
+
+    /// Pinned to one CPU each (plant, controller, actuator).
+    pub fn pinned([p, c, a]: [usize; 3]) -> Self {
+        Placement {
+            pin: Some([vec![p], vec![c], vec![a]]),
+            prio: None,
+        }
+    }
+}
+
+/// One launch with the supervisor's placement.
+fn launch_with(
     bins: &Bins,
     out: &Path,
     args: &[String],
-    pin: Option<[Vec<usize>; 3]>,
+    place: &Placement,
 ) -> Result<Summary, String> {
     use clap::Parser;
     let mut v = vec!["bench".to_string()];
@@ -243,7 +281,8 @@ fn launch_with_pin(
         plant: f.plant,
         peer: f.peer,
         plant_wait: None,
-        pin,
+        pin: place.pin.clone(),
+        prio: place.prio,
         generated_domain: true,
         status: false,
     };
@@ -380,9 +419,29 @@ fn timer_floor(cfg: &BenchConfig, rate: u64, extra: &[&str]) -> Result<Entry, St
     TimerFloor::read(&json).map(|f| Entry::of_floor(&f))
 }
 
-/// The configurations: (key, launch flags, simulated seconds factor).
-fn realtime_runs() -> Vec<(&'static str, Vec<&'static str>, f64)> {
-    let old = vec![
+/// One real-time configuration.
+struct RtRun {
+    /// Key in bench.json.
+    key: &'static str,
+    /// Launch flags after the workload's.
+    flags: Vec<&'static str>,
+    /// Simulated seconds per wall second of `--seconds` (the rate scale).
+    factor: f64,
+    /// The supervisor's placement.
+    place: Placement,
+}
+
+/// The configurations: the defaults at 1 and 10 kHz over both transports,
+/// the old defaults, the priority layouts and CPU placements the defaults
+/// were chosen from, and polling peers.
+fn realtime_runs() -> Vec<RtRun> {
+    let run = |key, flags: &[&'static str], factor, place| RtRun {
+        key,
+        flags: flags.to_vec(),
+        factor,
+        place,
+    };
+    let old = [
         "--no-fifo",
         "--no-pm-qos",
         "--no-pin",
@@ -390,33 +449,60 @@ fn realtime_runs() -> Vec<(&'static str, Vec<&'static str>, f64)> {
         "--wait",
         "block",
     ];
-    let pinned = vec![
-        "--no-fifo",
-        "--cpu",
-        "0",
-        "--spin-us",
-        "100000",
-        "--wait",
-        "yield",
-    ];
-    let mut v = vec![
-        ("iceoryx2-1khz", vec![], 1.0),
-        ("uds-1khz", vec!["--transport", "uds"], 1.0),
-        ("iceoryx2-1khz-old-defaults", old, 1.0),
-        ("iceoryx2-10khz", vec!["--rate-scale", "10"], 10.0),
-        (
-            "uds-10khz",
-            vec!["--rate-scale", "10", "--transport", "uds"],
-            10.0,
+    // Polling peers: SCHED_OTHER (a FIFO poller would starve its CPU), the
+    // plant alone on CPU 0, the peers yielding on CPU 1.
+    let polling = ["--no-fifo", "--spin-us", "100000", "--wait", "yield"];
+    let polling_10k = [&polling[..], &["--rate-scale", "10"]].concat();
+    let polling_10k_uds = [&polling_10k[..], &["--transport", "uds"]].concat();
+    let prio = |p| Placement {
+        pin: None,
+        prio: Some(p),
+    };
+    let d = Placement::default;
+    vec![
+        run("iceoryx2-1khz", &[], 1.0, d()),
+        run("uds-1khz", &["--transport", "uds"], 1.0, d()),
+        run("iceoryx2-1khz-old-defaults", &old, 1.0, d()),
+        run("iceoryx2-1khz-plant-above", &[], 1.0, prio([81, 80, 80])),
+        run("iceoryx2-1khz-plant-below", &[], 1.0, prio([79, 80, 80])),
+        run(
+            "iceoryx2-1khz-pin-0:0:0",
+            &[],
+            1.0,
+            Placement::pinned([0, 0, 0]),
         ),
-    ];
-    let mut p10 = pinned.clone();
-    p10.extend(["--rate-scale", "10"]);
-    v.push(("iceoryx2-10khz-pinned", p10.clone(), 10.0));
-    let mut u10 = p10;
-    u10.extend(["--transport", "uds"]);
-    v.push(("uds-10khz-pinned", u10, 10.0));
-    v
+        run(
+            "iceoryx2-1khz-pin-0:0:1",
+            &[],
+            1.0,
+            Placement::pinned([0, 0, 1]),
+        ),
+        run("iceoryx2-10khz", &["--rate-scale", "10"], 10.0, d()),
+        run(
+            "uds-10khz",
+            &["--rate-scale", "10", "--transport", "uds"],
+            10.0,
+            d(),
+        ),
+        run(
+            "iceoryx2-10khz-pin-0:0:0",
+            &["--rate-scale", "10"],
+            10.0,
+            Placement::pinned([0, 0, 0]),
+        ),
+        run(
+            "iceoryx2-10khz-pinned",
+            &polling_10k,
+            10.0,
+            Placement::pinned([0, 1, 1]),
+        ),
+        run(
+            "uds-10khz-pinned",
+            &polling_10k_uds,
+            10.0,
+            Placement::pinned([0, 1, 1]),
+        ),
+    ]
 }
 
 /// Run the benchmark; returns the figures.
@@ -425,21 +511,12 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, String> {
     let bins = Bins::in_dir(&cfg.bin_dir);
     let mut b = Bench::new();
     let secs = cfg.seconds;
-    for (key, extra, factor) in realtime_runs() {
+    for r in realtime_runs() {
+        let key = r.key;
         eprintln!("cosim bench: {key}");
-        let mut a = workload("realtime", secs * factor);
-        a.extend(strings(&extra));
-        // The pinned variant puts the peers on the other CPU.
-        if key.ends_with("pinned") {
-            let i = a.iter().position(|x| x == "--cpu").unwrap_or(0);
-            a.drain(i..i + 2);
-        }
-        let spec_out = cfg.out.join(key);
-        let s = if key.ends_with("pinned") {
-            launch_with_pin(&bins, &spec_out, &a, Some([vec![0], vec![1], vec![1]]))
-        } else {
-            launch(&bins, &spec_out, &a)
-        };
+        let mut a = workload("realtime", secs * r.factor);
+        a.extend(strings(&r.flags));
+        let s = launch_with(&bins, &cfg.out.join(key), &a, &r.place);
         match s {
             Ok(s) => {
                 b.insert(key.to_string(), Entry::of_summary(&s));
