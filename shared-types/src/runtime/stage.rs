@@ -11,13 +11,15 @@
 //! (in real time a later k is accepted and the gap counted as skipped:
 //! older samples were overwritten while we were busy). Every output names
 //! the step we stepped on before ([`Stage::prev`]), so the plant can tell
-//! which samples we skipped. A failure of our own is announced downstream
+//! which samples we skipped. A SIGINT/SIGTERM is looked for before every
+//! sample and ends the loop as an interrupt. A failure of our own is announced downstream
 //! as END|ABORT (best effort).
 
 use super::alloc_count::AllocSnapshot;
 use super::args::Mode;
 use super::clock::{mono_ns, sleep_until};
 use super::error::NodeError;
+use super::signals::stop_requested;
 use super::transport::{Rx, Transport, Tx, Wire};
 use super::wait::{Expect, WaitStrategy, Waiter};
 use crate::services::{Link, Role};
@@ -159,6 +161,12 @@ pub fn run<Tr: Transport, S: Stage>(
         *S::prev(oh) = last;
     };
     let res = loop {
+        // A SIGINT/SIGTERM sent to us: checked every step, as the plant
+        // does (the wait looks only when it falls back to polling, which a
+        // lockstep peer that is always answered in time may never do).
+        if let Some(sig) = stop_requested() {
+            break Err(NodeError::Interrupted(sig));
+        }
         if cfg.mode == Mode::Realtime && cfg.wake_ahead_ns > 0 && last_stamp > 0 {
             // Sleep through most of the period instead of polling it away.
             let at = (last_stamp + cfg.period_ns).saturating_sub(cfg.wake_ahead_ns);

@@ -261,15 +261,22 @@ impl<T: Wire> Rx<T> for IoxRx<T> {
     }
 
     fn block(&mut self, max: Duration) -> Result<(), NodeError> {
+        use iceoryx2::port::listener::ListenerWaitError;
         match &self.listener {
-            Some(l) => l
-                .timed_wait(|_| {}, max)
-                .map(|_| ())
-                .map_err(|e| NodeError::Transport {
+            Some(l) => match l.timed_wait(|_| {}, max) {
+                Ok(_) => Ok(()),
+                // A signal woke the wait: ours to stop on (SIGINT/SIGTERM),
+                // or another one (a wake-up like any other).
+                Err(ListenerWaitError::InterruptSignal) => match stop_requested() {
+                    Some(sig) => Err(NodeError::Interrupted(sig)),
+                    None => Ok(()),
+                },
+                Err(e) => Err(NodeError::Transport {
                     op: "wait",
                     service: self.link.service,
                     reason: format!("{e:?}"),
                 }),
+            },
             None => {
                 std::thread::sleep(max.min(Duration::from_micros(50)));
                 Ok(())
