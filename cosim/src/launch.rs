@@ -6,10 +6,16 @@
 //!
 //! Faults are named once, the way a user reads them, by the supervisor:
 //! "ctrl-proc was killed by signal 9 (SIGKILL) at step 182,087 (t =
-//! 182.087 s); trace kept up to step 182,086 in DIR". A process that fails
+//! 182.087 s); trace kept up to step 182,086 in DIR"; a process stopped by
+//! a SIGINT/SIGTERM sent to it alone is named alike ("... was interrupted
+//! by signal 15 (SIGTERM) at step ..."), while an interrupt through the
+//! supervisor (Ctrl-C) is no fault and names nobody. A process that fails
 //! before the first step stops the others at once and only its own line is
 //! printed; mid-run the survivors notice on their own (within the peer
-//! timeout) and are stopped after it. If the plant died, its crash-safe
+//! timeout) and are stopped after it. A process that stops answering is
+//! named by the line of the peer that waited on it (when its peers time
+//! out in a chain, the one whose silent peer did not itself time out). If
+//! the plant died, its crash-safe
 //! record is rendered here. Every process's stderr goes to `DIR/launch.log`;
 //! the warnings they share are printed once. On a terminal, a real-time run
 //! shows a status line once a second, read from the plant's record.
@@ -391,6 +397,11 @@ impl Running {
         &self.out
     }
 
+    /// Time since the three were started: the clock of [`ProcEnd::after`].
+    pub fn since_start(&self) -> Duration {
+        self.started.elapsed()
+    }
+
     /// Steps committed so far by the plant (0 before its record exists).
     pub fn committed(&self) -> u64 {
         LogView::open(&self.out).map_or(0, |v| v.committed())
@@ -425,7 +436,16 @@ impl Running {
         let mut killed_at: Option<Instant> = None;
         let mut forwarded = false;
         let mut status = StatusLine::new(self.status, self.dt);
+        // Steps seen committed, every 50 ms: the plant removes its record
+        // once rendered, so a failure reaped after that must not read as
+        // one before the first step.
+        let mut seen: u64 = 0;
+        let mut rounds: u64 = 0;
         loop {
+            if first.is_none() && rounds.is_multiple_of(10) {
+                seen = seen.max(self.committed());
+            }
+            rounds += 1;
             self.reap();
             let sig = SUPERVISOR_SIGNAL.load(Ordering::Relaxed);
             if sig != 0 && !forwarded {
@@ -441,7 +461,7 @@ impl Running {
                     .min_by_key(|p| p.ended.map(|e| e.1))
                 {
                     let (st, at) = p.ended.unwrap_or_else(|| unreachable!("filtered"));
-                    let committed = self.committed();
+                    let committed = self.committed().max(seen);
                     first = Some((p.role, st, at, committed));
                     if committed == 0 && sig == 0 {
                         // Start-up failure: nothing to wait for.
@@ -517,10 +537,21 @@ impl Running {
         }
         let warnings = shared_warnings(&procs);
         let interrupted = SUPERVISOR_SIGNAL.load(Ordering::Relaxed) != 0;
+        // A process stopped by a signal sent to it alone (not through us):
+        // a fault to name, with the signal it says it got.
+        let alone = if interrupted {
+            None
+        } else {
+            interrupted_alone(&procs)
+        };
         let (exit, fault) = match first {
             None => (0, None),
-            Some((role, st, _at, committed_then)) => {
+            Some((first_role, st, _at, committed_then)) => {
                 let steps = summary.as_ref().map_or(0, |s| s.steps);
+                let role = match (st.code(), alone) {
+                    (Some(130), Some((who, _))) => who,
+                    _ => blamed(&procs, first_role),
+                };
                 let p = procs.iter().find(|p| p.role == role);
                 let how = match (st.signal(), st.code()) {
                     (Some(sig), _) => format!(
@@ -529,11 +560,18 @@ impl Running {
                         signal_name(sig)
                     ),
                     (None, Some(3)) => format!("{} reported a divergence", role.process_name()),
-                    (None, Some(130)) => format!("{} was interrupted", role.process_name()),
+                    (None, Some(130)) => match alone {
+                        Some((_, sig)) => format!(
+                            "{} was interrupted by signal {sig} ({})",
+                            role.process_name(),
+                            signal_name(sig)
+                        ),
+                        None => format!("{} was interrupted", role.process_name()),
+                    },
                     (None, Some(c)) => format!(
                         "{} failed (exit {c}): {}",
                         role.process_name(),
-                        p.and_then(|p| p.stderr.iter().rev().find(|l| !l.contains("warning:")))
+                        p.and_then(last_error)
                             .map_or("no message".to_string(), |l| strip_name(l, role))
                     ),
                     (None, None) => format!("{} ended", role.process_name()),
@@ -563,8 +601,9 @@ impl Running {
                     (None, Some(c)) => c.clamp(0, 255) as u8,
                     _ => exit_code::FAILURE,
                 };
-                // A divergence or an interrupt is not a fault to name.
-                let quiet = matches!(st.code(), Some(3) | Some(130)) && st.signal().is_none();
+                // A divergence or an interrupt through us is not a fault to name.
+                let quiet = st.signal().is_none()
+                    && (st.code() == Some(3) || (st.code() == Some(130) && alone.is_none()));
                 (code, (!quiet).then_some(line))
             }
         };
@@ -601,6 +640,56 @@ fn strip_name(line: &str, role: Role) -> String {
     line.strip_prefix(&format!("{}: ", role.process_name()))
         .unwrap_or(line)
         .to_string()
+}
+
+/// The last line of `p`'s stderr that is not a warning: its error.
+fn last_error(p: &ProcEnd) -> Option<&String> {
+    p.stderr.iter().rev().find(|l| !l.contains("warning:"))
+}
+
+/// The peer whose silence `role`'s error names ("no … from PEER within"),
+/// if it ended on a timeout.
+fn waited_on(procs: &[ProcEnd], role: Role) -> Option<Role> {
+    let p = procs.iter().find(|p| p.role == role && p.code == Some(1))?;
+    let line = last_error(p)?;
+    [Role::Plant, Role::Ctrl, Role::Actuator]
+        .into_iter()
+        .find(|peer| {
+            *peer != role && line.contains(&format!(" from {} within ", peer.process_name()))
+        })
+}
+
+/// The process whose line names the fault, starting from `first`, the
+/// first to fail: a stopped process is waited for by its downstream peer
+/// and, through it, by the next one, and the two time out together; when
+/// the one reaped first waited on a peer that itself timed out waiting,
+/// that peer's line is the one naming the silent process.
+fn blamed(procs: &[ProcEnd], first: Role) -> Role {
+    let mut who = first;
+    for _ in 0..2 {
+        match waited_on(procs, who) {
+            Some(p) if p != first && waited_on(procs, p).is_some() => who = p,
+            _ => break,
+        }
+    }
+    who
+}
+
+/// The process that says a signal interrupted it (exit 130, "interrupted by
+/// signal N" on its stderr, not an abort relayed by a peer), and N.
+fn interrupted_alone(procs: &[ProcEnd]) -> Option<(Role, i32)> {
+    let marker = "interrupted by signal ";
+    procs
+        .iter()
+        .filter(|p| p.code == Some(exit_code::INTERRUPTED as i32))
+        .find_map(|p| {
+            let sig = p.stderr.iter().find_map(|l| {
+                let rest = &l[l.find(marker)? + marker.len()..];
+                let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
+                digits.parse::<i32>().ok()
+            })?;
+            Some((p.role, sig))
+        })
 }
 
 /// The warnings of the processes, each text once, naming who gave it.
