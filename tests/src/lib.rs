@@ -14,6 +14,12 @@
 //! no-op when `cargo test --workspace` already built them;
 //! `COSIM_TEST_NO_BUILD=1` skips it). Nothing here asserts on wall-clock
 //! speed: time bounds are deadlines that only catch hangs.
+//!
+//! A tool is built on the harness: [`campaign`], the seeded fault
+//! campaign (`scripts/faults.sh`; its short version is in the fault
+//! tests). Its checks return typed results instead of panicking.
+
+pub mod campaign;
 
 use clap::Parser;
 use cosim::launch::{Bins, LaunchOutcome, LaunchSpec, Running};
@@ -49,9 +55,18 @@ pub struct Flags {
 impl Flags {
     /// Parse `args` (without the program name); panics on a bad flag.
     pub fn of(args: &[String]) -> Flags {
+        Flags::parse_args(args).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Parse `args` (without the program name); a bad flag is one line.
+    pub fn parse_args(args: &[String]) -> Result<Flags, String> {
         let mut v = vec!["test".to_string()];
         v.extend(args.iter().cloned());
-        Flags::try_parse_from(v).unwrap_or_else(|e| panic!("bad test flags {args:?}: {e}"))
+        Flags::try_parse_from(v).map_err(|e| {
+            let first = e.to_string();
+            let first = first.lines().next().unwrap_or("").trim().to_string();
+            format!("bad flags {args:?}: {first}")
+        })
     }
 }
 
@@ -177,16 +192,26 @@ impl Spec {
 
     /// The parsed flags (domain and run folder added).
     pub fn flags(&self) -> Flags {
+        self.try_flags().unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// [`Self::flags`], a bad flag as one line.
+    pub fn try_flags(&self) -> Result<Flags, String> {
         let mut a = self.args.clone();
         a.extend(["--domain".into(), self.domain.clone()]);
         a.extend(["--out".into(), self.out.display().to_string()]);
-        Flags::of(&a)
+        Flags::parse_args(&a)
     }
 
     /// The supervisor's spec.
     pub fn launch_spec(&self) -> LaunchSpec {
-        let f = self.flags();
-        LaunchSpec {
+        self.try_launch_spec().unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// [`Self::launch_spec`], a bad flag as one line.
+    pub fn try_launch_spec(&self) -> Result<LaunchSpec, String> {
+        let f = self.try_flags()?;
+        Ok(LaunchSpec {
             common: f.common,
             plant: f.plant,
             peer: f.peer,
@@ -194,14 +219,18 @@ impl Spec {
             pin: None,
             generated_domain: true,
             status: false,
-        }
+        })
     }
 
     /// Start the three.
     pub fn start(&self) -> Running {
-        self.launch_spec()
-            .start(bins())
+        self.start_with(bins())
             .unwrap_or_else(|e| panic!("cannot launch: {e}"))
+    }
+
+    /// Start the three executables of `bins`; any failure is one line.
+    pub fn start_with(&self, bins: &Bins) -> Result<Running, String> {
+        self.try_launch_spec()?.start(bins)
     }
 
     /// Run the three to the end.
@@ -257,33 +286,30 @@ pub fn summary(dir: &Path) -> Summary {
 
 /// The in-process trace of `args` (scenario flags, --latency, --actuation).
 pub fn reference(args: &[&str]) -> Vec<u8> {
-    let f = Flags::of(&flags(args));
+    reference_in(args, &scratch("ref")).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// [`reference`] run in folder `out` (removed after); any failure (a bad
+/// flag, a replay that cannot be built) is one line.
+pub fn reference_in(args: &[&str], out: &Path) -> Result<Vec<u8>, String> {
+    let f = Flags::parse_args(&flags(args))?;
     let s = f
         .common
         .scenario
         .load()
-        .unwrap_or_else(|e| panic!("scenario: {e}"));
+        .map_err(|e| format!("scenario: {e}"))?;
     let cfg = plant_proc::WorldConfig {
-        actuation: f
-            .plant
-            .actuation
-            .as_deref()
-            .unwrap_or("ideal")
-            .parse()
-            .expect("actuation"),
-        latency: f
-            .plant
-            .latency
-            .as_deref()
-            .unwrap_or("none")
-            .parse()
-            .expect("latency"),
+        actuation: f.plant.actuation.as_deref().unwrap_or("ideal").parse()?,
+        latency: f.plant.latency.as_deref().unwrap_or("none").parse()?,
     };
-    let out = scratch("ref");
-    cosim::run_in_process(&s, &cfg, &out).unwrap_or_else(|e| panic!("in-process run: {e:#}"));
-    let bytes = trace(&out);
-    let _ = std::fs::remove_dir_all(&out);
-    bytes
+    let run = cosim::run_in_process(&s, &cfg, out)
+        .map_err(|e| format!("in-process run: {e:#}"))
+        .and_then(|_| {
+            std::fs::read(out.join("trace.csv"))
+                .map_err(|e| format!("{}: {e}", out.join("trace.csv").display()))
+        });
+    let _ = std::fs::remove_dir_all(out);
+    run
 }
 
 /// Rows of a trace (lines minus the header).
@@ -297,18 +323,33 @@ pub fn rows(trace: &[u8]) -> usize {
 
 /// Panic unless `part` is `full` cut after a whole row (header included).
 pub fn assert_prefix(part: &[u8], full: &[u8]) {
-    assert!(
-        part.len() <= full.len() && full[..part.len()] == *part,
-        "partial trace ({} bytes, {} rows) is not a prefix of the reference ({} bytes, {} rows)",
-        part.len(),
-        rows(part),
-        full.len(),
-        rows(full)
-    );
-    assert!(
-        part.last() == Some(&b'\n'),
-        "partial trace does not end with a whole row"
-    );
+    if let Err(e) = check_prefix(part, full) {
+        panic!("{e}");
+    }
+}
+
+/// Whether `part` is `full` cut after a whole row (header included); if
+/// not, one line saying where they part.
+pub fn check_prefix(part: &[u8], full: &[u8]) -> Result<(), String> {
+    if part.len() > full.len() || full[..part.len()] != *part {
+        let at = part
+            .iter()
+            .zip(full)
+            .position(|(a, b)| a != b)
+            .unwrap_or(part.len().min(full.len()));
+        return Err(format!(
+            "partial trace ({} bytes, {} rows) is not a prefix of the reference ({} bytes, {} rows): first difference in line {}",
+            part.len(),
+            rows(part),
+            full.len(),
+            rows(full),
+            part[..at].iter().filter(|b| **b == b'\n').count() + 1
+        ));
+    }
+    if part.last() != Some(&b'\n') {
+        return Err("partial trace does not end with a whole row".into());
+    }
+    Ok(())
 }
 
 /// Byte equality with a helpful message (first differing line).
@@ -428,12 +469,35 @@ pub fn mem_run(tag: &str, args: &[&str]) -> MemRun {
 
 /// Wait (by progress, not time) until the plant committed `steps` steps.
 pub fn wait_for_steps(r: &Running, steps: u64, deadline: Duration) {
+    if let Err(e) = until_steps(r, steps, deadline) {
+        panic!("{e}");
+    }
+}
+
+/// Wait (by progress) until the plant committed `steps` steps; fails with
+/// one line if a process ended first or `deadline` passed first.
+pub fn until_steps(r: &Running, steps: u64, deadline: Duration) -> Result<(), String> {
     let start = std::time::Instant::now();
-    while r.committed() < steps {
-        assert!(
-            start.elapsed() < deadline,
-            "the run made no progress in {deadline:?}"
-        );
+    let roles = [Role::Plant, Role::Ctrl, Role::Actuator];
+    loop {
+        let c = r.committed();
+        if c >= steps {
+            return Ok(());
+        }
+        if let Some(gone) = roles
+            .iter()
+            .find(|role| !shared_types::runtime::signals::process_alive(r.pid(**role)))
+        {
+            return Err(format!(
+                "{} ended at step {c}, before step {steps}",
+                gone.process_name()
+            ));
+        }
+        if start.elapsed() >= deadline {
+            return Err(format!(
+                "the run made no progress in {deadline:?} (step {c} of {steps})"
+            ));
+        }
         std::thread::sleep(Duration::from_millis(5));
     }
 }

@@ -6,13 +6,17 @@
 //! that end within the timeout + 1 s, and a record without a torn row: in
 //! lockstep a prefix of the in-process run, in real time a prefix of its
 //! own replay. "Mid-run" is progress (committed steps), never a sleep.
+//! The short fault campaign (a trial of each signal in each mode, random
+//! victim and step) closes the file.
 
 use cosim::launch::{cleanup_domain, LaunchOutcome};
+use cosim_tests::campaign::{self, CampaignConfig, Fault, Trial};
 use cosim_tests::{
     assert_prefix, bins, flags, reference, rows, scratch, summary, unique_domain, wait_for_steps,
     Spec,
 };
 use shared_types::record::summary::EndedBy;
+use shared_types::runtime::Mode;
 use shared_types::services::Role;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -421,4 +425,71 @@ fn bad_input_is_one_line_and_non_zero() {
         assert!(!r[0].2.contains("panicked"));
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The fault campaign's short version (`scripts/faults.sh` runs the long
+/// one): one trial of `fault` in each mode, victim and step drawn from
+/// `seed`, with a short timeout and grace so that a stop is over in about
+/// a second. On failure the table names the trials and keeps their folders.
+fn short_campaign(fault: Fault, seed: u64) {
+    let mut results = Vec::new();
+    let mut dirs = Vec::new();
+    for mode in [Mode::Lockstep, Mode::Realtime] {
+        let mut cfg = short_config(seed);
+        cfg.modes = vec![mode];
+        cfg.faults = vec![fault];
+        results.extend(campaign::run(bins(), &cfg, |_| {}).unwrap_or_else(|e| panic!("{e}")));
+        dirs.push(cfg.out);
+    }
+    assert!(
+        results.iter().all(|r| r.passed()),
+        "campaign seed {seed}:\n{}",
+        campaign::table(&results)
+    );
+    for d in dirs {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// One trial with a short timeout and grace, signals at steps 300..=800.
+fn short_config(seed: u64) -> CampaignConfig {
+    let mut cfg = CampaignConfig::new(1, seed, scratch("campaign"));
+    cfg.steps = (300, 800);
+    cfg.timeout_s = 1.0;
+    cfg.grace_s = 0.3;
+    cfg
+}
+
+#[test]
+fn a_sigterm_to_a_peer_blocked_in_real_time_is_an_interrupt_named_once() {
+    // In real time ctrl-proc sleeps on its event between samples: the
+    // signal wakes that wait, which must end as an interrupt (exit 130
+    // everywhere, the summary's Interrupted), not as a failed wait.
+    let cfg = short_config(1);
+    let t = Trial {
+        index: 0,
+        mode: Mode::Realtime,
+        fault: Fault::Term,
+        victim: Role::Ctrl,
+        step: 300,
+        seed: 12,
+    };
+    let r = campaign::run_trial(bins(), &t, &cfg);
+    assert!(r.passed(), "{}", r.line());
+    let _ = std::fs::remove_dir_all(&cfg.out);
+}
+
+#[test]
+fn campaign_of_sigkill_short() {
+    short_campaign(Fault::Kill, 101);
+}
+
+#[test]
+fn campaign_of_sigterm_short_names_the_interrupted_process() {
+    short_campaign(Fault::Term, 202);
+}
+
+#[test]
+fn campaign_of_sigstop_short() {
+    short_campaign(Fault::Stop, 303);
 }
