@@ -15,11 +15,14 @@
 //! `COSIM_TEST_NO_BUILD=1` skips it). Nothing here asserts on wall-clock
 //! speed: time bounds are deadlines that only catch hangs.
 //!
-//! A tool is built on the harness: [`campaign`], the seeded fault
+//! Two tools are built on the harness: [`campaign`], the seeded fault
 //! campaign (`scripts/faults.sh`; its short version is in the fault
-//! tests). Its checks return typed results instead of panicking.
+//! tests), and [`soak`], the long real-time run sampled for memory and
+//! descriptor growth (`scripts/soak.sh`). Their checks return typed
+//! results instead of panicking.
 
 pub mod campaign;
+pub mod soak;
 
 use clap::Parser;
 use cosim::launch::{Bins, LaunchOutcome, LaunchSpec, Running};

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# The soak: one real-time run of M minutes (example2, the launch defaults)
+# whose three processes are sampled every 10 s for resident memory
+# (/proc/PID/status VmRSS, RssAnon, RssFile, RssShmem; the plant's mapped
+# record from /proc/PID/smaps) and open descriptors (/proc/PID/fd):
+#
+#   scripts/soak.sh [--minutes M] [--out DIR] [--no-build]
+#
+# M defaults to 60. The samples go to DIR/soak.csv (default DIR
+# runs/soak-<unix seconds>, which also holds the run); the summary table
+# is printed. Growth = median of the last 3 samples − median of the first
+# 3 after the warm-up (min(60 s, a quarter of the run)), of VmRSS less the
+# mapped record; allowed: 2 MiB + 1 % (+ the plant's 2 bytes of skip
+# chains a step), 2 descriptors. Exit 0 the run completed and nothing
+# grew; 0 too when it completed but was too short to judge (fewer than 6
+# samples after the warm-up: a run of under about 1.5 minutes; the table says
+# "not judged" and the last line "NOT JUDGED"); 1 on growth, a run that
+# did not complete, or bad input.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+BIN="${CARGO_TARGET_DIR:-$ROOT/target}/release"
+build=1
+args=()
+for a in "$@"; do
+  case "$a" in
+    --no-build) build=0 ;;
+    *) args+=("$a") ;;
+  esac
+done
+if [ "$build" = 1 ] && command -v cargo >/dev/null 2>&1; then
+  (cd "$ROOT" && cargo build --release --quiet -p plant-proc -p ctrl-proc -p hysteresis-proc \
+    -p cosim-tests --bin soak) \
+    || { echo "soak.sh: cargo build failed" >&2; exit 1; }
+fi
+[ -x "$BIN/soak" ] || { echo "soak.sh: missing $BIN/soak (run: cargo build --release)" >&2; exit 1; }
+exec "$BIN/soak" "${args[@]}"
