@@ -13,21 +13,5 @@
 # trial failed or bad input). It prints the seed first, a line per trial
 # and the table per (mode, signal, victim); DIR/trials.csv has every trial,
 # and the run folders of failed trials stay in DIR (default runs/faults-S).
-set -euo pipefail
-ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-BIN="${CARGO_TARGET_DIR:-$ROOT/target}/release"
-build=1
-args=()
-for a in "$@"; do
-  case "$a" in
-    --no-build) build=0 ;;
-    *) args+=("$a") ;;
-  esac
-done
-if [ "$build" = 1 ] && command -v cargo >/dev/null 2>&1; then
-  (cd "$ROOT" && cargo build --release --quiet -p plant-proc -p ctrl-proc -p hysteresis-proc \
-    -p cosim-tests --bin fault-campaign) \
-    || { echo "faults.sh: cargo build failed" >&2; exit 1; }
-fi
-[ -x "$BIN/fault-campaign" ] || { echo "faults.sh: missing $BIN/fault-campaign (run: cargo build --release)" >&2; exit 1; }
-exec "$BIN/fault-campaign" "${args[@]}"
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+build_then_exec fault-campaign -p plant-proc -p ctrl-proc -p hysteresis-proc -p cosim-tests --bin fault-campaign -- "$@"

@@ -16,21 +16,5 @@
 # samples after the warm-up: a run of under about 1.5 minutes; the table says
 # "not judged" and the last line "NOT JUDGED"); 1 on growth, a run that
 # did not complete, or bad input.
-set -euo pipefail
-ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-BIN="${CARGO_TARGET_DIR:-$ROOT/target}/release"
-build=1
-args=()
-for a in "$@"; do
-  case "$a" in
-    --no-build) build=0 ;;
-    *) args+=("$a") ;;
-  esac
-done
-if [ "$build" = 1 ] && command -v cargo >/dev/null 2>&1; then
-  (cd "$ROOT" && cargo build --release --quiet -p plant-proc -p ctrl-proc -p hysteresis-proc \
-    -p cosim-tests --bin soak) \
-    || { echo "soak.sh: cargo build failed" >&2; exit 1; }
-fi
-[ -x "$BIN/soak" ] || { echo "soak.sh: missing $BIN/soak (run: cargo build --release)" >&2; exit 1; }
-exec "$BIN/soak" "${args[@]}"
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+build_then_exec soak -p plant-proc -p ctrl-proc -p hysteresis-proc -p cosim-tests --bin soak -- "$@"

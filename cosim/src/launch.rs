@@ -556,10 +556,8 @@ impl Running {
         let plant = &procs[0];
         let plant_died = plant.signal.is_some();
         let mut summary = Summary::read(&self.out).ok();
-        let mut recovered = None;
         if plant_died || summary.is_none() {
             if let Ok(r) = recover(&self.out) {
-                recovered = Some(r.committed);
                 summary = Some(r.summary);
             }
         }
@@ -640,10 +638,6 @@ impl Running {
         } else {
             exit
         };
-        if let (Some(r), Some(s)) = (recovered, summary.as_mut()) {
-            let _ = r;
-            let _ = s;
-        }
         for p in &mut procs {
             p.stdout.retain(|l| !l.is_empty());
         }
