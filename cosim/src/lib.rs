@@ -1,12 +1,14 @@
 //! The user's command line over the co-simulation: the in-process run
 //! ([`sim`]), the supervisor of the three processes ([`launch`]), the
-//! benchmark ([`bench`]).
+//! benchmark ([`bench`]), the Monte Carlo ([`mc`]) and the latency sweep
+//! over it ([`sweep`]), the figures ([`plot`]).
 
 pub mod bench;
 pub mod launch;
 pub mod mc;
 pub mod plot;
 pub mod sim;
+pub mod sweep;
 
 pub use sim::{run_in_process, Next, RunOutcome, Simulation};
 

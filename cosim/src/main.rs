@@ -34,6 +34,8 @@ enum Cmd {
     Mc(McArgs),
     /// Merge the shard folders of `cosim mc --shard I/N` into one Monte Carlo folder.
     McMerge(McMergeArgs),
+    /// The Monte Carlo at each of several latency models: sweep.json and a figure.
+    Sweep(SweepArgs),
     /// The latency benchmark: bench.json and BENCHMARKS.md.
     Bench(BenchArgs),
 }
@@ -73,6 +75,37 @@ struct McArgs {
     /// Latency model of every path (as for `cosim sim`; not replay).
     #[arg(long, default_value = "none")]
     latency: String,
+}
+
+#[derive(Args, Debug)]
+struct SweepArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Sample paths per point (path i, 0-based, uses seed S + i at every point).
+    #[arg(long)]
+    paths: u64,
+    /// One point (repeat the flag): none | const:DUR | uniform:MIN:MAX | hgrm:FILE, optionally ,loss:P.
+    #[arg(long = "latency", value_name = "SPEC", required = true)]
+    latencies: Vec<String>,
+    /// When u acts at every point: arrival (from its arrival time) or ideal.
+    #[arg(long, default_value = "arrival")]
+    actuation: String,
+    /// A real-time run folder (from `cosim launch --mode realtime`) to mark
+    /// on the figure: its loop latency p50/p99 and miss rate (repeatable).
+    #[arg(long, value_name = "RUN_DIR")]
+    measured: Vec<PathBuf>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// E[Σ z⁴] time-course grid spacing [s], a multiple of dt (default 0.1).
+    #[arg(long)]
+    grid: Option<f64>,
+    /// Output folder (default runs/<scenario>-sweep-seed<S>-n<N>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// No progress lines.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Args, Debug)]
@@ -196,8 +229,11 @@ fn sim(a: &SimArgs) -> Result<u8> {
 }
 
 fn plot_into(dir: &std::path::Path) -> Result<()> {
-    // A Monte Carlo folder has its own figure; plot knows nothing of mc.
-    let files = if cosim::mc::is_mc_folder(dir) {
+    // Monte Carlo and sweep folders have their own figures; plot knows
+    // nothing of either.
+    let files = if cosim::sweep::is_sweep_folder(dir) {
+        cosim::sweep::replot(dir)?
+    } else if cosim::mc::is_mc_folder(dir) {
         cosim::mc::replot(dir)?
     } else {
         cosim::plot::plot_dir(dir)?
@@ -260,6 +296,42 @@ fn mc(a: &McArgs) -> Result<u8> {
     say(&report.human());
     say(&format!(
         "wrote {} (mc.json, mc_timecourse.csv, mc_paths.csv, mc_timing.json, mc.svg/png)",
+        out.display()
+    ));
+    Ok(0)
+}
+
+fn sweep(a: &SweepArgs) -> Result<u8> {
+    let s = a.scenario.load()?;
+    if a.threads == Some(0) {
+        anyhow::bail!("--threads must be at least 1");
+    }
+    let latencies = a
+        .latencies
+        .iter()
+        .map(|l| l.parse().map_err(anyhow::Error::msg))
+        .collect::<Result<Vec<shared_types::latency::LatencySpec>>>()?;
+    let out = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from(format!(
+            "runs/{}-sweep-seed{}-n{}",
+            s.name, s.sim.seed, a.paths
+        ))
+    });
+    let cfg = cosim::sweep::SweepConfig {
+        scenario: s,
+        actuation: a.actuation.parse().map_err(anyhow::Error::msg)?,
+        latencies,
+        paths: a.paths,
+        grid: a.grid,
+        threads: a.threads,
+        measured: a.measured.clone(),
+        progress: !a.quiet,
+    };
+    let report = cosim::sweep::run(&cfg)?;
+    cosim::sweep::write(&report, &out)?;
+    say(&report.human());
+    say(&format!(
+        "wrote {} (sweep.json, sweep_timing.json, sweep.svg/png)",
         out.display()
     ));
     Ok(0)
@@ -419,6 +491,7 @@ fn main() -> ExitCode {
         Cmd::Plot(a) => plot(a),
         Cmd::Mc(a) => mc(a),
         Cmd::McMerge(a) => mc_merge(a),
+        Cmd::Sweep(a) => sweep(a),
         Cmd::Bench(a) => bench(a),
     };
     match r {

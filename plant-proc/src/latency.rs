@@ -126,6 +126,32 @@ impl LatencyModel {
         }
     }
 
+    /// The mean of the delay an arriving ActuatorSample is given [ns]
+    /// (the loss aside): L for `const`, (MIN + MAX)/2 for `uniform`, the
+    /// mean of the distribution the `hgrm` sampler draws from; None for a
+    /// replay (its delays are whatever was recorded).
+    pub fn mean_delay_ns(&self) -> Option<f64> {
+        match &self.kind {
+            Kind::None => Some(0.0),
+            Kind::Const(ns) => Some(*ns as f64),
+            Kind::Uniform(a, b) => Some((*a as f64 + *b as f64) / 2.0),
+            Kind::Hgrm(rows) => {
+                // The sampler takes the first row whose percentile reaches
+                // u ~ U[0, 1): row i carries p_i − p_{i−1}, the last row
+                // also whatever lies above its percentile.
+                let mut mean = 0.0;
+                let mut below = 0.0;
+                for (i, &(p, v)) in rows.iter().enumerate() {
+                    let top = if i + 1 == rows.len() { 1.0 } else { p };
+                    mean += (top - below).max(0.0) * v as f64;
+                    below = below.max(top);
+                }
+                Some(mean)
+            }
+            Kind::Replay(_) => None,
+        }
+    }
+
     /// What the replayed run's peers did with sample j.
     pub fn skip(&self, j: u64) -> Skip {
         match &self.kind {
@@ -207,4 +233,48 @@ fn read_replay(dir: &std::path::Path, s: &Valid) -> Result<Vec<TimingRow>, Strin
         ));
     }
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model(spec: &str) -> Result<LatencyModel, String> {
+        let s = shared_types::scenario::load("example2", &Default::default())
+            .unwrap_or_else(|e| panic!("example2: {e}"));
+        LatencyModel::new(&spec.parse()?, &s)
+    }
+
+    #[test]
+    fn mean_delays() {
+        let mean = |spec: &str| model(spec).ok().and_then(|m| m.mean_delay_ns());
+        assert_eq!(mean("none"), Some(0.0));
+        assert_eq!(mean("const:2ms,loss:0.5"), Some(2e6));
+        assert_eq!(mean("uniform:100us:300us"), Some(2e5));
+        let dir = std::env::temp_dir().join(format!("latency-mean-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let f = dir.join("l.hgrm");
+        // Half the mass at 10 µs, half at 30 µs: mean 20 µs.
+        let text = "       Value     Percentile TotalCount 1/(1-Percentile)\n\n      10.000 0.500000000000          5           2.00\n      30.000 1.000000000000         10\n#[Mean    =       20.000, StdDeviation   =       10.000]\n#[Max     =       30.000, Total count    =           10]\n#[Buckets =           20, SubBuckets     =         2048]\n";
+        std::fs::write(&f, text).expect("write hgrm");
+        let m = mean(&format!("hgrm:{}", f.display())).expect("hgrm model");
+        assert!((m - 20_000.0).abs() < 1e-6, "{m}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn missing_or_malformed_hgrm_is_one_line() {
+        let dir = std::env::temp_dir().join(format!("latency-bad-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("temp dir");
+        let bad = dir.join("bad.hgrm");
+        std::fs::write(&bad, "hello\n").expect("write");
+        for spec in [
+            format!("hgrm:{}", dir.join("absent.hgrm").display()),
+            format!("hgrm:{}", bad.display()),
+        ] {
+            let e = model(&spec).expect_err(&spec);
+            assert!(e.starts_with("--latency hgrm") && !e.contains('\n'), "{e}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -139,6 +139,8 @@ pub struct World {
     /// window go to the record at once: it is keyed by the sample).
     late_controls: BinaryHeap<LateControl>,
     seq: u64,
+    /// Steps k finished without u_k having arrived by t_{k+1}.
+    misses: u64,
 }
 
 impl World {
@@ -174,6 +176,7 @@ impl World {
             pending: BinaryHeap::with_capacity(256),
             late_controls: BinaryHeap::with_capacity(64),
             seq: 0,
+            misses: 0,
         })
     }
 
@@ -220,6 +223,13 @@ impl World {
     /// The actuation rule.
     pub fn actuation(&self) -> Actuation {
         self.actuation
+    }
+
+    /// Deadline misses so far: finished steps k whose u_k had not arrived
+    /// by t_{k+1} (late or never), as the record's `deadline_misses`
+    /// counts them; 0..=k.
+    pub fn deadline_misses(&self) -> u64 {
+        self.misses
     }
 
     /// Step 1: σ_k and the check of x_k; `None` when every step is done.
@@ -405,6 +415,9 @@ impl World {
             }
         }
         self.window.clear();
+        if own.is_none() {
+            self.misses += 1;
+        }
         let dw = self.noise.next_dw();
         sink.step(k, sigma, &self.x[..n], dw);
         let x = &mut self.x[..n];

@@ -2,13 +2,15 @@
 //! scenario, in-process and in parallel, with streamed statistics, on one
 //! machine or split into shards run anywhere and merged.
 //!
-//! This file holds the configuration, the paths and their seeds, and the
-//! drivers ([`run`], [`run_shard`], [`merge`]); [`stats`] the statistics,
-//! [`report`] the files, [`figure`] the figure. Data path: [`McConfig`] →
-//! paths run in parallel ([`run_path`]) → [`stats::Stats`] (path order) →
-//! [`report::build`] → [`McReport`] → [`write()`]; or, for a shard, →
-//! `mc_partial.json`, and [`merge`] → [`stats::Stats`] → the same
-//! [`report::build`].
+//! This file holds the configuration, the paths and their seeds, the
+//! parallel driver ([`plan`], [`drive`]) and the commands over it ([`run`],
+//! [`run_shard`], [`merge`]); [`stats`] the statistics, [`report`] the
+//! files, [`figure`] the figure. Data path: [`McConfig`] → paths run in
+//! parallel ([`run_path`]) → a [`PathFold`] (path order; here
+//! [`stats::Stats`] and the `mc_paths.csv` rows) → [`report::build`] →
+//! [`McReport`] → [`write()`]; or, for a shard, → `mc_partial.json`, and
+//! [`merge`] → [`stats::Stats`] → the same [`report::build`]. `cosim sweep`
+//! drives the same paths into its own fold.
 //!
 //! **Seeds.** Path i (0-based, i = 0..N−1) is the scenario with `sim.seed =
 //! S + i`, S the scenario's seed after overrides (`--seed`). It is exactly
@@ -159,6 +161,9 @@ pub struct PathResult {
     pub z1: Vec<f64>,
     /// Σ_j z_j⁴ at the grid rows reached.
     pub sum_z4: Vec<f64>,
+    /// Deadline misses: rows k whose u_k had not arrived by t_{k+1}
+    /// (0..=rows; 0 without a latency model).
+    pub misses: u64,
 }
 
 /// Run one path of `s`, sampling the grid every `grid_steps` rows.
@@ -199,6 +204,7 @@ pub fn run_path(
         hash: hasher.finish(),
         z1,
         sum_z4,
+        misses: sim.world().deadline_misses(),
     })
 }
 
@@ -221,8 +227,31 @@ pub fn grid_steps(s: &Scenario, grid: Option<f64>) -> Result<u64> {
     }
 }
 
+/// What [`drive`] folds each finished path into: one path at a time, in
+/// path order, on one thread, so that what it accumulates does not depend
+/// on the thread count.
+pub trait PathFold {
+    /// Fold in the next path.
+    fn fold(&mut self, p: &PathResult);
+}
+
+/// The fold of `cosim mc`: the statistics and the `mc_paths.csv` rows.
+struct McFold {
+    stats: Stats,
+    csv: String,
+    order: usize,
+}
+
+impl PathFold for McFold {
+    fn fold(&mut self, p: &PathResult) {
+        self.stats.add(p);
+        self.csv += &report::paths_csv_row(p, self.order);
+        self.csv.push('\n');
+    }
+}
+
 /// The checked configuration: the run's key and the worker count.
-fn plan(cfg: &McConfig) -> Result<(RunKey, usize)> {
+pub fn plan(cfg: &McConfig) -> Result<(RunKey, usize)> {
     let base = &cfg.scenario;
     base.validate()?;
     if cfg.paths == 0 {
@@ -250,15 +279,16 @@ fn plan(cfg: &McConfig) -> Result<(RunKey, usize)> {
     Ok((run, threads))
 }
 
-/// Run paths first..end of `cfg` on `threads` workers: their statistics,
-/// `csv` with their `mc_paths.csv` rows appended, and the wall time [s].
-fn simulate(
+/// Run paths first..end of `cfg` (planned by [`plan`]) on `threads`
+/// workers, in waves, folding each into `fold` in path order; returns the
+/// wall time [s]. At most one wave of [`PathResult`]s is held at a time.
+pub fn drive<F: PathFold>(
     cfg: &McConfig,
     run: &RunKey,
     threads: usize,
     (first, end): (u64, u64),
-    mut csv: String,
-) -> Result<(Stats, String, f64)> {
+    fold: &mut F,
+) -> Result<f64> {
     let base = &cfg.scenario;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -266,7 +296,6 @@ fn simulate(
         .context("cannot start the worker threads")?;
     let total = end - first;
     let bar = progress_bar(total, cfg.progress);
-    let mut stats = Stats::new(run.order, run.grid_points);
     let wave = (32 * threads).max(64) as u64;
     let start = Instant::now();
     let mut at = first;
@@ -287,10 +316,7 @@ fn simulate(
                 .collect()
         });
         for r in results {
-            let r = r?;
-            stats.add(&r);
-            csv += &report::paths_csv_row(&r, run.order);
-            csv.push('\n');
+            fold.fold(&r?);
         }
         let (done, before) = (stop - first, at - first);
         if cfg.progress && bar.is_hidden() && done * 10 / total > before * 10 / total {
@@ -302,7 +328,25 @@ fn simulate(
         at = stop;
     }
     bar.finish_and_clear();
-    Ok((stats, csv, start.elapsed().as_secs_f64()))
+    Ok(start.elapsed().as_secs_f64())
+}
+
+/// Paths first..end into the statistics of `cosim mc`, `csv` with their
+/// `mc_paths.csv` rows appended, and the wall time [s].
+fn simulate(
+    cfg: &McConfig,
+    run: &RunKey,
+    threads: usize,
+    span: (u64, u64),
+    csv: String,
+) -> Result<(Stats, String, f64)> {
+    let mut fold = McFold {
+        stats: Stats::new(run.order, run.grid_points),
+        csv,
+        order: run.order,
+    };
+    let wall_s = drive(cfg, run, threads, span, &mut fold)?;
+    Ok((fold.stats, fold.csv, wall_s))
 }
 
 /// Run all paths and return the report (nothing written).

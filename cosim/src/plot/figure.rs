@@ -1,6 +1,7 @@
-//! The figure model: what a figure shows (panels, series, bands, markers),
-//! with no drawing in it. Builders such as [`super::run`] and the Monte
-//! Carlo figure fill a [`Figure`]; [`super::render::save`] draws it.
+//! The figure model: what a figure shows (panels, series, bands, vertical
+//! lines and marks), with no drawing in it. Builders such as [`super::run`],
+//! the Monte Carlo and the sweep figures fill a [`Figure`];
+//! [`super::render::save`] draws it.
 
 pub use plotters::style::RGBColor;
 
@@ -16,6 +17,10 @@ pub enum Style {
     Thin,
     /// 1 px dots, unconnected.
     Dots,
+    /// 3 px filled circles, unconnected (a few measured points).
+    Markers,
+    /// 2 px solid line through 3 px filled circles (a few points joined).
+    LineMarkers,
 }
 
 /// One curve of a panel.
@@ -41,7 +46,18 @@ pub struct Band {
     pub color: RGBColor,
 }
 
-/// One chart: axes, bands, then series, then markers.
+/// A dashed vertical line at `x` in its own colour, with its legend text
+/// (a value measured elsewhere, drawn against the panel's curves).
+#[derive(Debug, Clone)]
+pub struct Mark {
+    /// Position in x data units.
+    pub x: f64,
+    /// Legend text (empty: no legend entry).
+    pub label: String,
+    pub color: RGBColor,
+}
+
+/// One chart: axes, bands, then series, then vertical lines and marks.
 #[derive(Debug, Clone, Default)]
 pub struct Panel {
     /// Text above the chart (may be empty).
@@ -55,6 +71,8 @@ pub struct Panel {
     pub bands: Vec<Band>,
     /// Vertical red lines at x, with their legend text.
     pub vlines: Vec<(f64, String)>,
+    /// Dashed vertical lines in their own colours.
+    pub marks: Vec<Mark>,
     pub log_x: bool,
     /// Non-positive values are not drawn.
     pub log_y: bool,

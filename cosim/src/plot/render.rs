@@ -167,6 +167,7 @@ fn panel_values(p: &Panel, x: bool) -> Vec<f64> {
     }
     if x {
         v.extend(p.vlines.iter().map(|l| l.0));
+        v.extend(p.marks.iter().map(|m| m.x));
     }
     v
 }
@@ -284,6 +285,15 @@ where
             Style::Dots => c
                 .draw_series(pts.iter().map(|q| Circle::new(*q, 1, color.filled())))
                 .map_err(err)?,
+            Style::Markers => c
+                .draw_series(pts.iter().map(|q| Circle::new(*q, 3, color.filled())))
+                .map_err(err)?,
+            Style::LineMarkers => {
+                c.draw_series(pts.iter().map(|q| Circle::new(*q, 3, color.filled())))
+                    .map_err(err)?;
+                c.draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                    .map_err(err)?
+            }
             Style::Line | Style::Thin => {
                 // Dense (decimated) series are drawn 1 px wide: the
                 // bitmap backend leaves gaps in steep 2 px segments.
@@ -322,6 +332,26 @@ where
             labelled = true;
             anno.label(label.as_str())
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED.stroke_width(1)));
+        }
+    }
+    for m in &p.marks {
+        if !ok_x(m.x) {
+            continue;
+        }
+        let color = m.color;
+        let anno = c
+            .draw_series(DashedLineSeries::new(
+                vec![(m.x, y0), (m.x, y1)],
+                6,
+                4,
+                color.stroke_width(2),
+            ))
+            .map_err(err)?;
+        if !m.label.is_empty() {
+            labelled = true;
+            anno.label(m.label.as_str()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
         }
     }
     let empty =
