@@ -83,6 +83,38 @@ fn div_curves(pts: &[(f64, &SweepPoint)], label: &str, c: usize) -> (Series, Ban
     )
 }
 
+/// A y range over the panel's curves with room above them for the legend,
+/// so that the legend (in an upper corner) covers no data: the curves take
+/// the lower part of the axis, the legend's rows (about 8 % of the axis
+/// each) the upper. `floor`, if given, is included in the range (0 and 1
+/// for a probability). None when the panel has no finite value.
+fn legend_headroom(p: &Panel, floor: Option<(f64, f64)>) -> Option<(f64, f64)> {
+    let ys = p
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|q| q.1))
+        .chain(
+            p.bands
+                .iter()
+                .flat_map(|b| b.points.iter().flat_map(|q| [q.1, q.2])),
+        )
+        .chain(floor.into_iter().flat_map(|(a, b)| [a, b]))
+        .filter(|y| y.is_finite());
+    let (lo, hi) = ys.fold(None, |r: Option<(f64, f64)>, y| {
+        Some(r.map_or((y, y), |(a, b)| (a.min(y), b.max(y))))
+    })?;
+    let span = (hi - lo).max(1e-3 * hi.abs()).max(1e-9);
+    let rows = p.series.iter().filter(|s| !s.label.is_empty()).count()
+        + p.bands.iter().filter(|b| !b.label.is_empty()).count()
+        + p.marks.iter().filter(|m| !m.label.is_empty()).count();
+    let legend = (0.05 + 0.08 * rows as f64).min(0.7);
+    let pad = 0.04 * span;
+    Some((
+        lo - pad,
+        hi + pad + (span + 2.0 * pad) * legend / (1.0 - legend),
+    ))
+}
+
 /// The sweep figure of `j` (four panels, twice and a half the default
 /// height).
 pub fn figure(j: &SweepJson) -> Figure {
@@ -148,8 +180,6 @@ pub fn figure(j: &SweepJson) -> Figure {
         series: vec![s],
         bands: vec![b],
         marks: latency_marks,
-        y_range: Some((-0.02, 1.05)),
-        legend_left: true,
         empty_note: "no point without loss".into(),
         ..Panel::default()
     };
@@ -196,8 +226,6 @@ pub fn figure(j: &SweepJson) -> Figure {
         x_label: "deadline miss rate [–]".into(),
         y_label: "P(diverge) [–]".into(),
         marks: miss_marks,
-        y_range: Some((-0.02, 1.05)),
-        legend_left: true,
         ..Panel::default()
     };
     for (g, ps) in families.iter().enumerate() {
@@ -229,6 +257,11 @@ pub fn figure(j: &SweepJson) -> Figure {
             style: Style::Markers,
         });
     }
+    let mut panels = vec![z1_lat, div_lat, z1_miss, div_miss];
+    for (i, p) in panels.iter_mut().enumerate() {
+        let probability = (i % 2 == 1).then_some((0.0, 1.0));
+        p.y_range = legend_headroom(p, probability);
+    }
     Figure {
         title: format!(
             "{} · latency sweep: {} paths per point (seeds {}..={}) × {:?} s · {} actuation",
@@ -239,7 +272,7 @@ pub fn figure(j: &SweepJson) -> Figure {
             j.duration,
             j.actuation
         ),
-        panels: vec![z1_lat, div_lat, z1_miss, div_miss],
+        panels,
         size: (FIG_SIZE.0, FIG_SIZE.1 * 5 / 2),
     }
 }
