@@ -370,6 +370,7 @@ pub fn run(bins: &Bins, cfg: &SoakConfig) -> Result<SoakReport, String> {
         peer: f.peer,
         plant_wait: None,
         pin: None,
+        prio: None,
         generated_domain: true,
         status: false,
     };
