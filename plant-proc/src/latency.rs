@@ -13,6 +13,7 @@ use shared_types::latency::{Delay, LatencySpec};
 use shared_types::record::hist::Hgrm;
 use shared_types::record::timing::{self, Skipped, TimingRow};
 use shared_types::record::Summary;
+use shared_types::text::one_line;
 use shared_types::Valid;
 
 /// What a replay says a peer did with sample j.
@@ -75,7 +76,7 @@ impl LatencyModel {
                 if rows.is_empty() {
                     return Err(format!(
                         "--latency hgrm: {} holds no values (an empty histogram)",
-                        path.display()
+                        one_line(&path.display().to_string())
                     ));
                 }
                 Kind::Hgrm(rows)
@@ -203,15 +204,16 @@ impl LatencyModel {
 
 /// The timing of a recorded run, if it is a record of this scenario and seed.
 fn read_replay(dir: &std::path::Path, s: &Valid) -> Result<Vec<TimingRow>, String> {
+    let shown = one_line(&dir.display().to_string()).into_owned();
     let sum = Summary::read(dir).map_err(|e| format!("--latency replay: {e}"))?;
     let ours = format!("{:016x}", s.fingerprint());
     if sum.scenario_fingerprint != ours || sum.seed != s.sim.seed {
         return Err(format!(
             "--latency replay: {} is a run of `{}` seed {} (fingerprint {}), this run is `{}` seed {} (fingerprint {ours}); replay it with the same --scenario/--seed/--duration/--noise-scale/--switching",
-            dir.display(),
-            sum.scenario,
+            shown,
+            one_line(&sum.scenario),
             sum.seed,
-            sum.scenario_fingerprint,
+            one_line(&sum.scenario_fingerprint),
             s.name,
             s.sim.seed
         ));
@@ -221,7 +223,7 @@ fn read_replay(dir: &std::path::Path, s: &Valid) -> Result<Vec<TimingRow>, Strin
     if rows.len() as u64 != sum.steps {
         return Err(format!(
             "--latency replay: {} has {} timing rows but its summary says {} steps",
-            dir.display(),
+            shown,
             rows.len(),
             sum.steps
         ));
@@ -229,7 +231,7 @@ fn read_replay(dir: &std::path::Path, s: &Valid) -> Result<Vec<TimingRow>, Strin
     if rows.iter().any(|r| r.skipped == Some(Skipped::Unknown)) {
         return Err(format!(
             "--latency replay: {} has samples whose fate the plant could not tell (skipped_by = unknown); it cannot be replayed exactly",
-            dir.display()
+            shown
         ));
     }
     Ok(rows)

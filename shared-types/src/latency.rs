@@ -97,6 +97,7 @@ impl std::fmt::Display for LatencySpec {
 /// Parse a duration with a unit into ns.
 pub fn parse_duration_ns(s: &str) -> Result<u64, String> {
     let t = s.trim();
+    let shown = crate::text::one_line(t);
     let (num, scale) = [
         ("ns", 1.0),
         ("us", 1e3),
@@ -106,17 +107,17 @@ pub fn parse_duration_ns(s: &str) -> Result<u64, String> {
     ]
     .iter()
     .find_map(|(u, sc)| t.strip_suffix(u).map(|n| (n, *sc)))
-    .ok_or_else(|| format!("duration `{t}` needs a unit (ns, us, ms or s), e.g. 300us"))?;
+    .ok_or_else(|| format!("duration `{shown}` needs a unit (ns, us, ms or s), e.g. 300us"))?;
     let v: f64 = num
         .trim()
         .parse()
-        .map_err(|_| format!("duration `{t}` is not a number with a unit, e.g. 300us"))?;
+        .map_err(|_| format!("duration `{shown}` is not a number with a unit, e.g. 300us"))?;
     if !v.is_finite() || v < 0.0 {
-        return Err(format!("duration `{t}` must be a finite number >= 0"));
+        return Err(format!("duration `{shown}` must be a finite number >= 0"));
     }
     let ns = v * scale;
     if ns > 3.6e12 {
-        return Err(format!("duration `{t}` is longer than an hour"));
+        return Err(format!("duration `{shown}` is longer than an hour"));
     }
     Ok(ns.round() as u64)
 }
@@ -124,13 +125,15 @@ pub fn parse_duration_ns(s: &str) -> Result<u64, String> {
 impl std::str::FromStr for LatencySpec {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        let err = |m: String| format!("--latency `{s}`: {m}");
+        let err = |m: String| format!("--latency `{}`: {m}", crate::text::one_line(s));
         let (model, loss) = match s.split_once(",loss:") {
             Some((m, p)) => {
-                let p: f64 = p
-                    .trim()
-                    .parse()
-                    .map_err(|_| err(format!("loss `{p}` is not a number")))?;
+                let p: f64 = p.trim().parse().map_err(|_| {
+                    err(format!(
+                        "loss `{}` is not a number",
+                        crate::text::one_line(p)
+                    ))
+                })?;
                 if !(0.0..=1.0).contains(&p) {
                     return Err(err(format!("loss {p} must be a probability in [0, 1]")));
                 }
@@ -214,10 +217,14 @@ mod tests {
             "hgrm:",
             "replay:d,loss:0.1",
             "const:1e99s",
+            "const:1\nus",
+            "sometimes\r",
+            "uniform:1us:2\rus",
+            "const:1ms,loss:0.\n5",
         ] {
             let e = bad.parse::<LatencySpec>().expect_err(bad);
             assert!(
-                !e.contains('\n') && e.starts_with("--latency"),
+                !e.contains('\n') && !e.contains('\r') && e.starts_with("--latency"),
                 "{bad}: {e}"
             );
         }

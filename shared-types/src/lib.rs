@@ -18,6 +18,7 @@ pub mod latency;
 pub mod record;
 pub mod scenario;
 pub mod services;
+pub mod text;
 pub mod wire;
 
 #[cfg(feature = "runtime")]

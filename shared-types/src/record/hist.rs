@@ -222,6 +222,7 @@ impl Hgrm {
 
     /// Parse the text format; `name` appears in errors (one line).
     pub fn parse(text: &str, name: &str) -> Result<Hgrm, String> {
+        let name = crate::text::one_line(name);
         let mut h = Hgrm {
             rows: Vec::new(),
             mean: 0.0,
@@ -299,7 +300,7 @@ impl Hgrm {
     /// Read and parse a `.hgrm` file (one-line errors).
     pub fn read(path: &Path) -> Result<Hgrm, String> {
         let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            .map_err(|e| format!("cannot read {}: {e}", crate::text::path(path)))?;
         Hgrm::parse(&text, &path.display().to_string())
     }
 
@@ -315,8 +316,9 @@ impl Hgrm {
 }
 
 fn cut(s: &str, max: usize) -> String {
+    let s = crate::text::one_line(s);
     if s.chars().count() <= max {
-        s.to_string()
+        s.into_owned()
     } else {
         s.chars().take(max).collect::<String>() + "…"
     }
@@ -384,9 +386,10 @@ mod tests {
             "       Value     Percentile TotalCount 1/(1-Percentile)\n\n 1.0 x 3\n",
             "       Value     Percentile TotalCount 1/(1-Percentile)\n\n 1.0 2.0 3\n",
             "       Value     Percentile TotalCount 1/(1-Percentile)\n\n 1.0 0.5 3\n 2.0 0.4 4\n",
+            "       Value     Percentile TotalCount 1/(1-Percentile)\n\n 1.0 x\r 3\n",
         ] {
             let e = Hgrm::parse(bad, "f.hgrm").expect_err(bad);
-            assert!(!e.contains('\n'), "{e}");
+            assert!(!e.contains('\n') && !e.contains('\r'), "{e}");
         }
     }
 }

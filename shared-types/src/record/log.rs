@@ -251,7 +251,7 @@ impl Recorder {
         let path = dir.join(LOG_FILE);
         let err = |what: &'static str, e: &dyn std::fmt::Display| RecordError::Log {
             what,
-            path: path.display().to_string(),
+            path: crate::text::path(&path),
             reason: e.to_string(),
         };
         std::fs::create_dir_all(dir).map_err(|e| err("create", &e))?;
@@ -405,7 +405,7 @@ impl Recorder {
                 .unwrap_or(reason);
             self.failed = Some(RecordError::Log {
                 what: "grow",
-                path: self.m.path.display().to_string(),
+                path: crate::text::path(&self.m.path),
                 reason: format!("{reason} (at step {j})"),
             });
         }
@@ -469,7 +469,7 @@ impl Recorder {
             })
             .map_err(|e| RecordError::Log {
                 what: "create",
-                path: self.m.path.display().to_string(),
+                path: crate::text::path(&self.m.path),
                 reason: e.to_string(),
             })?;
         self.follower = Some(Follower { stop, thread });
@@ -690,7 +690,7 @@ impl LogView {
     /// Open `dir/record.bin` read-only.
     pub fn open(dir: &Path) -> Result<LogView, RecordError> {
         let path = dir.join(LOG_FILE);
-        let p = path.display().to_string();
+        let p = crate::text::path(&path);
         let file = File::open(&path).map_err(|e| RecordError::Log {
             what: "open",
             path: p.clone(),
@@ -929,9 +929,9 @@ impl Renderer {
     pub fn new(view: LogView, dir: &Path) -> Result<Renderer, RecordError> {
         let trace_path = dir.join("trace.csv");
         let timing_path = dir.join("timing.csv");
-        let log = view.m.path.display().to_string();
+        let log = crate::text::path(&view.m.path);
         let rerr = |path: &Path, e: std::io::Error| RecordError::Render {
-            path: path.display().to_string(),
+            path: crate::text::path(path),
             reason: e.to_string(),
             log: log.clone(),
         };
@@ -957,9 +957,9 @@ impl Renderer {
 
     fn err(&self, path: &Path, e: std::io::Error) -> RecordError {
         RecordError::Render {
-            path: path.display().to_string(),
+            path: crate::text::path(path),
             reason: e.to_string(),
-            log: self.view.m.path.display().to_string(),
+            log: crate::text::path(&self.view.m.path),
         }
     }
 

@@ -87,7 +87,7 @@ pub fn write(path: &Path, rows: impl Iterator<Item = TimingRow>) -> std::io::Res
 
 /// Read `timing.csv` (one-line errors naming the file and line).
 pub fn read(path: &Path) -> Result<Vec<TimingRow>, String> {
-    let name = path.display().to_string();
+    let name = crate::text::path(path);
     let f = std::fs::File::open(path).map_err(|e| format!("cannot read {name}: {e}"))?;
     parse(std::io::BufReader::new(f), &name)
 }
@@ -100,7 +100,7 @@ pub fn parse<R: BufRead>(r: R, name: &str) -> Result<Vec<TimingRow>, String> {
         Some(Ok(h)) => {
             return Err(format!(
                 "{name} line 1: not a timing header (expected {HEADER}, found \"{}\")",
-                h.chars().take(80).collect::<String>()
+                crate::text::one_line(&h.chars().take(80).collect::<String>())
             ))
         }
         Some(Err(e)) => return Err(format!("cannot read {name}: {e}")),
@@ -141,7 +141,7 @@ pub fn parse<R: BufRead>(r: R, name: &str) -> Result<Vec<TimingRow>, String> {
             other => {
                 return Err(bad(&format!(
                     "column skipped_by is `{}` (expected ctrl-proc, hysteresis-proc, unknown or nothing)",
-                    other.chars().take(30).collect::<String>()
+                    crate::text::one_line(&other.chars().take(30).collect::<String>())
                 )))
             }
         };

@@ -227,7 +227,7 @@ pub enum TraceError {
 /// every row must have that many fields, numbers where the contract has
 /// numbers and all-or-nothing emptiness per sample.
 pub fn read_trace(path: &Path) -> Result<Trace, TraceError> {
-    let p = path.display().to_string();
+    let p = crate::text::path(path);
     let io = |e: std::io::Error| TraceError::Io {
         path: p.clone(),
         reason: e.to_string(),
@@ -350,8 +350,9 @@ pub fn parse_row(line: &str, n: usize) -> Result<StepRecord, String> {
 }
 
 fn truncate(s: &str, max: usize) -> String {
+    let s = crate::text::one_line(s);
     if s.chars().count() <= max {
-        s.to_string()
+        s.into_owned()
     } else {
         s.chars().take(max).collect::<String>() + "…"
     }

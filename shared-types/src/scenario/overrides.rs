@@ -2,6 +2,7 @@
 //! supervisor: `--seed`, `--duration`, `--noise-scale`, `--switching`.
 
 use super::{Scenario, ScenarioError, SwitchingSpec};
+use crate::text::one_line;
 
 /// Command-line overrides shared by `cosim sim`, the processes and the
 /// launch script.
@@ -33,7 +34,7 @@ pub fn parse_switching_override(
             .parse::<f64>()
             .ok()
             .filter(|v| v.is_finite())
-            .ok_or_else(|| err(format!("{what} `{s}` is not a finite number")))
+            .ok_or_else(|| err(format!("{what} `{}` is not a finite number", one_line(s))))
     };
     let initial_mode = current.initial_mode();
     let (kind, rest) = spec.split_once(':').unwrap_or((spec, ""));
@@ -56,8 +57,9 @@ pub fn parse_switching_override(
             initial_mode,
         }),
         "schedule" => {
+            let file = one_line(rest);
             let text = std::fs::read_to_string(rest)
-                .map_err(|e| err(format!("cannot read schedule file `{rest}`: {e}")))?;
+                .map_err(|e| err(format!("cannot read schedule file `{file}`: {e}")))?;
             let mut entries = Vec::new();
             for (ln, line) in text.lines().enumerate() {
                 let line = line.split('#').next().unwrap_or("").trim();
@@ -68,7 +70,13 @@ pub fn parse_switching_override(
                     .split(|c: char| c == ',' || c.is_whitespace())
                     .filter(|p| !p.is_empty())
                     .collect();
-                let bad = || err(format!("{rest}:{}: expected `t mode`, got `{line}`", ln + 1));
+                let bad = || {
+                    err(format!(
+                        "{file}:{}: expected `t mode`, got `{}`",
+                        ln + 1,
+                        one_line(line)
+                    ))
+                };
                 if parts.len() != 2 {
                     return Err(bad());
                 }
@@ -79,7 +87,8 @@ pub fn parse_switching_override(
             Ok(SwitchingSpec::Schedule { entries })
         }
         _ => Err(err(format!(
-            "unknown switching spec `{spec}` (expected periodic:P, random:MEAN[:MIN], markov:RATE or schedule:FILE)"
+            "unknown switching spec `{}` (expected periodic:P, random:MEAN[:MIN], markov:RATE or schedule:FILE)",
+            one_line(spec)
         ))),
     }
 }
