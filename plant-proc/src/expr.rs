@@ -15,7 +15,10 @@
 
 use exmex::prelude::*;
 use exmex::Differentiate;
+#[cfg(doc)]
+use shared_types::scenario::MAX_MILSTEIN_OPS;
 use shared_types::scenario::{INPUT_VAR, MAX_ORDER};
+use shared_types::text::one_line;
 
 use crate::PlantError;
 
@@ -93,8 +96,9 @@ impl CompiledExpr {
         let ex = exmex::parse::<f64>(text).map_err(|e| PlantError::Expression {
             field: field.to_string(),
             message: format!(
-                "expression `{text}` does not parse: {}",
-                e.msg().replace('\n', " ")
+                "expression `{}` does not parse: {}",
+                one_line(text),
+                one_line(e.msg())
             ),
         })?;
         Self::from_flatex(ex, text, n, allow_u, field)
@@ -110,14 +114,20 @@ impl CompiledExpr {
         let map = var_slots(ex.var_names(), n, allow_u).map_err(|var| PlantError::Expression {
             field: field.to_string(),
             message: format!(
-                "expression `{text}` uses unknown variable `{var}` (allowed: x1..x{n}{})",
+                "expression `{}` uses unknown variable `{}` (allowed: x1..x{n}{})",
+                one_line(text),
+                one_line(&var),
                 if allow_u { ", u" } else { "" }
             ),
         })?;
         if map.is_empty() {
             let v = ex.eval(&[]).map_err(|e| PlantError::Expression {
                 field: field.to_string(),
-                message: format!("constant expression `{text}`: {}", e.msg()),
+                message: format!(
+                    "constant expression `{}`: {}",
+                    one_line(text),
+                    one_line(e.msg())
+                ),
             })?;
             return Ok(CompiledExpr::Const(v));
         }
@@ -140,18 +150,25 @@ impl CompiledExpr {
         };
         let err = |m: String| PlantError::Expression {
             field: field.to_string(),
-            message: format!("cannot differentiate `{}` by x{}: {m}", ex.unparse(), j + 1),
+            message: format!(
+                "cannot differentiate `{}` by x{}: {}",
+                one_line(ex.unparse()),
+                j + 1,
+                one_line(&m)
+            ),
         };
-        let d = ex
-            .clone()
-            .partial(idx)
-            .map_err(|e| err(e.msg().to_string()))?;
         // exmex keeps the variables of the original expression in the
         // derivative; re-parse its text to see whether any is still used,
         // and fold it to a constant if not (e.g. ∂(0.5·x2)/∂x2 = 0.5).
-        let uses_vars = exmex::parse::<f64>(d.unparse())
-            .map(|r| !r.var_names().is_empty())
-            .unwrap_or(true);
+        let (d, uses_vars) = on_deep_stack(|| {
+            let d = ex.clone().partial(idx)?;
+            let uses_vars = exmex::parse::<f64>(d.unparse())
+                .map(|r| !r.var_names().is_empty())
+                .unwrap_or(true);
+            Ok::<_, exmex::ExError>((d, uses_vars))
+        })
+        .map_err(err)?
+        .map_err(|e| err(e.msg().to_string()))?;
         if !uses_vars {
             let zeros = [0.0; MAX_SLOTS];
             let v = d
@@ -179,6 +196,24 @@ impl CompiledExpr {
             CompiledExpr::Expr(ge) => ge.eval(slots),
         }
     }
+}
+
+/// Stack of the thread that differentiates: exmex's derivative recurses
+/// over the expression (a ψ of [`MAX_MILSTEIN_OPS`] operations can need
+/// several MiB, more than a worker thread's 2 MiB).
+const DIFF_STACK_BYTES: usize = 256 << 20;
+
+/// Run `f` on a thread of its own with a [`DIFF_STACK_BYTES`] stack (only
+/// the pages it touches are used). Err if no thread can be started.
+fn on_deep_stack<T: Send>(f: impl FnOnce() -> T + Send) -> Result<T, String> {
+    std::thread::scope(|s| {
+        let h = std::thread::Builder::new()
+            .name("plant-derivative".into())
+            .stack_size(DIFF_STACK_BYTES)
+            .spawn_scoped(s, f)
+            .map_err(|e| format!("cannot start a thread to differentiate on: {e}"))?;
+        Ok(h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+    })
 }
 
 /// Slot of every name (`xj` → j−1, `u` → n); Err(name) for an unknown one.

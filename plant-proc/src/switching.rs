@@ -60,47 +60,51 @@ impl Switching {
     /// * `dt` — dt, the step [s]; σ_k = σ(k·dt).
     ///
     /// A spec that was not validated is made safe, not rejected: modes are
-    /// clamped to 1..m, and a non-positive period, dwell or rate means
-    /// "never switch".
+    /// clamped to 1..m, a non-positive period, dwell or rate means "never
+    /// switch", and a period, dwell or holding time shorter than dt is one
+    /// of dt (the validator refuses those), so a step applies a bounded
+    /// number of switch events.
     pub fn new(spec: &SwitchingSpec, m: usize, seed: u64, dt: f64) -> Self {
         let m = m.max(1);
+        let short = |v: f64| v < dt * (1.0 - 1e-9);
+        let at_least_dt = |v: f64| if v > 0.0 && short(v) { dt } else { v };
         let mut rng = stream_rng(seed, SWITCH_STREAM);
         let initial = spec.initial_mode().clamp(1, m) - 1;
         let (kind, next_time) = match spec {
             SwitchingSpec::Periodic { period, .. } => {
-                let t = if m > 1 && *period > 0.0 && period.is_finite() {
-                    *period
+                let period = at_least_dt(*period);
+                let t = if m > 1 && period > 0.0 && period.is_finite() {
+                    period
                 } else {
                     f64::INFINITY
                 };
-                (
-                    Kind::Periodic {
-                        period: *period,
-                        count: 0,
-                    },
-                    t,
-                )
+                (Kind::Periodic { period, count: 0 }, t)
             }
             SwitchingSpec::Random {
                 mean_dwell,
                 min_dwell,
                 ..
             } => {
+                let min_dwell = if short(mean_dwell.max(*min_dwell)) {
+                    dt
+                } else {
+                    *min_dwell
+                };
                 let t = if m > 1 && *mean_dwell > 0.0 {
-                    exponential(&mut rng, *mean_dwell).max(*min_dwell)
+                    exponential(&mut rng, *mean_dwell).max(min_dwell)
                 } else {
                     f64::INFINITY
                 };
                 (
                     Kind::Random {
                         mean_dwell: *mean_dwell,
-                        min_dwell: *min_dwell,
+                        min_dwell,
                     },
                     t,
                 )
             }
             SwitchingSpec::Markov { rate, jump, .. } => {
-                let mean_hold = 1.0 / rate;
+                let mean_hold = at_least_dt(1.0 / rate);
                 let t = if m > 1 && *rate > 0.0 {
                     exponential(&mut rng, mean_hold)
                 } else {

@@ -263,3 +263,23 @@ fn milstein_derivatives_of_example1_are_right() {
     let c = CompiledExpr::compile("0.5*x2", 2, false, "psi").expect("compiles");
     assert!(matches!(c.partial_x(1, 2, "psi"), Ok(CompiledExpr::Const(v)) if v == 0.5));
 }
+
+/// exmex differentiates ψ for Milstein by recursion: a sum of 25 terms
+/// overflowed the 2 MiB stack of a worker thread (found by the fuzzing).
+/// The derivative now runs on a thread with a deep stack (the validator
+/// bounds ψ for Milstein; see shared-types/tests/validation.rs).
+#[test]
+fn milstein_derivatives_of_long_psi_on_small_stacks() {
+    let psi = vec!["x1*x2"; 16].join("+");
+    let s = spec(
+        vec![0.1, 0.2],
+        vec![(vec!["x2", "u"], vec![], vec![&psi, "0"])],
+    );
+    let plant = std::thread::Builder::new()
+        .stack_size(2 << 20)
+        .spawn(move || Plant::new(&s, 1e-3, 1.0, Integrator::Milstein).map(|_| ()))
+        .expect("thread")
+        .join()
+        .expect("no stack overflow");
+    plant.expect("a ψ of 31 operations differentiates");
+}

@@ -230,3 +230,31 @@ fn skipping_steps_applies_every_switch() {
     assert_eq!(s.mode(26), 3);
     assert!(!s.switched());
 }
+
+/// A signal faster than the grid, not validated, still costs a bounded
+/// number of events per step: a period of 1e-300 s used to hang the first
+/// step (found by the fuzzing; the validator refuses it).
+#[test]
+fn signals_faster_than_a_step_do_not_hang() {
+    let dt = 1e-3;
+    let specs = [
+        periodic(1e-300, 1),
+        SwitchingSpec::Random {
+            mean_dwell: 1e-12,
+            min_dwell: 0.0,
+            initial_mode: 1,
+        },
+        SwitchingSpec::Markov {
+            rate: 1e300,
+            jump: Vec::new(),
+            initial_mode: 1,
+        },
+    ];
+    for spec in &specs {
+        let modes = run(spec, 3, 1, dt, 2000);
+        assert!(modes.iter().all(|m| (1..=3).contains(m)), "{spec:?}");
+    }
+    // At one step per dwell, the periodic signal changes at every step.
+    let modes = run(&specs[0], 2, 1, dt, 6);
+    assert_eq!(modes, [1, 2, 1, 2, 1, 2]);
+}

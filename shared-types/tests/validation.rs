@@ -278,3 +278,108 @@ fn bouc_wen_bound_must_be_finite() {
     let t = replace("beta = 2.0", "beta = 1e-320").replacen("chi = 1.0", "chi = 0.0", 1);
     expect_err(&t, &["actuator.beta", "bound"]);
 }
+
+/// The errors quote the user's text; a carriage return or newline in it is
+/// escaped, so the message stays one line (found by the fuzzing).
+#[test]
+fn quoted_line_breaks_stay_one_line() {
+    let t = replace("centres = [", "centres = [-1.5,\r ");
+    let e = expect_err(&t, &["line", "\\r"]);
+    assert!(!e.contains('\r'), "{e:?}");
+    let t = replace("f   = [\"x2 - x1 + sin(x1)\"", "f   = [\"x2 -\\r x1 + (\"");
+    let e = expect_err(&t, &["plant.modes[1].f[1]", "does not parse"]);
+    assert!(!e.contains('\r'), "{e:?}");
+    let mut s = Scenario::from_toml(&base_text(), "x").expect("parses");
+    let e = s
+        .apply_overrides(&Overrides {
+            switching: Some("chaotic\n:1".into()),
+            ..Default::default()
+        })
+        .expect_err("bad override")
+        .to_string();
+    assert!(!e.contains('\n') && e.contains("chaotic\\n"), "{e:?}");
+    let dir = std::env::temp_dir().join(format!("cosim-schedule-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let p = dir.join("schedule.txt");
+    std::fs::write(&p, "0 1\r5 2\n").expect("write");
+    let e = s
+        .apply_overrides(&Overrides {
+            switching: Some(format!("schedule:{}", p.display())),
+            ..Default::default()
+        })
+        .expect_err("lone carriage return")
+        .to_string();
+    assert!(
+        !e.contains('\r') && e.contains("expected `t mode`"),
+        "{e:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A switching signal faster than the step grid is refused: its events
+/// were counted one by one, so a period of 1e-300 s hung the first step
+/// (found by the fuzzing).
+#[test]
+fn switching_faster_than_a_step_is_refused() {
+    expect_err(
+        &replace("period = 5.0", "period = 1e-300"),
+        &["switching.period", "shorter than one step"],
+    );
+    let random = replace(
+        "kind = \"periodic\"\nperiod = 5.0",
+        "kind = \"random\"\nmean_dwell = 1e-12\nmin_dwell = 0.0",
+    );
+    expect_err(&random, &["switching.mean_dwell", "shorter than one step"]);
+    // A minimum dwell of a step or more is enough.
+    let ok = random.replace("min_dwell = 0.0", "min_dwell = 0.001");
+    let s = Scenario::from_toml(&ok, "x").expect("parses");
+    s.validate().expect("a minimum dwell of one step is valid");
+    let markov = replace(
+        "kind = \"periodic\"\nperiod = 5.0",
+        "kind = \"markov\"\nrate = 1e300",
+    );
+    expect_err(&markov, &["switching.rate", "shorter than one step"]);
+}
+
+/// A run whose end overflows the 64-bit ns clock of arrival times is
+/// refused (found by the fuzzing).
+#[test]
+fn run_end_fits_the_ns_clock() {
+    let t = replace("dt = 1e-3", "dt = 1e9").replace("duration = 40.0", "duration = 2e10");
+    expect_err(&t, &["sim.duration", "ns clock"]);
+}
+
+/// Milstein differentiates ψ with exmex, whose derivative recursed deep
+/// enough to overflow a thread's stack for a sum of 25 terms (found by the
+/// fuzzing): such a ψ is refused, and any expression is bounded in length.
+#[test]
+fn milstein_psi_and_expressions_are_bounded() {
+    let long = vec!["x1"; 40].join("+");
+    let t = replace(
+        "psi = [\"0.5*x1/(2 + x2^2)\", \"0\"]",
+        &format!("psi = [\"{long}\", \"0\"]"),
+    );
+    let em = Scenario::from_toml(&t, "x").expect("parses");
+    em.validate()
+        .expect("Euler-Maruyama does not differentiate");
+    let t = t.replace(
+        "integrator = \"euler-maruyama\"",
+        "integrator = \"milstein\"",
+    );
+    expect_err(&t, &["plant.modes[1].psi[1]", "Milstein", "39 operations"]);
+    let t = replace(
+        "psi = [\"0.5*x1/(2 + x2^2)\", \"0\"]",
+        "psi = [\"abs(x1)\", \"0\"]",
+    )
+    .replace(
+        "integrator = \"euler-maruyama\"",
+        "integrator = \"milstein\"",
+    );
+    expect_err(&t, &["plant.modes[1].psi[1]", "`abs` has no derivative"]);
+    let huge = vec!["x1"; 3400].join("+");
+    let t = replace(
+        "f   = [\"x2 - x1 + sin(x1)\"",
+        &format!("f   = [\"{huge}\""),
+    );
+    expect_err(&t, &["plant.modes[1].f[1]", "longer than 10000"]);
+}

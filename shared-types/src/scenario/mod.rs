@@ -17,8 +17,11 @@ mod overrides;
 mod validate;
 
 pub use overrides::{parse_switching_override, Overrides};
-pub use validate::allowed_variables;
+pub use validate::{
+    allowed_variables, check_expression, check_milstein_psi, expression_ops, DIFFERENTIABLE_OPS,
+};
 
+use crate::text::one_line;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::Path;
@@ -31,6 +34,13 @@ pub const MAX_MODES: usize = 64;
 pub const MAX_RULES: usize = 32;
 /// Variables a plant expression may use besides `x1..xn`.
 pub const INPUT_VAR: &str = "u";
+/// Longest plant expression [bytes] (exmex's parse time grows faster than
+/// the length).
+pub const MAX_EXPRESSION_LEN: usize = 10_000;
+/// Most operations ([`expression_ops`]) in a ψ that Milstein
+/// differentiates: exmex's derivative recurses over the expression and
+/// grows with it; beyond this it can take seconds per ψ and a deep stack.
+pub const MAX_MILSTEIN_OPS: usize = 32;
 
 /// The scenarios shipped in `scenarios/`, embedded so that a name works from
 /// any directory: (name, TOML text).
@@ -351,22 +361,26 @@ impl Scenario {
     pub fn from_toml(text: &str, source_name: &str) -> Result<Self, ScenarioError> {
         toml::from_str::<Scenario>(text).map_err(|e| {
             let msg = e.message().replace('\n', " ");
-            let msg = msg.trim();
+            let msg = one_line(msg.trim());
             let message = match e.span() {
                 Some(span) => {
                     let start = span.start.min(text.len());
-                    let line = text[..start].matches('\n').count() + 1;
+                    let line = text.as_bytes()[..start]
+                        .iter()
+                        .filter(|b| **b == b'\n')
+                        .count()
+                        + 1;
                     let snippet = text.lines().nth(line - 1).unwrap_or("").trim();
                     if snippet.is_empty() || snippet.len() > 80 {
                         format!("line {line}: {msg}")
                     } else {
-                        format!("line {line} (`{snippet}`): {msg}")
+                        format!("line {line} (`{}`): {msg}", one_line(snippet))
                     }
                 }
-                None => msg.to_string(),
+                None => msg.into_owned(),
             };
             ScenarioError::Parse {
-                source_name: source_name.to_string(),
+                source_name: one_line(source_name).into_owned(),
                 message,
             }
         })
@@ -383,7 +397,7 @@ impl Scenario {
         let text = std::fs::read_to_string(Path::new(name_or_path)).map_err(|e| {
             let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
             ScenarioError::Io {
-                path: name_or_path.to_string(),
+                path: one_line(name_or_path).into_owned(),
                 reason: format!("{e} (built-in names: {})", names.join(", ")),
             }
         })?;

@@ -4,9 +4,14 @@
 //! models and processes are built from the [`Valid`] scenario it returns.
 
 use super::{
-    invalid, Scenario, ScenarioError, SwitchingSpec, Valid, INPUT_VAR, MAX_MODES, MAX_ORDER,
-    MAX_RULES,
+    invalid, Integrator, Scenario, ScenarioError, SwitchingSpec, Valid, INPUT_VAR,
+    MAX_EXPRESSION_LEN, MAX_MILSTEIN_OPS, MAX_MODES, MAX_ORDER, MAX_RULES,
 };
+use crate::text::one_line;
+
+/// Largest end of a run on the ns clock of arrival times (half of u64,
+/// leaving room for latencies) [ns].
+const MAX_END_NS: f64 = 9.2e18;
 
 impl Scenario {
     /// Validate and wrap: the scenario every model is built from.
@@ -60,6 +65,18 @@ impl Scenario {
         if k.round() > 1e12 {
             return Err(invalid("sim.duration", format!("{k} steps is too many")));
         }
+        // Arrival times are whole ns in 64 bits (with room for latencies).
+        let end_ns = (k.round() + 1.0) * (s.dt * 1e9).round().max(1.0);
+        if end_ns > MAX_END_NS {
+            return Err(invalid(
+                "sim.duration",
+                format!(
+                    "{} s does not fit the ns clock of arrival times (at most {:.3e} s)",
+                    s.duration,
+                    MAX_END_NS / 1e9
+                ),
+            ));
+        }
         finite("sim.noise_scale", s.noise_scale)?;
         if s.noise_scale < 0.0 {
             return Err(invalid("sim.noise_scale", "must be >= 0"));
@@ -87,13 +104,17 @@ impl Scenario {
                     ));
                 }
                 for (i, e) in list.iter().enumerate() {
-                    check_expression(&format!("{field}[{}]", i + 1), e, n, allow_u)?;
+                    let f = format!("{field}[{}]", i + 1);
+                    check_expression(&f, e, n, allow_u)?;
+                    if name == "psi" && self.sim.integrator == Integrator::Milstein {
+                        check_milstein_psi(&f, e)?;
+                    }
                 }
             }
         }
 
         // [switching]
-        self.switching.validate(m)?;
+        self.switching.validate(m, s.dt)?;
 
         // [actuator]
         let a = &self.actuator;
@@ -204,7 +225,22 @@ impl Scenario {
 }
 
 impl SwitchingSpec {
-    fn validate(&self, m: usize) -> Result<(), ScenarioError> {
+    /// Check the signal for m modes on the step grid dt: a mode must last
+    /// at least one step on average (a faster signal is never seen on the
+    /// grid, and its events would be counted one by one at every step).
+    fn validate(&self, m: usize, dt: f64) -> Result<(), ScenarioError> {
+        let at_least_a_step = |field: &str, what: &str, v: f64| {
+            if v < dt * (1.0 - 1e-9) {
+                Err(invalid(
+                    field,
+                    format!(
+                        "{what} {v} s is shorter than one step (dt = {dt} s): a mode lasts at least one step"
+                    ),
+                ))
+            } else {
+                Ok(())
+            }
+        };
         let mode_ok = |field: &str, mode: usize| {
             if mode == 0 || mode > m {
                 Err(invalid(field, format!("mode {mode} out of range 1..={m}")))
@@ -221,6 +257,7 @@ impl SwitchingSpec {
                 if *period <= 0.0 {
                     return Err(invalid("switching.period", "must be > 0"));
                 }
+                at_least_a_step("switching.period", "the period", *period)?;
                 mode_ok("switching.initial_mode", *initial_mode)
             }
             SwitchingSpec::Random {
@@ -236,6 +273,11 @@ impl SwitchingSpec {
                 if *min_dwell < 0.0 {
                     return Err(invalid("switching.min_dwell", "must be >= 0"));
                 }
+                at_least_a_step(
+                    "switching.mean_dwell",
+                    "the longer of mean and minimum dwell,",
+                    mean_dwell.max(*min_dwell),
+                )?;
                 mode_ok("switching.initial_mode", *initial_mode)
             }
             SwitchingSpec::Markov {
@@ -247,6 +289,11 @@ impl SwitchingSpec {
                 if *rate <= 0.0 {
                     return Err(invalid("switching.rate", "must be > 0"));
                 }
+                at_least_a_step(
+                    "switching.rate",
+                    "the mean holding time 1/rate =",
+                    1.0 / rate,
+                )?;
                 if !jump.is_empty() {
                     if jump.len() != m || jump.iter().any(|r| r.len() != m) {
                         return Err(invalid(
@@ -318,14 +365,31 @@ pub fn allowed_variables(n: usize, allow_u: bool) -> Vec<String> {
     v
 }
 
-fn check_expression(field: &str, text: &str, n: usize, allow_u: bool) -> Result<(), ScenarioError> {
+/// Check one plant expression for an order-`n` plant: it parses, and uses
+/// only `x1..xn` (and `u` if `allow_u`); `field` names it in the error.
+pub fn check_expression(
+    field: &str,
+    text: &str,
+    n: usize,
+    allow_u: bool,
+) -> Result<(), ScenarioError> {
     use exmex::Express;
+    if text.len() > MAX_EXPRESSION_LEN {
+        return Err(invalid(
+            field,
+            format!(
+                "expression of {} bytes is longer than {MAX_EXPRESSION_LEN}",
+                text.len()
+            ),
+        ));
+    }
     let expr = exmex::parse::<f64>(text).map_err(|e| {
         invalid(
             field,
             format!(
-                "expression `{text}` does not parse: {}",
-                e.msg().replace('\n', " ")
+                "expression `{}` does not parse: {}",
+                one_line(text),
+                one_line(e.msg())
             ),
         )
     })?;
@@ -335,11 +399,68 @@ fn check_expression(field: &str, text: &str, n: usize, allow_u: bool) -> Result<
             return Err(invalid(
                 field,
                 format!(
-                    "expression `{text}` uses unknown variable `{var}` (allowed: {})",
+                    "expression `{}` uses unknown variable `{}` (allowed: {})",
+                    one_line(text),
+                    one_line(var),
                     allowed.join(", ")
                 ),
             ));
         }
     }
     Ok(())
+}
+
+/// Operations of an expression text as [`MAX_MILSTEIN_OPS`] counts them:
+/// each `+ - * / ^` and each opening parenthesis (a function call or a
+/// group).
+pub fn expression_ops(text: &str) -> usize {
+    text.bytes().filter(|b| b"+-*/^(".contains(b)).count()
+}
+
+/// The operators exmex differentiates (Milstein needs every ∂ψ/∂x_j).
+pub const DIFFERENTIABLE_OPS: &[&str] = &[
+    "+", "-", "*", "/", "^", "sqrt", "ln", "log", "log10", "log2", "exp", "sin", "cos", "tan",
+    "asin", "acos", "atan", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh",
+];
+
+/// Check that ψ `text` (of `field`) can be differentiated for Milstein:
+/// small enough ([`MAX_MILSTEIN_OPS`]) and of [`DIFFERENTIABLE_OPS`] only
+/// (a text that does not parse is left to [`check_expression`]).
+pub fn check_milstein_psi(field: &str, text: &str) -> Result<(), ScenarioError> {
+    use exmex::Express;
+    if let Ok(ex) = exmex::parse::<f64>(text) {
+        if let Some(op) = ex
+            .operator_reprs()
+            .iter()
+            .find(|op| !DIFFERENTIABLE_OPS.contains(&op.as_str()))
+        {
+            return Err(invalid(
+                field,
+                format!(
+                    "Milstein differentiates psi, and `{}` has no derivative (it may use {}): use integrator = \"euler-maruyama\"",
+                    one_line(op),
+                    DIFFERENTIABLE_OPS.join(" ")
+                ),
+            ));
+        }
+    }
+    let ops = expression_ops(text);
+    if ops > MAX_MILSTEIN_OPS {
+        return Err(invalid(
+            field,
+            format!(
+                "Milstein differentiates psi, and `{}` has {ops} operations (+ - * / ^ and parentheses; at most {MAX_MILSTEIN_OPS}): simplify it or use integrator = \"euler-maruyama\"",
+                one_line(&cut(text, 60))
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The first `max` characters of `s` (with `…` if cut).
+fn cut(s: &str, max: usize) -> String {
+    match s.char_indices().nth(max) {
+        Some((i, _)) => format!("{}…", &s[..i]),
+        None => s.to_string(),
+    }
 }
