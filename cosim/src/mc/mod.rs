@@ -35,7 +35,7 @@ pub mod figure;
 pub mod report;
 pub mod stats;
 
-pub use report::{replot, write, McJson, McReport, ShardReport};
+pub use report::{mc_figure, replot, write, McJson, McReport, ShardReport};
 pub use stats::{
     distribution, hist_bin, hist_quantile, hist_value, sorted_quantile, Distribution, GridRow,
     HIST_BINS, HIST_DELTA, HIST_EPS, HIST_HALF, MAX_GRID_POINTS,

@@ -598,16 +598,28 @@ pub fn read_mc_json(dir: &Path) -> Result<McJson> {
     let p = dir.join("mc.json");
     let text =
         std::fs::read_to_string(&p).with_context(|| format!("cannot read {}", p.display()))?;
-    serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a Monte Carlo mc.json", p.display()))
+    serde_json::from_str(&text).map_err(|e| {
+        // serde quotes unknown keys and variants as written: one line.
+        anyhow::anyhow!(
+            "{}: not a Monte Carlo mc.json: {}",
+            p.display(),
+            shared_types::text::one_line(&e.to_string())
+        )
+    })
 }
 
 /// Redraw `mc.svg`/`mc.png` of a Monte Carlo folder from its `mc.json` and
 /// `mc_timecourse.csv` (what `cosim plot DIR` does for such a folder).
 pub fn replot(dir: &Path) -> Result<Vec<PathBuf>> {
+    plot::save(&mc_figure(dir)?, dir, "mc")
+}
+
+/// The figure of a Monte Carlo folder from its `mc.json` and
+/// `mc_timecourse.csv`, read and built but not drawn (what [`replot`] draws).
+pub fn mc_figure(dir: &Path) -> Result<plot::Figure> {
     let json = read_mc_json(dir)?;
     let timecourse = read_timecourse(&dir.join("mc_timecourse.csv"))?;
-    plot::save(&super::figure::figure(&json, &timecourse), dir, "mc")
+    Ok(super::figure::figure(&json, &timecourse))
 }
 
 /// Format tag of `mc_partial.json`.

@@ -14,7 +14,8 @@ pub mod run;
 
 pub use decimate::{decimate_curve, decimate_minmax, MAX_POINTS};
 pub use figure::{color, Band, Figure, Mark, Panel, RGBColor, Series, Style, FIG_SIZE};
-pub use render::save;
+pub use render::{draw, save};
 pub use run::{
-    plot_dir, read_hgrm, read_run_info, read_trace, trace_figures, Hgrm, RunInfo, Trace,
+    plot_dir, read_hgrm, read_run_info, read_trace, run_figures, trace_figures, Hgrm, RunInfo,
+    Trace,
 };

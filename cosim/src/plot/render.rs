@@ -28,21 +28,30 @@ fn ensure_font() {
 
 /// Write `dir/name.svg` and `dir/name.png`; returns both paths.
 pub fn save(fig: &Figure, dir: &Path, name: &str) -> Result<Vec<PathBuf>> {
-    ensure_font();
     let svg = dir.join(format!("{name}.svg"));
     let png = dir.join(format!("{name}.png"));
+    let (text, rgb) = draw(fig).with_context(|| format!("cannot draw {}", svg.display()))?;
+    std::fs::write(&svg, text).with_context(|| format!("cannot write {}", svg.display()))?;
+    write_png(&png, &rgb, fig.size).with_context(|| format!("cannot write {}", png.display()))?;
+    Ok(vec![svg, png])
+}
+
+/// Draw `fig` in memory: the SVG text and the RGB pixels (3 bytes per
+/// pixel, rows top to bottom) of the PNG that [`save`] writes.
+pub fn draw(fig: &Figure) -> Result<(String, Vec<u8>)> {
+    ensure_font();
+    let mut svg = String::new();
     {
-        let root = SVGBackend::new(&svg, fig.size).into_drawing_area();
-        render(&root, fig).with_context(|| format!("cannot draw {}", svg.display()))?;
+        let root = SVGBackend::with_string(&mut svg, fig.size).into_drawing_area();
+        render(&root, fig).context("SVG")?;
     }
     let (w, h) = fig.size;
     let mut rgb = vec![0u8; w as usize * h as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut rgb, fig.size).into_drawing_area();
-        render(&root, fig).with_context(|| format!("cannot draw {}", png.display()))?;
+        render(&root, fig).context("bitmap")?;
     }
-    write_png(&png, &rgb, fig.size).with_context(|| format!("cannot write {}", png.display()))?;
-    Ok(vec![svg, png])
+    Ok((svg, rgb))
 }
 
 /// Encode an RGB buffer as PNG with an 8-bit palette when the figure has at
@@ -118,6 +127,9 @@ fn render_inner<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure)
     Ok(())
 }
 
+/// Largest |end| of a linear axis: its padded width stays finite.
+const FAR: f64 = f64::MAX / 2.2;
+
 /// Axis range of the finite values (positive only for a log axis), padded;
 /// a fixed default when there are none, widened when degenerate.
 fn axis_range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
@@ -132,6 +144,10 @@ fn axis_range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
         if lo > hi {
             return (1.0, 10.0);
         }
+        // Keep the padded hi/lo finite (plotters counts its decades, and
+        // loops for ever on an infinite count): values beyond 1e±140 are
+        // drawn clipped.
+        let (lo, hi) = (lo.clamp(1e-140, 1e140), hi.clamp(1e-140, 1e140));
         if hi / lo < 1.0 + 1e-9 {
             return (lo / 2.0, hi * 2.0);
         }
@@ -141,6 +157,9 @@ fn axis_range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     if lo > hi {
         return (0.0, 1.0);
     }
+    // Keep the padded width finite (plotters cannot place ticks on an
+    // infinite one): values beyond ±FAR are drawn clipped.
+    let (lo, hi) = (lo.clamp(-FAR, FAR), hi.clamp(-FAR, FAR));
     let w = hi - lo;
     if w <= 1e-12 * lo.abs().max(hi.abs()).max(1e-300) {
         let d = if lo == 0.0 { 0.5 } else { 0.1 * lo.abs() };
@@ -176,6 +195,14 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> D
     let (x0, x1) = axis_range(panel_values(p, true).into_iter(), p.log_x);
     let (y0, y1) = p
         .y_range
+        .map(|(a, b)| {
+            if p.log_y {
+                (a.clamp(1e-140, 1e140), b.clamp(1e-140, 1e140))
+            } else {
+                (a.clamp(-FAR, FAR), b.clamp(-FAR, FAR))
+            }
+        })
+        .filter(|(a, b)| a < b && (!p.log_y || *a > 0.0))
         .unwrap_or_else(|| axis_range(panel_values(p, false).into_iter(), p.log_y));
     let mut b = ChartBuilder::on(area);
     b.margin(10)
@@ -205,6 +232,19 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel) -> D
                 .map_err(err)?;
             fill_chart(&mut c, p, (y0, y1))
         }
+    }
+}
+
+/// `v` pulled into 100 widths of the axis range `(lo, hi)` around it (in
+/// ln on a log axis, and within e^±700 there); NaN stays NaN.
+fn near(v: f64, (lo, hi): (f64, f64), log: bool) -> f64 {
+    if log {
+        let (a, b) = (lo.ln(), hi.ln());
+        let m = 100.0 * (b - a);
+        v.ln().max(a - m).max(-700.0).min(b + m).min(700.0).exp()
+    } else {
+        let m = 100.0 * (hi - lo);
+        v.max(lo - m).min(hi + m)
     }
 }
 
@@ -244,6 +284,13 @@ where
     }
     let ok_y = |y: f64| y.is_finite() && (!p.log_y || y > 0.0);
     let ok_x = |x: f64| x.is_finite() && (!p.log_x || x > 0.0);
+    // Points far outside the axes are pulled in to 100 axis widths beyond
+    // them (still off the chart): plotters' pixel arithmetic overflows i32
+    // for a point 1e300 widths away.
+    let xr = c.x_range();
+    let (x0, x1) = (xr.start, xr.end);
+    let near_x = |x: f64| near(x, (x0, x1), p.log_x);
+    let near_y = |y: f64| near(y, (y0, y1), p.log_y);
     let mut labelled = false;
     for band in &p.bands {
         let pts: Vec<&(f64, f64, f64)> = band
@@ -254,8 +301,8 @@ where
         if pts.len() < 2 {
             continue;
         }
-        let mut poly: Vec<(f64, f64)> = pts.iter().map(|q| (q.0, q.1)).collect();
-        poly.extend(pts.iter().rev().map(|q| (q.0, q.2)));
+        let mut poly: Vec<(f64, f64)> = pts.iter().map(|q| (near_x(q.0), near_y(q.1))).collect();
+        poly.extend(pts.iter().rev().map(|q| (near_x(q.0), near_y(q.2))));
         let color = band.color;
         let anno = c
             .draw_series(std::iter::once(Polygon::new(
@@ -276,6 +323,7 @@ where
             .iter()
             .copied()
             .filter(|q| ok_x(q.0) && ok_y(q.1))
+            .map(|q| (near_x(q.0), near_y(q.1)))
             .collect();
         if pts.is_empty() {
             continue;
@@ -322,11 +370,9 @@ where
         if !ok_x(*x) {
             continue;
         }
+        let x = near_x(*x);
         let anno = c
-            .draw_series(LineSeries::new(
-                vec![(*x, y0), (*x, y1)],
-                RED.stroke_width(1),
-            ))
+            .draw_series(LineSeries::new(vec![(x, y0), (x, y1)], RED.stroke_width(1)))
             .map_err(err)?;
         if !label.is_empty() {
             labelled = true;
@@ -383,4 +429,73 @@ where
             .map_err(err)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::figure::{color, Series};
+
+    /// Ranges plotters can tick: finite ends, finite width, and on a log
+    /// axis a finite ratio (an infinite one made plotters count decades
+    /// for ever, and ±1e308 data an infinite linear width: both hung
+    /// `cosim plot`; found by the fuzzing).
+    #[test]
+    fn axis_ranges_of_extreme_data_are_finite() {
+        let cases: [(&[f64], bool); 6] = [
+            (&[-f64::MAX, f64::MAX], false),
+            (&[f64::MAX, f64::MAX], false),
+            (&[-1e308, 0.0], false),
+            (&[5e-324, 7.7e303], true),
+            (&[2.2e-308, 1.7e308], true),
+            (&[1e300, 1e300], true),
+        ];
+        for (values, log) in cases {
+            let (lo, hi) = axis_range(values.iter().copied(), log);
+            assert!(lo.is_finite() && hi.is_finite() && lo < hi, "{values:?}");
+            assert!((hi - lo).is_finite(), "{values:?}: width");
+            if log {
+                assert!(lo > 0.0 && (hi / lo).is_finite(), "{values:?}: ratio");
+            }
+        }
+        assert_eq!(axis_range([0.0, 10.0].into_iter(), false), (-0.4, 10.4));
+    }
+
+    #[test]
+    fn extreme_data_draws() {
+        // A fixed y range with data 1e300 widths above it overflowed
+        // plotters' pixel arithmetic (found by the fuzzing).
+        let mut far = Panel {
+            series: vec![Series {
+                label: "alive".into(),
+                points: vec![(0.0, 0.5), (1.0, 1e300), (2.0, -1e300)],
+                color: color(0),
+                style: Style::Line,
+            }],
+            y_range: Some((0.0, 1.05)),
+            ..Panel::default()
+        };
+        draw(&Figure::single("far".into(), far.clone())).expect("draws");
+        far.log_y = true;
+        draw(&Figure::single("far, log".into(), far)).expect("draws");
+        for (points, log_x) in [
+            (vec![(-f64::MAX, 0.0), (f64::MAX, 1.0)], false),
+            (vec![(5e-324, 1.0), (7.7e303, 2.0)], true),
+        ] {
+            let fig = Figure::single(
+                "extremes".into(),
+                Panel {
+                    series: vec![Series {
+                        label: "s".into(),
+                        points,
+                        color: color(0),
+                        style: Style::Line,
+                    }],
+                    log_x,
+                    ..Panel::default()
+                },
+            );
+            draw(&fig).expect("draws");
+        }
+    }
 }

@@ -185,6 +185,16 @@ pub fn read_hgrm(path: &Path) -> Result<Hgrm> {
 /// A folder without `trace.csv` is an error (a Monte Carlo folder is named
 /// as such: `cosim plot` redraws those through `mc::replot`).
 pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    for (name, fig) in run_figures(dir)? {
+        written.extend(save(&fig, dir, &name)?);
+    }
+    Ok(written)
+}
+
+/// Every figure of the run folder `dir`, as (file stem, figure), read and
+/// built but not drawn: all that [`plot_dir`] reads and checks.
+pub fn run_figures(dir: &Path) -> Result<Vec<(String, Figure)>> {
     if !dir.is_dir() {
         bail!("{} is not a folder", dir.display());
     }
@@ -201,10 +211,7 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
     }
     let info = read_run_info(dir)?;
     let trace = read_trace(&trace_path)?;
-    let mut written = Vec::new();
-    for (name, fig) in trace_figures(&trace, &info) {
-        written.extend(save(&fig, dir, &name)?);
-    }
+    let mut figs = trace_figures(&trace, &info);
     let mut hgrms = Vec::new();
     let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("cannot list {}", dir.display()))?
@@ -221,14 +228,14 @@ pub fn plot_dir(dir: &Path) -> Result<Vec<PathBuf>> {
                 format!("{} — {} percentiles", info.title(), h.name),
                 hgrm_panel(std::slice::from_ref(h)),
             );
-            written.extend(save(&fig, dir, &format!("hgrm_{}", h.name))?);
+            figs.push((format!("hgrm_{}", h.name), fig));
         }
-        written.extend(save(&latency_figure(&hgrms, &info), dir, "latency")?);
+        figs.push(("latency".to_string(), latency_figure(&hgrms, &info)));
     }
     if let Some(fig) = latency_over_time(dir, &trace, &info)? {
-        written.extend(save(&fig, dir, "latency_time")?);
+        figs.push(("latency_time".to_string(), fig));
     }
-    Ok(written)
+    Ok(figs)
 }
 
 /// The loop: latency, its coordinated-omission-corrected twin and the tick

@@ -327,13 +327,12 @@ impl Summary {
     /// Read `dir/summary.json` (one-line errors).
     pub fn read(dir: &Path) -> Result<Summary, String> {
         let p = dir.join("summary.json");
-        let text =
-            std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+        let shown = crate::text::path(&p);
+        let text = std::fs::read_to_string(&p).map_err(|e| format!("cannot read {shown}: {e}"))?;
         serde_json::from_str(&text).map_err(|e| {
             format!(
-                "{} is not a summary: {}",
-                p.display(),
-                e.to_string().replace('\n', " ")
+                "{shown} is not a summary: {}",
+                crate::text::one_line(&e.to_string())
             )
         })
     }
@@ -392,15 +391,20 @@ impl TraceStats {
     pub fn add(&mut self, r: &StepRecord) {
         self.steps += 1;
         if let Some(c) = &r.ctrl {
-            if r.t >= self.half_t {
+            if r.t >= self.half_t && c.z[0].is_finite() {
                 let z1 = c.z[0];
                 self.z1_sq += z1 * z1;
                 self.z1_count += 1;
                 self.z1_max_abs = self.z1_max_abs.max(z1.abs());
             }
-            self.max_abs_v = self.max_abs_v.max(c.v.abs());
+            if c.v.is_finite() {
+                self.max_abs_v = self.max_abs_v.max(c.v.abs());
+            }
         }
-        if let Some(a) = &r.act {
+        // Only finite values (a run stops before recording others; a
+        // damaged record may hold them): JSON has no ∞, and summary.json
+        // must read back.
+        if let Some(a) = r.act.filter(|a| a.u.is_finite()) {
             self.max_abs_u = self.max_abs_u.max(a.u.abs());
         }
         self.last = Some(*r);
@@ -446,5 +450,57 @@ impl TraceStats {
         s.z1_max_abs = self.z1_max_abs();
         s.max_abs_u = self.max_abs_u;
         s.max_abs_v = self.max_abs_v;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::trace::{ActuatorRecord, ControlRecord};
+    use crate::scenario::MAX_ORDER;
+
+    /// A damaged record can hold u = ∞; the summary `cosim recover` wrote
+    /// from it had `max_abs_u: null` and did not read back (found by the
+    /// fuzzing). Non-finite values are left out of the maxima.
+    #[test]
+    fn non_finite_samples_leave_the_summary_readable() {
+        let mut st = TraceStats::new(0.0);
+        let mut z = [0.0; MAX_ORDER];
+        z[0] = 1e200;
+        st.add(&StepRecord {
+            k: 0,
+            t: 0.0,
+            sigma: 1,
+            x: [0.0; MAX_ORDER],
+            dw: 0.0,
+            ctrl: Some(ControlRecord {
+                yd: 0.0,
+                z,
+                theta: [0.0; MAX_ORDER],
+                iota: 0.0,
+                vbar: 0.0,
+                v: f64::NEG_INFINITY,
+            }),
+            act: Some(ActuatorRecord {
+                u: f64::INFINITY,
+                varsigma: f64::NAN,
+            }),
+        });
+        let json = serde_json::json!({
+            "scenario": "s", "scenario_fingerprint": "0", "seed": 1, "mode": "in-process",
+            "steps": 0, "diverged": false, "diverged_at": null, "diverged_signal": null,
+            "z1_rms": null, "z1_max_abs": null, "max_abs_u": 0.0, "max_abs_v": 0.0,
+            "wall_s": 0.0, "actuator_cap_hits": 0, "ended_by": "killed", "error": null,
+            "timing": {"actuation": "ideal", "latency": "none", "deadline_misses": 0,
+                "miss_rate": 0.0, "missed_steps": [], "missed_steps_truncated": false,
+                "late_samples": 0, "never_arrived": 0, "ctrl_skipped": 0, "act_skipped": 0,
+                "unknown_fate": 0}
+        });
+        let mut s: Summary = serde_json::from_value(json).expect("summary");
+        st.fill(&mut s, None);
+        assert_eq!((s.max_abs_u, s.max_abs_v), (0.0, 0.0));
+        let text = serde_json::to_string(&s).expect("serialises");
+        let back: Summary = serde_json::from_str(&text).expect("reads back");
+        assert_eq!(back.steps, 1);
     }
 }
