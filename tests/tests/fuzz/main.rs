@@ -1,0 +1,284 @@
+//! Fuzzing of everything a user hands in: scenario files, plant
+//! expressions, `--switching` specs and schedule files, `--latency` specs
+//! (with their `.hgrm` files and replay folders), the run folders that
+//! `cosim plot` and `cosim recover` read, and the figures drawn from them.
+//!
+//! Each target is a proptest over a structure-aware generator (valid
+//! material mutated at the byte, value and cell level, numeric extremes,
+//! awkward text) and random bytes, calling the same library functions as
+//! the command line, in this process. Every input must be accepted or
+//! refused with a one-line error; nothing may panic; a case that runs
+//! longer than `COSIM_FUZZ_HANG_SECS` (default 60) aborts the process,
+//! naming the target and printing the input. A failing input is counted
+//! and the run goes on (the first is shrunk and shown). `COSIM_FUZZ_CASES`
+//! sets the inputs per target (a few hundred by default, so that `cargo
+//! test` runs this file in seconds), `COSIM_FUZZ_MAX_SECS` a time limit
+//! per target; `scripts/fuzz.sh` runs a million of each.
+
+mod gen;
+mod material;
+mod targets;
+
+use proptest::strategy::{Strategy, ValueTree};
+use proptest::test_runner::{Config, TestRunner};
+use std::path::PathBuf;
+use std::sync::{Mutex, OnceLock};
+use std::time::{Duration, Instant};
+
+/// Cases per target: `COSIM_FUZZ_CASES`, else `default`.
+fn cases(default: u32) -> u32 {
+    std::env::var("COSIM_FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or(default)
+}
+
+/// The time limit of a target, `COSIM_FUZZ_MAX_SECS` [s]: it stops
+/// there with fewer inputs than asked if need be (and says how many).
+fn max_secs() -> Option<f64> {
+    std::env::var("COSIM_FUZZ_MAX_SECS")
+        .ok()
+        .and_then(|v| v.trim().parse().ok())
+}
+
+/// Panics unless `msg` is a non-empty error of one line.
+pub fn one_line(what: &str, msg: &str) {
+    assert!(
+        !msg.trim().is_empty() && !msg.contains('\n') && !msg.contains('\r'),
+        "{what}: refused with an error that is not one line: {msg:?}"
+    );
+}
+
+/// The case being run on each thread: (thread, target, start, input).
+type Running = Vec<(std::thread::ThreadId, &'static str, Instant, String)>;
+
+fn running() -> &'static Mutex<Running> {
+    static R: OnceLock<Mutex<Running>> = OnceLock::new();
+    R.get_or_init(|| {
+        let limit = std::env::var("COSIM_FUZZ_HANG_SECS")
+            .ok()
+            .and_then(|v| v.trim().parse().ok())
+            .unwrap_or(60u64);
+        std::thread::spawn(move || loop {
+            std::thread::sleep(Duration::from_millis(500));
+            let now = Instant::now();
+            if let Ok(r) = running().lock() {
+                for (_, target, start, input) in r.iter() {
+                    if now.duration_since(*start) > Duration::from_secs(limit) {
+                        // Straight to the file descriptor: the test
+                        // harness captures `eprintln!` of this thread.
+                        use std::io::Write;
+                        let _ = writeln!(
+                            std::io::stderr(),
+                            "fuzz target {target}: one case ran longer than {limit} s (a hang); input:\n{input}"
+                        );
+                        std::process::abort();
+                    }
+                }
+            }
+        });
+        Mutex::new(Vec::new())
+    })
+}
+
+/// Marks the case of this thread as running until dropped.
+struct Watch;
+
+impl Watch {
+    fn start(target: &'static str, input: String) -> Watch {
+        let id = std::thread::current().id();
+        if let Ok(mut r) = running().lock() {
+            r.retain(|e| e.0 != id);
+            r.push((id, target, Instant::now(), input));
+        }
+        Watch
+    }
+}
+
+impl Drop for Watch {
+    fn drop(&mut self) {
+        let id = std::thread::current().id();
+        if let Ok(mut r) = running().lock() {
+            r.retain(|e| e.0 != id);
+        }
+    }
+}
+
+/// Run target `name`: `cases(default)` inputs of `strategy` through `test`
+/// (which panics on a failure), each under the hang watch, for at most
+/// [`max_secs`]. A failing
+/// input is counted and the run goes on; the first one is shrunk the way
+/// proptest shrinks. Prints the inputs, the time, the rate and the
+/// failures (the line `scripts/fuzz.sh` reads), then panics if any failed.
+fn fuzz<S>(name: &'static str, default: u32, strategy: S, test: impl Fn(&S::Value))
+where
+    S: Strategy,
+    S::Value: std::fmt::Debug,
+{
+    let n = cases(default);
+    let mut runner = TestRunner::new(Config {
+        failure_persistence: None,
+        ..Config::default()
+    });
+    let fails = |v: &S::Value| -> Option<String> {
+        let _w = Watch::start(name, format!("{v:?}"));
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| test(v)))
+            .err()
+            .map(|p| panic_message(p.as_ref()))
+    };
+    let budget = max_secs();
+    let start = Instant::now();
+    let mut failures = 0u64;
+    let mut first: Option<(String, String)> = None;
+    let mut done = 0u32;
+    while done < n {
+        if budget.is_some_and(|b| start.elapsed().as_secs_f64() >= b) {
+            break;
+        }
+        done += 1;
+        let mut tree = strategy
+            .new_tree(&mut runner)
+            .unwrap_or_else(|e| panic!("fuzz {name}: the generator gave up: {e}"));
+        let Some(msg) = fails(&tree.current()) else {
+            continue;
+        };
+        failures += 1;
+        if first.is_none() {
+            first = Some(shrink(&mut tree, msg, &fails));
+        }
+    }
+    let secs = start.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(case_root().join(name));
+    println!(
+        "fuzz-result {name} inputs={done} of={n} secs={secs:.1} rate={:.0} failures={failures}",
+        f64::from(done) / secs.max(1e-9)
+    );
+    if let Some((input, msg)) = first {
+        panic!(
+            "fuzz {name}: {failures} of {done} inputs failed; the first, shrunk: {input}\n{msg}"
+        );
+    }
+}
+
+/// Shrink the failing input of `tree` (failing with `msg`) as proptest
+/// does: simplify while it fails, complicate when it passes; at most 4096
+/// steps or 60 s. Returns the smallest failing input and its failure.
+fn shrink<T>(
+    tree: &mut T,
+    mut msg: String,
+    fails: &impl Fn(&T::Value) -> Option<String>,
+) -> (String, String)
+where
+    T: ValueTree,
+    T::Value: std::fmt::Debug,
+{
+    let deadline = Instant::now() + Duration::from_secs(60);
+    let mut best = format!("{:?}", tree.current());
+    let mut more = tree.simplify();
+    let mut steps = 0;
+    while more && steps < 4096 && Instant::now() < deadline {
+        steps += 1;
+        let v = tree.current();
+        more = match fails(&v) {
+            Some(m) => {
+                (best, msg) = (format!("{v:?}"), m);
+                tree.simplify()
+            }
+            None => tree.complicate(),
+        };
+    }
+    (best, msg)
+}
+
+/// The message of a panic payload.
+fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<String>()
+        .cloned()
+        .or_else(|| p.downcast_ref::<&str>().map(|s| s.to_string()))
+        .unwrap_or_else(|| "a panic without a message".to_string())
+}
+
+/// The temp folder of this test process.
+fn case_root() -> PathBuf {
+    static ROOT: OnceLock<PathBuf> = OnceLock::new();
+    ROOT.get_or_init(|| std::env::temp_dir().join(format!("cosim-fuzz-{}", std::process::id())))
+        .clone()
+}
+
+/// An empty folder for one case of `target` (the same one every case).
+fn case_dir(target: &str) -> PathBuf {
+    let d = case_root().join(target).join("case");
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("case folder");
+    d
+}
+
+#[test]
+fn scenario_files() {
+    fuzz(
+        "scenario_files",
+        300,
+        targets::scenario::input(),
+        targets::scenario::run,
+    );
+}
+
+#[test]
+fn plant_expressions() {
+    fuzz(
+        "plant_expressions",
+        600,
+        targets::expr::input(),
+        targets::expr::run,
+    );
+}
+
+#[test]
+fn switching_specs() {
+    fuzz(
+        "switching_specs",
+        600,
+        targets::switching::input(),
+        targets::switching::run,
+    );
+}
+
+#[test]
+fn latency_specs() {
+    fuzz(
+        "latency_specs",
+        300,
+        targets::latency::input(),
+        targets::latency::run,
+    );
+}
+
+#[test]
+fn plot_folders() {
+    fuzz(
+        "plot_folders",
+        150,
+        targets::plot::input(),
+        targets::plot::run,
+    );
+}
+
+#[test]
+fn recover_folders() {
+    fuzz(
+        "recover_folders",
+        200,
+        targets::recover::input(),
+        targets::recover::run,
+    );
+}
+
+#[test]
+fn figures() {
+    fuzz(
+        "figures",
+        60,
+        targets::figures::input(),
+        targets::figures::run,
+    );
+}

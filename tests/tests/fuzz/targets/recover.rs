@@ -1,0 +1,56 @@
+//! The folders `cosim recover` reads: `record.bin` of a finished, an
+//! unfinished (killed) and a real-time run, with header fields and slot
+//! words overwritten (committed rows beyond the file, capacities and
+//! orders that overflow, NaN bit patterns, presence words at their
+//! extremes), truncated, extended or random. A refusal is one line; a
+//! recovered folder must be readable by `cosim plot` and by the replay.
+
+use crate::gen::{self, BinEdit};
+use crate::material;
+use proptest::prelude::*;
+
+/// One record.
+#[derive(Debug, Clone)]
+pub enum Input {
+    /// Material log `seed` with binary edits.
+    Edited(usize, Vec<BinEdit>),
+    /// Random bytes.
+    Bytes(Vec<u8>),
+}
+
+/// The generator.
+pub fn input() -> impl Strategy<Value = Input> {
+    prop_oneof![
+        12 => (any::<usize>(), proptest::collection::vec(gen::bin_edit(), 0..6))
+            .prop_map(|(i, e)| Input::Edited(i, e)),
+        1 => proptest::collection::vec(any::<u8>(), 0..6000).prop_map(Input::Bytes),
+    ]
+}
+
+/// Write record.bin, recover, and read back what recovery wrote.
+pub fn run(input: &Input) {
+    let dir = crate::case_dir("recover_folders");
+    let bytes = match input {
+        Input::Edited(i, edits) => {
+            let logs = material::logs();
+            gen::bin_edited(&logs[*i % logs.len()], edits)
+        }
+        Input::Bytes(b) => b.clone(),
+    };
+    std::fs::write(dir.join("record.bin"), bytes).expect("write record.bin");
+    let r = match cosim::launch::recover(&dir) {
+        Ok(r) => r,
+        Err(e) => return crate::one_line("cosim recover", &e),
+    };
+    let trace = shared_types::record::trace::read_trace(&dir.join("trace.csv"))
+        .unwrap_or_else(|e| panic!("recovered trace.csv does not read back: {e}"));
+    assert_eq!(trace.rows.len() as u64, r.committed, "recovered rows");
+    let timing = shared_types::record::timing::read(&dir.join("timing.csv"))
+        .unwrap_or_else(|e| panic!("recovered timing.csv does not read back: {e}"));
+    assert_eq!(timing.len() as u64, r.committed, "recovered timing rows");
+    shared_types::record::Summary::read(&dir)
+        .unwrap_or_else(|e| panic!("recovered summary.json does not read back: {e}"));
+    if let Err(e) = cosim::plot::run_figures(&dir) {
+        panic!("cosim plot refuses a recovered folder: {e:#}");
+    }
+}
