@@ -92,7 +92,9 @@ impl CompiledExpr {
 
     /// Parse `text` for an order-`n` plant. `allow_u` says whether `u` may
     /// appear; `field` (e.g. `plant.modes[2].psi[1]`) names it in errors.
+    /// An order outside 1..=[`MAX_ORDER`] is refused (`u` lives in slot n).
     pub fn compile(text: &str, n: usize, allow_u: bool, field: &str) -> Result<Self, PlantError> {
+        order_ok(n, field)?;
         let ex = exmex::parse::<f64>(text).map_err(|e| PlantError::Expression {
             field: field.to_string(),
             message: format!(
@@ -137,6 +139,7 @@ impl CompiledExpr {
     /// ∂/∂x_j (j 0-based) of the expression (exmex differentiates it); zero if x_j does not occur.
     /// `field` names it in errors.
     pub fn partial_x(&self, j: usize, n: usize, field: &str) -> Result<Self, PlantError> {
+        order_ok(n, field)?;
         let ge: &GeneralExpr = match self {
             CompiledExpr::Const(_) => return Ok(CompiledExpr::ZERO),
             CompiledExpr::Var(slot) => {
@@ -214,6 +217,19 @@ fn on_deep_stack<T: Send>(f: impl FnOnce() -> T + Send) -> Result<T, String> {
             .map_err(|e| format!("cannot start a thread to differentiate on: {e}"))?;
         Ok(h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
     })
+}
+
+/// Err unless 1 ≤ n ≤ [`MAX_ORDER`]: slots x1..xn and u (slot n) must fit
+/// the [`MAX_SLOTS`] of an evaluation.
+fn order_ok(n: usize, field: &str) -> Result<(), PlantError> {
+    if (1..=MAX_ORDER).contains(&n) {
+        Ok(())
+    } else {
+        Err(PlantError::Expression {
+            field: field.to_string(),
+            message: format!("plant order {n} is out of range 1..={MAX_ORDER}"),
+        })
+    }
 }
 
 /// Slot of every name (`xj` → j−1, `u` → n); Err(name) for an unknown one.

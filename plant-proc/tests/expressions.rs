@@ -1,7 +1,7 @@
 //! Compiled expressions vs hand values, variable-order mapping, errors.
 
-use plant_proc::{Plant, PlantError};
-use shared_types::scenario::{Integrator, ModeSpec, PlantSpec};
+use plant_proc::{CompiledExpr, Plant, PlantError, MAX_SLOTS};
+use shared_types::scenario::{Integrator, ModeSpec, PlantSpec, MAX_ORDER};
 use shared_types::{Scenario, Valid};
 
 fn strings(v: &[&str]) -> Vec<String> {
@@ -238,7 +238,6 @@ fn all_builtin_scenarios_compile() {
 
 #[test]
 fn milstein_derivatives_of_example1_are_right() {
-    use plant_proc::CompiledExpr;
     // deterministic points in [-1.9, 1.9) for x1..x3 (other slots unused)
     let check_point = |p: usize| {
         let mut s = [0.0; shared_types::MAX_ORDER + 1];
@@ -282,4 +281,23 @@ fn milstein_derivatives_of_long_psi_on_small_stacks() {
         .join()
         .expect("no stack overflow");
     plant.expect("a ψ of 31 operations differentiates");
+}
+
+/// `u` lives in slot n: compiled for n = 17 (past `MAX_ORDER`), `u` read
+/// slot 17 of 17 and the evaluation panicked (found by the fuzzing). An
+/// order outside 1..=16 is refused when compiling.
+#[test]
+fn orders_outside_the_slots_are_refused() {
+    for n in [0, MAX_ORDER + 1] {
+        for text in ["u", "x1 + u", "2"] {
+            let e = CompiledExpr::compile(text, n, true, "plant.modes[1].f[1]")
+                .expect_err("order out of range");
+            assert!(e.to_string().contains("out of range 1..=16"), "{e}");
+        }
+    }
+    let c = CompiledExpr::compile("x1*u", MAX_ORDER, true, "f").expect("n = 16 compiles");
+    let mut slots = [0.0; MAX_SLOTS];
+    (slots[0], slots[MAX_ORDER]) = (2.0, 3.0);
+    assert_eq!(c.eval(&slots), 6.0);
+    assert!(c.partial_x(0, MAX_ORDER + 1, "f").is_err());
 }
