@@ -283,7 +283,8 @@ fn latency_over_time(dir: &Path, tr: &Trace, info: &RunInfo) -> Result<Option<Fi
     for r in &rows {
         if let Some(a) = r.arrival_ns {
             tt.push(r.j as f64 * dt);
-            lat.push((a.saturating_sub(r.j * dt_ns)) as f64 / rate / 1000.0);
+            // Saturating: a damaged trace can make dt huge (dt_ns = u64::MAX).
+            lat.push((a.saturating_sub(r.j.saturating_mul(dt_ns))) as f64 / rate / 1000.0);
         }
     }
     let mut vlines = Vec::new();

@@ -282,3 +282,21 @@ fn figures() {
         targets::figures::run,
     );
 }
+
+/// Found by the fuzzing (`scripts/fuzz.sh`, whose profile checks
+/// overflows): a trace whose second time is 1e308 made the step 1e308 s,
+/// and j · dt in ns overflowed u64 in the figure of latency over time.
+#[test]
+fn plot_folder_with_a_huge_step() {
+    use targets::latency::{File, Json};
+    targets::plot::run(&targets::plot::Input::Run {
+        trace: Some(File::Cells(
+            vec![],
+            vec![gen::Edit::Number(1438597104, "1e308")],
+        )),
+        summary: Some((true, Json(vec![], vec![]))),
+        timing: Some(File::Cells(vec![], vec![])),
+        hgrms: vec![],
+        draw: None,
+    });
+}
