@@ -71,6 +71,7 @@ fn panel() -> impl Strategy<Value = Panel> {
                 empty_note,
                 y_range,
                 legend_left,
+                marks: Vec::new(),
             },
         )
 }
