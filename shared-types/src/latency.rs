@@ -98,6 +98,9 @@ impl std::fmt::Display for LatencySpec {
 pub fn parse_duration_ns(s: &str) -> Result<u64, String> {
     let t = s.trim();
     let shown = crate::text::one_line(t);
+    if t.chars().any(char::is_control) {
+        return Err(format!("duration `{shown}` holds a control character"));
+    }
     let (num, scale) = [
         ("ns", 1.0),
         ("us", 1e3),

@@ -35,7 +35,7 @@ pub mod figure;
 pub mod report;
 pub mod stats;
 
-pub use report::{mc_figure, replot, write, McJson, McReport, ShardReport};
+pub use report::{McJson, McReport, ShardReport};
 pub use stats::{
     distribution, hist_bin, hist_quantile, hist_value, sorted_quantile, Distribution, GridRow,
     HIST_BINS, HIST_DELTA, HIST_EPS, HIST_HALF, MAX_GRID_POINTS,
@@ -513,4 +513,27 @@ fn progress_bar(n: u64, show: bool) -> indicatif::ProgressBar {
         bar.set_style(style);
     }
     bar
+}
+
+/// Write a Monte Carlo folder: the files of [`report::write_data`] and the
+/// figure `mc.svg`/`mc.png`; returns the files written.
+pub fn write(report: &McReport, dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut files = report::write_data(report, dir)?;
+    let fig = figure::figure(&report.json, &report.timecourse);
+    files.extend(crate::plot::save(&fig, dir, "mc")?);
+    Ok(files)
+}
+
+/// Redraw `mc.svg`/`mc.png` of a Monte Carlo folder from its `mc.json` and
+/// `mc_timecourse.csv` (what `cosim plot DIR` does for such a folder).
+pub fn replot(dir: &Path) -> Result<Vec<PathBuf>> {
+    crate::plot::save(&mc_figure(dir)?, dir, "mc")
+}
+
+/// The figure of a Monte Carlo folder, read and built but not drawn (what
+/// [`replot`] draws).
+pub fn mc_figure(dir: &Path) -> Result<crate::plot::Figure> {
+    let json = report::read_mc_json(dir)?;
+    let timecourse = report::read_timecourse(&dir.join("mc_timecourse.csv"))?;
+    Ok(figure::figure(&json, &timecourse))
 }

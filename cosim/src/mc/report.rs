@@ -10,14 +10,13 @@
 //! | `mc_partial.json` | [`PartialFile`] | a shard's mergeable statistics (`cosim mc --shard`) |
 //!
 //! Data path: [`RunKey`] + [`Stats`] + rows → [`build`] → [`McReport`] →
-//! [`write()`]; a shard's [`ShardReport`] → [`ShardReport::write`] →
-//! [`read_partial`] in a merge; [`replot`] reads `mc.json` and
-//! `mc_timecourse.csv` back for the figure.
+//! [`write_data`] (the figure is drawn by `mc::write`); a shard's [`ShardReport`] → [`ShardReport::write`] →
+//! [`read_partial`] in a merge; [`read_mc_json`] and [`read_timecourse`]
+//! read a folder back for its figure.
 
 use super::stats::{distribution, Distribution, ExactSum, GridRow, Stats, StatsPartial};
 use super::stats::{HIST_DELTA, HIST_EPS, MAX_GRID_POINTS};
 use super::{PathResult, Shard};
-use crate::plot;
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use shared_types::{Scenario, MAX_ORDER};
@@ -504,9 +503,9 @@ fn pretty<T: Serialize>(v: &T) -> Result<String> {
     Ok(serde_json::to_string_pretty(v).context("cannot serialise JSON")? + "\n")
 }
 
-/// Write `mc.json`, `mc_timecourse.csv`, `mc_paths.csv`, `mc_timing.json`
-/// and the figure `mc.svg`/`mc.png` into `dir`; returns the files written.
-pub fn write(report: &McReport, dir: &Path) -> Result<Vec<PathBuf>> {
+/// Write `mc.json`, `mc_timecourse.csv`, `mc_paths.csv` and
+/// `mc_timing.json` into `dir`; returns the files written.
+pub fn write_data(report: &McReport, dir: &Path) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut files = Vec::new();
     let p = dir.join("mc.json");
@@ -525,8 +524,6 @@ pub fn write(report: &McReport, dir: &Path) -> Result<Vec<PathBuf>> {
     };
     write_file(&p, &timing)?;
     files.push(p);
-    let fig = super::figure::figure(&report.json, &report.timecourse);
-    files.extend(plot::save(&fig, dir, "mc")?);
     Ok(files)
 }
 
@@ -606,20 +603,6 @@ pub fn read_mc_json(dir: &Path) -> Result<McJson> {
             shared_types::text::one_line(&e.to_string())
         )
     })
-}
-
-/// Redraw `mc.svg`/`mc.png` of a Monte Carlo folder from its `mc.json` and
-/// `mc_timecourse.csv` (what `cosim plot DIR` does for such a folder).
-pub fn replot(dir: &Path) -> Result<Vec<PathBuf>> {
-    plot::save(&mc_figure(dir)?, dir, "mc")
-}
-
-/// The figure of a Monte Carlo folder from its `mc.json` and
-/// `mc_timecourse.csv`, read and built but not drawn (what [`replot`] draws).
-pub fn mc_figure(dir: &Path) -> Result<plot::Figure> {
-    let json = read_mc_json(dir)?;
-    let timecourse = read_timecourse(&dir.join("mc_timecourse.csv"))?;
-    Ok(super::figure::figure(&json, &timecourse))
 }
 
 /// Format tag of `mc_partial.json`.

@@ -19,9 +19,7 @@ pub mod report;
 pub mod stats;
 
 pub use measured::MeasuredPoint;
-pub use report::{
-    is_sweep_folder, read_sweep_json, replot, write, SweepJson, SweepPoint, SweepReport,
-};
+pub use report::{is_sweep_folder, read_sweep_json, SweepJson, SweepPoint, SweepReport};
 
 use crate::mc::{self, McConfig};
 use anyhow::{bail, Result};
@@ -30,7 +28,7 @@ use report::{PointTiming, SweepTiming};
 use shared_types::latency::{Actuation, Delay, LatencySpec};
 use shared_types::Valid;
 use stats::PointStats;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// What to sweep.
@@ -145,4 +143,23 @@ pub fn run(cfg: &SweepConfig) -> Result<SweepReport> {
             points: timing,
         },
     })
+}
+
+/// Write a sweep folder: the files of [`report::write_data`] and the figure
+/// `sweep.svg`/`sweep.png`; returns the files written.
+pub fn write(report: &SweepReport, dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut files = report::write_data(report, dir)?;
+    files.extend(crate::plot::save(
+        &figure::figure(&report.json),
+        dir,
+        "sweep",
+    )?);
+    Ok(files)
+}
+
+/// Redraw `sweep.svg`/`sweep.png` from `sweep.json` (what `cosim plot DIR`
+/// does for a sweep folder).
+pub fn replot(dir: &Path) -> Result<Vec<PathBuf>> {
+    let j = report::read_sweep_json(dir)?;
+    crate::plot::save(&figure::figure(&j), dir, "sweep")
 }

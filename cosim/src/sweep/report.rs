@@ -4,7 +4,7 @@
 //! | --- | --- | --- |
 //! | `sweep.json` | [`SweepJson`] | the run, each latency point's statistics, the measured points |
 //! | `sweep_timing.json` | [`SweepTiming`] | wall-clock figures (never in `sweep.json`) |
-//! | `sweep.svg`, `sweep.png` | | the figure ([`super::figure`]) |
+//! | `sweep.svg`, `sweep.png` | | the figure (`super::figure`, drawn by `sweep::write`) |
 //!
 //! Data path: [`PointStats`] of each point → [`point`] → [`SweepPoint`];
 //! with the run's [`RunKey`] and the [`MeasuredPoint`]s → [`SweepJson`] →
@@ -15,7 +15,6 @@ use super::measured::MeasuredPoint;
 use super::stats::PointStats;
 use crate::mc::report::RunKey;
 use crate::mc::stats::Distribution;
-use crate::plot;
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -285,9 +284,9 @@ fn pretty<T: Serialize>(v: &T) -> Result<String> {
     Ok(serde_json::to_string_pretty(v).context("cannot serialise JSON")? + "\n")
 }
 
-/// Write `sweep.json`, `sweep_timing.json` and the figure `sweep.svg`/`.png`
-/// into `dir`; returns the files written.
-pub fn write(report: &SweepReport, dir: &Path) -> Result<Vec<PathBuf>> {
+/// Write `sweep.json` and `sweep_timing.json` into `dir`; returns the
+/// files written.
+pub fn write_data(report: &SweepReport, dir: &Path) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut files = Vec::new();
     for (name, text) in [
@@ -298,11 +297,6 @@ pub fn write(report: &SweepReport, dir: &Path) -> Result<Vec<PathBuf>> {
         std::fs::write(&p, text).with_context(|| format!("cannot write {}", p.display()))?;
         files.push(p);
     }
-    files.extend(plot::save(
-        &super::figure::figure(&report.json),
-        dir,
-        "sweep",
-    )?);
     Ok(files)
 }
 
@@ -331,13 +325,6 @@ pub fn read_sweep_json(dir: &Path) -> Result<SweepJson> {
 /// A sweep folder: it holds `sweep.json`.
 pub fn is_sweep_folder(dir: &Path) -> bool {
     dir.join("sweep.json").is_file()
-}
-
-/// Redraw `sweep.svg`/`sweep.png` from `sweep.json` (what `cosim plot DIR`
-/// does for a sweep folder).
-pub fn replot(dir: &Path) -> Result<Vec<PathBuf>> {
-    let j = read_sweep_json(dir)?;
-    plot::save(&super::figure::figure(&j), dir, "sweep")
 }
 
 #[cfg(test)]
