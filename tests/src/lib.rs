@@ -56,6 +56,21 @@ pub struct Flags {
 }
 
 impl Flags {
+    /// The supervisor's spec of these flags: the mode's default waits,
+    /// placement and priorities, a made-up domain, no status line.
+    pub fn into_spec(self) -> LaunchSpec {
+        LaunchSpec {
+            common: self.common,
+            plant: self.plant,
+            peer: self.peer,
+            plant_wait: None,
+            pin: None,
+            prio: None,
+            generated_domain: true,
+            status: false,
+        }
+    }
+
     /// Parse `args` (without the program name); panics on a bad flag.
     pub fn of(args: &[String]) -> Flags {
         Flags::parse_args(args).unwrap_or_else(|e| panic!("{e}"))
@@ -213,17 +228,7 @@ impl Spec {
 
     /// [`Self::launch_spec`], a bad flag as one line.
     pub fn try_launch_spec(&self) -> Result<LaunchSpec, String> {
-        let f = self.try_flags()?;
-        Ok(LaunchSpec {
-            common: f.common,
-            plant: f.plant,
-            peer: f.peer,
-            plant_wait: None,
-            pin: None,
-            prio: None,
-            generated_domain: true,
-            status: false,
-        })
+        self.try_flags().map(Flags::into_spec)
     }
 
     /// Start the three.

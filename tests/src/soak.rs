@@ -24,7 +24,7 @@
 //!   ([`PLANT_STATE_BYTES_PER_STEP`] a step over the steps in between);
 //! - descriptor growth is allowed up to [`FD_SLACK`].
 
-use cosim::launch::{Bins, LaunchOutcome, LaunchSpec};
+use cosim::launch::{Bins, LaunchOutcome};
 use shared_types::services::Role;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -364,16 +364,7 @@ pub fn run(bins: &Bins, cfg: &SoakConfig) -> Result<SoakReport, String> {
     .collect();
     let f = crate::Flags::parse_args(&args)?;
     let steps = f.common.scenario.load().map_err(|e| e.to_string())?.steps();
-    let spec = LaunchSpec {
-        common: f.common,
-        plant: f.plant,
-        peer: f.peer,
-        plant_wait: None,
-        pin: None,
-        prio: None,
-        generated_domain: true,
-        status: false,
-    };
+    let spec = f.into_spec();
     std::fs::create_dir_all(&cfg.out)
         .map_err(|e| format!("cannot create {}: {e}", cfg.out.display()))?;
     let csv_path = cfg.out.join("soak.csv");
