@@ -287,6 +287,8 @@ fn a_missing_peer_is_named_within_the_timeout() {
     let d = unique_domain("missing");
     let out = scratch("missing").join("run");
     let a = base(&d, &out);
+    // The clock starts once the executables are built (`bins` may run cargo).
+    bins();
     let start = Instant::now();
     let r = by_hand(
         &[(Role::Plant, a.clone()), (Role::Ctrl, peer_args(&a))],
@@ -297,7 +299,7 @@ fn a_missing_peer_is_named_within_the_timeout() {
     for (role, code, err) in &r {
         assert_eq!(*code, Some(1), "{role}: {err}");
         assert!(
-            err.contains("timed out") && err.contains("hysteresis-proc"),
+            err.contains(&format!("timed out after {TIMEOUT}s")) && err.contains("hysteresis-proc"),
             "{role}: {err}"
         );
         assert!(!err.contains("panicked"));
@@ -348,6 +350,7 @@ fn an_unusable_run_folder_fails_before_tick_0_with_one_line() {
         out: std::path::PathBuf::from("/proc/no-such-place/run"),
         domain: unique_domain("no-out"),
     };
+    bins();
     let at = Instant::now();
     let o = spec.run();
     assert!(
@@ -355,6 +358,11 @@ fn an_unusable_run_folder_fails_before_tick_0_with_one_line() {
         "the others are stopped at once"
     );
     let f = one_line_naming(&o, Role::Plant);
+    // Stopped by the supervisor, not left to time out.
+    for p in o.procs.iter().filter(|p| p.role != Role::Plant) {
+        let said = p.stderr.join("\n");
+        assert!(!said.contains("timed out"), "{}: {said}", p.role);
+    }
     assert!(
         f.contains("before the first step") && f.contains("record"),
         "{f}"
