@@ -13,7 +13,8 @@
 //! and the run goes on (the first is shrunk and shown). `COSIM_FUZZ_CASES`
 //! sets the inputs per target (a few hundred by default, so that `cargo
 //! test` runs this file in seconds), `COSIM_FUZZ_MAX_SECS` a time limit
-//! per target; `scripts/fuzz.sh` runs a million of each.
+//! per target, `COSIM_FUZZ_THREADS` its workers (default 1);
+//! `scripts/fuzz.sh` runs a million of each, on every CPU.
 
 mod gen;
 mod material;
@@ -104,56 +105,106 @@ impl Drop for Watch {
     }
 }
 
-/// Run target `name`: `cases(default)` inputs of `strategy` through `test`
-/// (which panics on a failure), each under the hang watch, for at most
-/// [`max_secs`]. A failing
-/// input is counted and the run goes on; the first one is shrunk the way
-/// proptest shrinks. Prints the inputs, the time, the rate and the
-/// failures (the line `scripts/fuzz.sh` reads), then panics if any failed.
-fn fuzz<S>(name: &'static str, default: u32, strategy: S, test: impl Fn(&S::Value))
-where
+/// Worker threads per target: `COSIM_FUZZ_THREADS`, else 1.
+fn threads() -> usize {
+    std::env::var("COSIM_FUZZ_THREADS")
+        .ok()
+        .and_then(|v| v.trim().parse().ok())
+        .filter(|&t| t >= 1)
+        .unwrap_or(1)
+}
+
+std::thread_local! {
+    /// Index of this fuzz worker (its own case folder).
+    static WORKER: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+/// Run target `name`: `cases(default)` inputs of the generator `strategy`
+/// through `test` (which panics on a failure), each under the hang watch,
+/// for at most [`max_secs`], on [`threads`] workers (each with its own
+/// generator, seeded at random). A failing input is counted and the run
+/// goes on; the first one is shrunk the way proptest shrinks. Prints the
+/// inputs, the time, the rate and the failures (the line `scripts/fuzz.sh`
+/// reads), then panics if any failed.
+fn fuzz<S>(
+    name: &'static str,
+    default: u32,
+    strategy: impl Fn() -> S + Sync,
+    test: impl Fn(&S::Value) + Sync,
+) where
     S: Strategy,
     S::Value: std::fmt::Debug,
 {
+    use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
     let n = cases(default);
-    let mut runner = TestRunner::new(Config {
-        failure_persistence: None,
-        ..Config::default()
-    });
-    let fails = |v: &S::Value| -> Option<String> {
-        let _w = Watch::start(name, format!("{v:?}"));
-        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| test(v)))
-            .err()
-            .map(|p| panic_message(p.as_ref()))
-    };
+    let workers = threads();
     let budget = max_secs();
     let start = Instant::now();
-    let mut failures = 0u64;
-    let mut first: Option<(String, String)> = None;
-    let mut done = 0u32;
-    while done < n {
-        if budget.is_some_and(|b| start.elapsed().as_secs_f64() >= b) {
-            break;
-        }
-        done += 1;
-        let mut tree = strategy
-            .new_tree(&mut runner)
-            .unwrap_or_else(|e| panic!("fuzz {name}: the generator gave up: {e}"));
-        let Some(msg) = fails(&tree.current()) else {
-            continue;
+    let claimed = AtomicU32::new(0);
+    let done = AtomicU32::new(0);
+    let failures = AtomicU64::new(0);
+    let first: Mutex<Option<(String, String)>> = Mutex::new(None);
+    let work = |index: usize| {
+        WORKER.with(|w| w.set(index));
+        let strategy = strategy();
+        let mut runner = TestRunner::new(Config {
+            failure_persistence: None,
+            ..Config::default()
+        });
+        let fails = |v: &S::Value| -> Option<String> {
+            let _w = Watch::start(name, format!("{v:?}"));
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| test(v)))
+                .err()
+                .map(|p| panic_message(p.as_ref()))
         };
-        failures += 1;
-        if first.is_none() {
-            first = Some(shrink(&mut tree, msg, &fails));
+        loop {
+            if budget.is_some_and(|b| start.elapsed().as_secs_f64() >= b) {
+                break;
+            }
+            if claimed
+                .fetch_update(Ordering::Relaxed, Ordering::Relaxed, |c| {
+                    (c < n).then_some(c + 1)
+                })
+                .is_err()
+            {
+                break;
+            }
+            let mut tree = strategy
+                .new_tree(&mut runner)
+                .unwrap_or_else(|e| panic!("fuzz {name}: the generator gave up: {e}"));
+            let failed = fails(&tree.current());
+            done.fetch_add(1, Ordering::Relaxed);
+            let Some(msg) = failed else {
+                continue;
+            };
+            failures.fetch_add(1, Ordering::Relaxed);
+            let shrink_it = first.lock().map(|f| f.is_none()).unwrap_or(false);
+            if shrink_it {
+                let found = shrink(&mut tree, msg, &fails);
+                if let Ok(mut f) = first.lock() {
+                    f.get_or_insert(found);
+                }
+            }
         }
-    }
+    };
+    std::thread::scope(|scope| {
+        let work = &work;
+        let handles: Vec<_> = (0..workers).map(|i| scope.spawn(move || work(i))).collect();
+        for h in handles {
+            if let Err(p) = h.join() {
+                std::panic::resume_unwind(p);
+            }
+        }
+    });
     let secs = start.elapsed().as_secs_f64();
+    let done = done.into_inner();
+    let failures = failures.into_inner();
     let _ = std::fs::remove_dir_all(case_root().join(name));
     println!(
-        "fuzz-result {name} inputs={done} of={n} secs={secs:.1} rate={:.0} failures={failures}",
+        "fuzz-result {name} inputs={done} of={n} secs={secs:.1} rate={:.0} failures={failures} threads={workers}",
         f64::from(done) / secs.max(1e-9)
     );
-    if let Some((input, msg)) = first {
+    if let Some((input, msg)) = first.into_inner().ok().flatten() {
         panic!(
             "fuzz {name}: {failures} of {done} inputs failed; the first, shrunk: {input}\n{msg}"
         );
@@ -205,9 +256,12 @@ fn case_root() -> PathBuf {
         .clone()
 }
 
-/// An empty folder for one case of `target` (the same one every case).
+/// An empty folder for one case of `target` (the same one every case of
+/// a worker).
 fn case_dir(target: &str) -> PathBuf {
-    let d = case_root().join(target).join("case");
+    let d = case_root()
+        .join(target)
+        .join(format!("case-{}", WORKER.with(|w| w.get())));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).expect("case folder");
     d
@@ -218,7 +272,7 @@ fn scenario_files() {
     fuzz(
         "scenario_files",
         300,
-        targets::scenario::input(),
+        targets::scenario::input,
         targets::scenario::run,
     );
 }
@@ -228,7 +282,7 @@ fn plant_expressions() {
     fuzz(
         "plant_expressions",
         600,
-        targets::expr::input(),
+        targets::expr::input,
         targets::expr::run,
     );
 }
@@ -238,7 +292,7 @@ fn switching_specs() {
     fuzz(
         "switching_specs",
         600,
-        targets::switching::input(),
+        targets::switching::input,
         targets::switching::run,
     );
 }
@@ -248,7 +302,7 @@ fn latency_specs() {
     fuzz(
         "latency_specs",
         300,
-        targets::latency::input(),
+        targets::latency::input,
         targets::latency::run,
     );
 }
@@ -258,7 +312,7 @@ fn plot_folders() {
     fuzz(
         "plot_folders",
         150,
-        targets::plot::input(),
+        targets::plot::input,
         targets::plot::run,
     );
 }
@@ -268,7 +322,7 @@ fn recover_folders() {
     fuzz(
         "recover_folders",
         200,
-        targets::recover::input(),
+        targets::recover::input,
         targets::recover::run,
     );
 }
@@ -278,7 +332,7 @@ fn figures() {
     fuzz(
         "figures",
         60,
-        targets::figures::input(),
+        targets::figures::input,
         targets::figures::run,
     );
 }
