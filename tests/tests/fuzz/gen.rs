@@ -384,96 +384,170 @@ pub fn tree_edit() -> impl Strategy<Value = TreeEdit> {
     (proptest::collection::vec(any::<u16>(), 0..5), op).prop_map(|(path, op)| TreeEdit { path, op })
 }
 
-fn toml_leaf(l: &Leaf) -> toml::Value {
-    use toml::Value as V;
-    match l {
-        Leaf::F(f) => V::Float(*f),
-        Leaf::I(i) => V::Integer(*i),
-        Leaf::S(s) => V::String(s.clone()),
-        Leaf::B(b) => V::Boolean(*b),
-        Leaf::Floats(v) => V::Array(v.iter().map(|f| V::Float(*f)).collect()),
-        Leaf::Strings(v) => V::Array(v.iter().map(|s| V::String(s.clone())).collect()),
-        Leaf::Pairs(v) => V::Array(
-            v.iter()
-                .map(|(t, m)| V::Array(vec![V::Float(*t), V::Integer(*m)]))
-                .collect(),
-        ),
-        Leaf::Table => V::Table(toml::Table::new()),
+/// A parsed TOML or JSON tree, as [`TreeEdit`]s see it.
+trait Tree: Clone {
+    fn leaf(l: &Leaf) -> Self;
+    fn array(v: Vec<Self>) -> Self;
+    /// The key of child `i` (modulo the number of keys) of a non-empty
+    /// table; `None` for anything else.
+    fn key_at(&self, i: u16) -> Option<String>;
+    fn get_mut(&mut self, k: &str) -> Option<&mut Self>;
+    fn remove(&mut self, k: &str) -> Option<Self>;
+    /// Inserts into a table; does nothing to anything else.
+    fn insert(&mut self, k: String, v: Self);
+    fn array_mut(&mut self) -> Option<&mut Vec<Self>>;
+}
+
+impl Tree for toml::Value {
+    fn leaf(l: &Leaf) -> Self {
+        use toml::Value as V;
+        match l {
+            Leaf::F(f) => V::Float(*f),
+            Leaf::I(i) => V::Integer(*i),
+            Leaf::S(s) => V::String(s.clone()),
+            Leaf::B(b) => V::Boolean(*b),
+            Leaf::Floats(v) => V::Array(v.iter().map(|f| V::Float(*f)).collect()),
+            Leaf::Strings(v) => V::Array(v.iter().map(|s| V::String(s.clone())).collect()),
+            Leaf::Pairs(v) => V::Array(
+                v.iter()
+                    .map(|(t, m)| V::Array(vec![V::Float(*t), V::Integer(*m)]))
+                    .collect(),
+            ),
+            Leaf::Table => V::Table(toml::Table::new()),
+        }
+    }
+    fn array(v: Vec<Self>) -> Self {
+        toml::Value::Array(v)
+    }
+    fn key_at(&self, i: u16) -> Option<String> {
+        let t = self.as_table().filter(|t| !t.is_empty())?;
+        t.keys().nth(usize::from(i) % t.len()).cloned()
+    }
+    fn get_mut(&mut self, k: &str) -> Option<&mut Self> {
+        self.as_table_mut()?.get_mut(k)
+    }
+    fn remove(&mut self, k: &str) -> Option<Self> {
+        self.as_table_mut()?.remove(k)
+    }
+    fn insert(&mut self, k: String, v: Self) {
+        if let Some(t) = self.as_table_mut() {
+            t.insert(k, v);
+        }
+    }
+    fn array_mut(&mut self) -> Option<&mut Vec<Self>> {
+        self.as_array_mut()
     }
 }
 
-fn toml_apply(v: &mut toml::Value, path: &[u16], op: &TreeOp) {
-    use toml::Value as V;
+impl Tree for serde_json::Value {
+    fn leaf(l: &Leaf) -> Self {
+        use serde_json::Value as V;
+        let num = |f: f64| serde_json::Number::from_f64(f).map_or(V::Null, V::Number);
+        match l {
+            Leaf::F(f) => num(*f),
+            Leaf::I(i) => V::from(*i),
+            Leaf::S(s) => V::String(s.clone()),
+            Leaf::B(b) => V::Bool(*b),
+            Leaf::Floats(v) => V::Array(v.iter().map(|f| num(*f)).collect()),
+            Leaf::Strings(v) => V::Array(v.iter().map(|s| V::String(s.clone())).collect()),
+            Leaf::Pairs(v) => V::Array(
+                v.iter()
+                    .map(|(t, m)| V::Array(vec![num(*t), V::from(*m)]))
+                    .collect(),
+            ),
+            Leaf::Table => V::Object(serde_json::Map::new()),
+        }
+    }
+    fn array(v: Vec<Self>) -> Self {
+        serde_json::Value::Array(v)
+    }
+    fn key_at(&self, i: u16) -> Option<String> {
+        let t = self.as_object().filter(|t| !t.is_empty())?;
+        t.keys().nth(usize::from(i) % t.len()).cloned()
+    }
+    fn get_mut(&mut self, k: &str) -> Option<&mut Self> {
+        self.as_object_mut()?.get_mut(k)
+    }
+    fn remove(&mut self, k: &str) -> Option<Self> {
+        self.as_object_mut()?.remove(k)
+    }
+    fn insert(&mut self, k: String, v: Self) {
+        if let Some(t) = self.as_object_mut() {
+            t.insert(k, v);
+        }
+    }
+    fn array_mut(&mut self) -> Option<&mut Vec<Self>> {
+        self.as_array_mut()
+    }
+}
+
+/// Follow `path` from `v` and do `op` there.
+fn apply<T: Tree>(v: &mut T, path: &[u16], op: &TreeOp) {
     let Some((&first, rest)) = path.split_first() else {
-        match (op, v) {
-            (TreeOp::AddKey(k, l), V::Table(t)) => {
-                t.insert(k.clone(), toml_leaf(l));
-            }
-            (TreeOp::Set(l), v) => *v = toml_leaf(l),
+        match op {
+            TreeOp::AddKey(k, l) => v.insert(k.clone(), T::leaf(l)),
+            TreeOp::Set(l) => *v = T::leaf(l),
             _ => {}
         }
         return;
     };
-    match v {
-        V::Table(t) if !t.is_empty() => {
-            let Some(k) = t.keys().nth(usize::from(first) % t.len()).cloned() else {
-                return;
-            };
-            if rest.is_empty() {
-                match op {
-                    TreeOp::Remove => {
-                        t.remove(&k);
-                    }
-                    TreeOp::Wrap => {
-                        if let Some(c) = t.remove(&k) {
-                            t.insert(k, V::Array(vec![c]));
-                        }
-                    }
-                    _ => {
-                        if let Some(c) = t.get_mut(&k) {
-                            toml_node(c, op);
-                        }
+    if let Some(k) = v.key_at(first) {
+        if rest.is_empty() {
+            match op {
+                TreeOp::Remove => {
+                    v.remove(&k);
+                }
+                TreeOp::Wrap => {
+                    if let Some(c) = v.remove(&k) {
+                        v.insert(k, T::array(vec![c]));
                     }
                 }
-            } else if let Some(c) = t.get_mut(&k) {
-                toml_apply(c, rest, op);
-            }
-        }
-        V::Array(a) if !a.is_empty() => {
-            let i = usize::from(first) % a.len();
-            if rest.is_empty() {
-                match op {
-                    TreeOp::Remove => {
-                        a.remove(i);
+                _ => {
+                    if let Some(c) = v.get_mut(&k) {
+                        node(c, op);
                     }
-                    TreeOp::Wrap => {
-                        let c = a[i].clone();
-                        a[i] = V::Array(vec![c]);
-                    }
-                    _ => toml_node(&mut a[i], op),
                 }
-            } else {
-                toml_apply(&mut a[i], rest, op);
             }
+        } else if let Some(c) = v.get_mut(&k) {
+            apply(c, rest, op);
         }
-        _ => toml_node(v, op),
+        return;
     }
+    if let Some(a) = v.array_mut().filter(|a| !a.is_empty()) {
+        let i = usize::from(first) % a.len();
+        if rest.is_empty() {
+            match op {
+                TreeOp::Remove => {
+                    a.remove(i);
+                }
+                TreeOp::Wrap => {
+                    let c = a[i].clone();
+                    a[i] = T::array(vec![c]);
+                }
+                _ => node(&mut a[i], op),
+            }
+        } else {
+            apply(&mut a[i], rest, op);
+        }
+        return;
+    }
+    node(v, op);
 }
 
-fn toml_node(v: &mut toml::Value, op: &TreeOp) {
-    use toml::Value as V;
-    match (op, v) {
-        (TreeOp::Set(l), v) => *v = toml_leaf(l),
-        (TreeOp::AddKey(k, l), V::Table(t)) => {
-            t.insert(k.clone(), toml_leaf(l));
-        }
-        (TreeOp::Grow(n), V::Array(a)) if !a.is_empty() => {
-            let base = a.clone();
-            let n = usize::from(*n);
-            a.truncate(n);
-            while a.len() < n {
-                let next = base[a.len() % base.len()].clone();
-                a.push(next);
+/// Do `op` at node `v` itself.
+fn node<T: Tree>(v: &mut T, op: &TreeOp) {
+    match op {
+        TreeOp::Set(l) => *v = T::leaf(l),
+        TreeOp::AddKey(k, l) => v.insert(k.clone(), T::leaf(l)),
+        TreeOp::Grow(n) => {
+            if let Some(a) = v.array_mut().filter(|a| !a.is_empty()) {
+                let base = a.clone();
+                let n = usize::from(*n);
+                a.truncate(n);
+                while a.len() < n {
+                    let next = base[a.len() % base.len()].clone();
+                    a.push(next);
+                }
             }
         }
         _ => {}
@@ -487,106 +561,9 @@ pub fn toml_edited(seed: &str, edits: &[TreeEdit]) -> String {
         return seed.to_string();
     };
     for e in edits {
-        toml_apply(&mut v, &e.path, &e.op);
+        apply(&mut v, &e.path, &e.op);
     }
     toml::to_string(&v).unwrap_or_else(|_| seed.to_string())
-}
-
-fn json_leaf(l: &Leaf) -> serde_json::Value {
-    use serde_json::Value as V;
-    let num = |f: f64| serde_json::Number::from_f64(f).map_or(V::Null, V::Number);
-    match l {
-        Leaf::F(f) => num(*f),
-        Leaf::I(i) => V::from(*i),
-        Leaf::S(s) => V::String(s.clone()),
-        Leaf::B(b) => V::Bool(*b),
-        Leaf::Floats(v) => V::Array(v.iter().map(|f| num(*f)).collect()),
-        Leaf::Strings(v) => V::Array(v.iter().map(|s| V::String(s.clone())).collect()),
-        Leaf::Pairs(v) => V::Array(
-            v.iter()
-                .map(|(t, m)| V::Array(vec![num(*t), V::from(*m)]))
-                .collect(),
-        ),
-        Leaf::Table => V::Object(serde_json::Map::new()),
-    }
-}
-
-fn json_apply(v: &mut serde_json::Value, path: &[u16], op: &TreeOp) {
-    use serde_json::Value as V;
-    let Some((&first, rest)) = path.split_first() else {
-        match (op, v) {
-            (TreeOp::AddKey(k, l), V::Object(t)) => {
-                t.insert(k.clone(), json_leaf(l));
-            }
-            (TreeOp::Set(l), v) => *v = json_leaf(l),
-            _ => {}
-        }
-        return;
-    };
-    match v {
-        V::Object(t) if !t.is_empty() => {
-            let Some(k) = t.keys().nth(usize::from(first) % t.len()).cloned() else {
-                return;
-            };
-            if rest.is_empty() {
-                match op {
-                    TreeOp::Remove => {
-                        t.remove(&k);
-                    }
-                    TreeOp::Wrap => {
-                        if let Some(c) = t.remove(&k) {
-                            t.insert(k, V::Array(vec![c]));
-                        }
-                    }
-                    _ => {
-                        if let Some(c) = t.get_mut(&k) {
-                            json_node(c, op);
-                        }
-                    }
-                }
-            } else if let Some(c) = t.get_mut(&k) {
-                json_apply(c, rest, op);
-            }
-        }
-        V::Array(a) if !a.is_empty() => {
-            let i = usize::from(first) % a.len();
-            if rest.is_empty() {
-                match op {
-                    TreeOp::Remove => {
-                        a.remove(i);
-                    }
-                    TreeOp::Wrap => {
-                        let c = a[i].clone();
-                        a[i] = V::Array(vec![c]);
-                    }
-                    _ => json_node(&mut a[i], op),
-                }
-            } else {
-                json_apply(&mut a[i], rest, op);
-            }
-        }
-        _ => json_node(v, op),
-    }
-}
-
-fn json_node(v: &mut serde_json::Value, op: &TreeOp) {
-    use serde_json::Value as V;
-    match (op, v) {
-        (TreeOp::Set(l), v) => *v = json_leaf(l),
-        (TreeOp::AddKey(k, l), V::Object(t)) => {
-            t.insert(k.clone(), json_leaf(l));
-        }
-        (TreeOp::Grow(n), V::Array(a)) if !a.is_empty() => {
-            let base = a.clone();
-            let n = usize::from(*n);
-            a.truncate(n);
-            while a.len() < n {
-                let next = base[a.len() % base.len()].clone();
-                a.push(next);
-            }
-        }
-        _ => {}
-    }
 }
 
 /// A JSON text with tree-level edits (the seed itself if it does not parse).
@@ -595,7 +572,7 @@ pub fn json_edited(seed: &str, edits: &[TreeEdit]) -> String {
         return seed.to_string();
     };
     for e in edits {
-        json_apply(&mut v, &e.path, &e.op);
+        apply(&mut v, &e.path, &e.op);
     }
     serde_json::to_string_pretty(&v).unwrap_or_else(|_| seed.to_string())
 }
