@@ -282,9 +282,8 @@ pub fn run_in_process(s: &Valid, cfg: &WorldConfig, out: &Path) -> anyhow::Resul
     let rendered = rec.finish()?;
     // The run's wall time includes writing the trace.
     let wall_s = start.elapsed().as_secs_f64();
-    let summary = Summary::assemble(
+    let summary = rendered.summary(
         s,
-        &rendered,
         divergence.as_ref(),
         RunFacts {
             mode: RunMode::InProcess,

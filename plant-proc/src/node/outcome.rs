@@ -154,9 +154,8 @@ fn summary(
     r: &LoopResult,
 ) -> Summary {
     let realtime = cfg.mode == Mode::Realtime;
-    let mut sum = Summary::assemble(
+    let mut sum = rendered.summary(
         &cfg.scenario,
-        rendered,
         match end {
             End::Diverged(d) => Some(d),
             _ => None,

@@ -20,10 +20,10 @@
 //! part (presence = arrival + 1, ς, u, loop latency [ns]); skip flags.
 //! Everything is native-endian: a log is read on the machine that wrote it.
 
-use super::summary::{RunMode, TimingSummary, TraceStats};
+use super::summary::{RunFacts, RunMode, Summary, TimingSummary, TraceStats};
 use super::timing::{Skipped, TimingRow};
 use super::trace::{ActuatorRecord, ControlRecord, RowWriter, StepRecord};
-use super::{Missing, Sink};
+use super::{Divergence, Missing, Sink};
 use crate::scenario::MAX_ORDER;
 use std::fs::File;
 use std::path::{Path, PathBuf};
@@ -595,6 +595,19 @@ pub struct Rendered {
     pub committed: u64,
     /// Whether the writer finished normally (false: it died).
     pub finished: bool,
+}
+
+impl Rendered {
+    /// The summary of this record of scenario `s`.
+    pub fn summary(
+        &self,
+        s: &crate::Scenario,
+        divergence: Option<&Divergence>,
+        f: RunFacts<'_>,
+    ) -> Summary {
+        let timing = self.timing.summary(self.committed, f.actuation, f.latency);
+        Summary::assemble(s, &self.stats, timing, divergence, f)
+    }
 }
 
 /// Actuation-timing counts of a record.

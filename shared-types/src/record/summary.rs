@@ -285,10 +285,13 @@ pub struct RunFacts<'a> {
 }
 
 impl Summary {
-    /// The summary of a rendered record of scenario `s`.
+    /// The summary of a record of scenario `s`, from the statistics of its
+    /// rows and its timing (the record's own `Rendered::summary` gives
+    /// both).
     pub fn assemble(
         s: &crate::Scenario,
-        r: &super::log::Rendered,
+        stats: &TraceStats,
+        timing: TimingSummary,
         divergence: Option<&Divergence>,
         f: RunFacts<'_>,
     ) -> Summary {
@@ -309,12 +312,12 @@ impl Summary {
             actuator_cap_hits: f.cap_hits,
             ended_by: f.ended_by,
             error: f.error,
-            timing: r.timing.summary(r.committed, f.actuation, f.latency),
+            timing,
             process: None,
             lockstep: None,
             realtime: None,
         };
-        r.stats.fill(&mut sum, divergence);
+        stats.fill(&mut sum, divergence);
         sum
     }
 

@@ -15,11 +15,13 @@ pub mod clock;
 pub mod error;
 pub mod handshake;
 pub mod hygiene;
+pub mod mode;
 pub mod process;
 pub mod signals;
 pub mod stage;
 pub mod transport;
 pub mod wait;
 
-pub use args::{CommonArgs, Mode, PeerArgs, PlantArgs, ScenarioArgs, TransportKind};
+pub use args::{CommonArgs, PeerArgs, PlantArgs, ScenarioArgs, TransportKind};
 pub use error::{exit_code, NodeError};
+pub use mode::Mode;

@@ -16,9 +16,9 @@
 //! as END|ABORT (best effort).
 
 use super::alloc_count::AllocSnapshot;
-use super::args::Mode;
 use super::clock::{mono_ns, sleep_until};
 use super::error::NodeError;
+use super::mode::Mode;
 use super::signals::stop_requested;
 use super::transport::{Rx, Transport, Tx, Wire};
 use super::wait::{Expect, WaitStrategy, Waiter};

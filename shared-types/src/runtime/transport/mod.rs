@@ -10,8 +10,8 @@
 //! there, then loops `send_with` / `try_recv`; [`super::wait::Waiter`]
 //! turns `try_recv` + `block` into a wait with a timeout.
 
-use super::args::Mode;
 use super::error::NodeError;
+use super::mode::Mode;
 use crate::services::{Link, Role};
 use crate::wire::{Hello, Pod};
 use std::fmt::Debug;
