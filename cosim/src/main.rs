@@ -49,22 +49,10 @@ struct PlotArgs {
 #[derive(Args, Debug)]
 struct McArgs {
     #[command(flatten)]
-    scenario: ScenarioArgs,
-    /// Number of sample paths, over all shards (path i, 0-based, uses seed S + i).
-    #[arg(long)]
-    paths: u64,
-    /// Worker threads (default: all cores). Results do not depend on it.
-    #[arg(long)]
-    threads: Option<usize>,
-    /// Time-course grid spacing [s], a multiple of dt (default 0.1).
-    #[arg(long)]
-    grid: Option<f64>,
+    ensemble: EnsembleArgs,
     /// Output folder (default runs/<scenario>-mc-seed<S>-n<N>, with -shard<I>of<N> for a shard).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// No progress bar.
-    #[arg(long)]
-    quiet: bool,
     /// Run only shard I of N (I = 1..N) and write its mergeable statistics
     /// (mc_partial.json) instead of a report; `cosim mc-merge` combines them.
     #[arg(long, value_name = "I/N")]
@@ -77,13 +65,40 @@ struct McArgs {
     latency: String,
 }
 
+/// The flags of an ensemble of sample paths (`mc`, `sweep`).
+#[derive(Args, Debug)]
+struct EnsembleArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Number of sample paths (path i, 0-based, uses seed S + i): in all
+    /// for `mc` (over all shards), at every point for `sweep`.
+    #[arg(long)]
+    paths: u64,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Time-course grid spacing [s], a multiple of dt (default 0.1).
+    #[arg(long)]
+    grid: Option<f64>,
+    /// No progress output.
+    #[arg(long)]
+    quiet: bool,
+}
+
+impl EnsembleArgs {
+    /// `--threads`, refused if 0 (in one line, as every error here).
+    fn threads(&self) -> Result<Option<usize>> {
+        if self.threads == Some(0) {
+            anyhow::bail!("--threads must be at least 1");
+        }
+        Ok(self.threads)
+    }
+}
+
 #[derive(Args, Debug)]
 struct SweepArgs {
     #[command(flatten)]
-    scenario: ScenarioArgs,
-    /// Sample paths per point (path i, 0-based, uses seed S + i at every point).
-    #[arg(long)]
-    paths: u64,
+    ensemble: EnsembleArgs,
     /// One point (repeat the flag): none | const:DUR | uniform:MIN:MAX | hgrm:FILE, optionally ,loss:P.
     #[arg(long = "latency", value_name = "SPEC", required = true)]
     latencies: Vec<String>,
@@ -94,18 +109,9 @@ struct SweepArgs {
     /// on the figure: its loop latency p50/p99 and miss rate (repeatable).
     #[arg(long, value_name = "RUN_DIR")]
     measured: Vec<PathBuf>,
-    /// Worker threads (default: all cores). Results do not depend on it.
-    #[arg(long)]
-    threads: Option<usize>,
-    /// E[Σ z⁴] time-course grid spacing [s], a multiple of dt (default 0.1).
-    #[arg(long)]
-    grid: Option<f64>,
     /// Output folder (default runs/<scenario>-sweep-seed<S>-n<N>).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// No progress lines.
-    #[arg(long)]
-    quiet: bool,
 }
 
 #[derive(Args, Debug)]
@@ -252,10 +258,7 @@ fn plot(a: &PlotArgs) -> Result<u8> {
 }
 
 fn mc(a: &McArgs) -> Result<u8> {
-    let s = a.scenario.load()?;
-    if a.threads == Some(0) {
-        anyhow::bail!("--threads must be at least 1");
-    }
+    let s = a.ensemble.scenario.load()?;
     let latency: shared_types::latency::LatencySpec =
         a.latency.parse().map_err(anyhow::Error::msg)?;
     if matches!(latency.delay, shared_types::latency::Delay::Replay(_)) {
@@ -267,7 +270,7 @@ fn mc(a: &McArgs) -> Result<u8> {
     let out = a.out.clone().unwrap_or_else(|| {
         PathBuf::from(format!(
             "runs/{}-mc-seed{}-n{}{shard}",
-            s.name, s.sim.seed, a.paths
+            s.name, s.sim.seed, a.ensemble.paths
         ))
     });
     let cfg = cosim::mc::McConfig {
@@ -276,10 +279,10 @@ fn mc(a: &McArgs) -> Result<u8> {
             actuation: a.actuation.parse().map_err(anyhow::Error::msg)?,
             latency,
         },
-        paths: a.paths,
-        grid: a.grid,
-        threads: a.threads,
-        progress: !a.quiet,
+        paths: a.ensemble.paths,
+        grid: a.ensemble.grid,
+        threads: a.ensemble.threads()?,
+        progress: !a.ensemble.quiet,
     };
     if let Some(shard) = a.shard {
         let report = cosim::mc::run_shard(&cfg, shard)?;
@@ -302,10 +305,7 @@ fn mc(a: &McArgs) -> Result<u8> {
 }
 
 fn sweep(a: &SweepArgs) -> Result<u8> {
-    let s = a.scenario.load()?;
-    if a.threads == Some(0) {
-        anyhow::bail!("--threads must be at least 1");
-    }
+    let s = a.ensemble.scenario.load()?;
     let latencies = a
         .latencies
         .iter()
@@ -314,18 +314,18 @@ fn sweep(a: &SweepArgs) -> Result<u8> {
     let out = a.out.clone().unwrap_or_else(|| {
         PathBuf::from(format!(
             "runs/{}-sweep-seed{}-n{}",
-            s.name, s.sim.seed, a.paths
+            s.name, s.sim.seed, a.ensemble.paths
         ))
     });
     let cfg = cosim::sweep::SweepConfig {
         scenario: s,
         actuation: a.actuation.parse().map_err(anyhow::Error::msg)?,
         latencies,
-        paths: a.paths,
-        grid: a.grid,
-        threads: a.threads,
+        paths: a.ensemble.paths,
+        grid: a.ensemble.grid,
+        threads: a.ensemble.threads()?,
         measured: a.measured.clone(),
-        progress: !a.quiet,
+        progress: !a.ensemble.quiet,
     };
     let report = cosim::sweep::run(&cfg)?;
     cosim::sweep::write(&report, &out)?;
