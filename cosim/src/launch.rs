@@ -770,10 +770,10 @@ pub fn recover(dir: &Path) -> Result<Recovered, String> {
     let (info, r) = shared_types::record::log::render(dir).map_err(|e| e.to_string())?;
     // The scenario is not in the record: what the record holds is used.
     let mut s = Summary {
-        scenario: info.scenario.clone(),
-        scenario_fingerprint: format!("{:016x}", info.fingerprint),
-        seed: info.seed,
-        mode: info.mode,
+        scenario: info.meta.scenario.clone(),
+        scenario_fingerprint: format!("{:016x}", info.meta.fingerprint),
+        seed: info.meta.seed,
+        mode: info.meta.mode,
         steps: 0,
         diverged: false,
         diverged_at: None,
@@ -798,12 +798,12 @@ pub fn recover(dir: &Path) -> Result<Recovered, String> {
         }),
         timing: r.timing.summary(
             r.committed,
-            if info.mode == RunMode::Realtime {
+            if info.meta.mode == RunMode::Realtime {
                 "arrival"
             } else {
                 "ideal"
             },
-            if info.mode == RunMode::Realtime {
+            if info.meta.mode == RunMode::Realtime {
                 "measured"
             } else {
                 "unknown"
@@ -860,8 +860,8 @@ impl StatusLine {
         });
         self.prev = Some((now, c));
         // The last second of simulated time at this rate.
-        let per_s = if info.period_ns > 0 {
-            (1e9 / info.period_ns as f64) as u64
+        let per_s = if info.meta.period_ns > 0 {
+            (1e9 / info.meta.period_ns as f64) as u64
         } else {
             1000
         };
@@ -870,7 +870,7 @@ impl StatusLine {
         let mut misses = 0u64;
         for j in 0..c {
             let a = v.actuator_arrival(j);
-            let step_end = (j + 1) * info.dt_ns;
+            let step_end = (j + 1) * info.meta.dt_ns;
             if !matches!(a, Some((at, _)) if at < step_end) {
                 misses += 1;
             }

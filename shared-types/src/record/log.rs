@@ -79,7 +79,7 @@ struct Header {
 const _: () = assert!(std::mem::size_of::<Header>() <= HEADER_BYTES);
 
 /// What a new log is for.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct LogMeta {
     /// Plant order n.
     pub n: usize,
@@ -671,26 +671,8 @@ impl std::fmt::Debug for LogView {
 /// What a log says about its run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogInfo {
-    /// Plant order n.
-    pub n: usize,
-    /// Planned steps K.
-    pub steps: u64,
-    /// dt [s].
-    pub dt: f64,
-    /// dt [ns].
-    pub dt_ns: u64,
-    /// Seed.
-    pub seed: u64,
-    /// Scenario fingerprint.
-    pub fingerprint: u64,
-    /// Scenario name.
-    pub scenario: String,
-    /// Mode.
-    pub mode: RunMode,
-    /// Rate scale.
-    pub rate_scale: f64,
-    /// Wall period [ns].
-    pub period_ns: u64,
+    /// What it was created for (the scenario name as kept: 64 bytes).
+    pub meta: LogMeta,
     /// Committed steps.
     pub committed: u64,
     /// Whether the writer finished.
@@ -786,20 +768,22 @@ impl LogView {
         let h = self.m.header();
         let len = (h.name_len as usize).min(64);
         LogInfo {
-            n: self.n,
-            steps: h.steps,
-            dt: f64::from_bits(h.dt_bits),
-            dt_ns: h.dt_ns,
-            seed: h.seed,
-            fingerprint: h.fingerprint,
-            scenario: String::from_utf8_lossy(&h.name[..len]).into_owned(),
-            mode: match h.mode {
-                0 => RunMode::InProcess,
-                1 => RunMode::Lockstep,
-                _ => RunMode::Realtime,
+            meta: LogMeta {
+                n: self.n,
+                steps: h.steps,
+                dt: f64::from_bits(h.dt_bits),
+                dt_ns: h.dt_ns,
+                seed: h.seed,
+                fingerprint: h.fingerprint,
+                scenario: String::from_utf8_lossy(&h.name[..len]).into_owned(),
+                mode: match h.mode {
+                    0 => RunMode::InProcess,
+                    1 => RunMode::Lockstep,
+                    _ => RunMode::Realtime,
+                },
+                rate_scale: f64::from_bits(h.rate_scale_bits),
+                period_ns: h.period_ns,
             },
-            rate_scale: f64::from_bits(h.rate_scale_bits),
-            period_ns: h.period_ns,
             committed: self.committed(),
             finished: h.finished.load(Ordering::Acquire) == 1,
             t0_mono_ns: h.t0_mono_ns.load(Ordering::Acquire),
@@ -956,7 +940,7 @@ impl Renderer {
         writeln!(timing, "{}", super::timing::HEADER).map_err(|e| rerr(&timing_path, e))?;
         let info = view.info();
         Ok(Renderer {
-            stats: TraceStats::new(info.steps as f64 * info.dt),
+            stats: TraceStats::new(info.meta.steps as f64 * info.meta.dt),
             counts: TimingCounts::default(),
             next: 0,
             tb: Vec::with_capacity((1 << 20) + 256),
@@ -1036,7 +1020,7 @@ impl Renderer {
     pub fn finish(&mut self) -> Result<Rendered, RecordError> {
         use std::io::Write;
         let info = self.view.info();
-        let end_ns = info.committed.saturating_mul(info.dt_ns);
+        let end_ns = info.committed.saturating_mul(info.meta.dt_ns);
         let left = info.committed.saturating_sub(self.next);
         if left >= PARALLEL_TAIL {
             // The formatting of a long rest on both CPUs; the accounting
