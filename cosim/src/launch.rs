@@ -111,6 +111,49 @@ pub struct LaunchSpec {
     pub status: bool,
 }
 
+/// The flags of the three processes, as a user hands them to
+/// `cosim launch` (without the supervisor's own).
+#[derive(clap::Parser, Debug, Clone)]
+pub struct ProcessFlags {
+    /// The flags all three take.
+    #[command(flatten)]
+    pub common: CommonArgs,
+    /// The plant's.
+    #[command(flatten)]
+    pub plant: PlantArgs,
+    /// The peers'.
+    #[command(flatten)]
+    pub peer: PeerArgs,
+}
+
+impl ProcessFlags {
+    /// Parse `args` (without the program name); a bad flag is one line.
+    pub fn parse_args(args: &[String]) -> Result<ProcessFlags, String> {
+        use clap::Parser;
+        let v = std::iter::once("cosim".to_string()).chain(args.iter().cloned());
+        ProcessFlags::try_parse_from(v).map_err(|e| {
+            let text = e.to_string();
+            let first = text.lines().next().unwrap_or("").trim();
+            format!("bad flags {args:?}: {first}")
+        })
+    }
+
+    /// The spec of a launch of these flags with the mode's default waits,
+    /// placement and priorities, a made-up domain and no status line.
+    pub fn into_spec(self) -> LaunchSpec {
+        LaunchSpec {
+            common: self.common,
+            plant: self.plant,
+            peer: self.peer,
+            plant_wait: None,
+            pin: None,
+            prio: None,
+            generated_domain: true,
+            status: false,
+        }
+    }
+}
+
 /// A made-up domain no other run uses.
 pub fn unique_domain() -> String {
     use std::sync::atomic::AtomicU32;

@@ -7,7 +7,7 @@ use anyhow::Result;
 use clap::parser::ValueSource;
 use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand};
 use cosim::launch::{self, Bins, LaunchSpec};
-use shared_types::runtime::args::{CommonArgs, PeerArgs, PlantArgs, ScenarioArgs};
+use shared_types::runtime::args::ScenarioArgs;
 use shared_types::runtime::wait::WaitStrategy;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -168,11 +168,7 @@ struct SimArgs {
 #[derive(Args, Debug)]
 struct LaunchArgs {
     #[command(flatten)]
-    common: CommonArgs,
-    #[command(flatten)]
-    plant: PlantArgs,
-    #[command(flatten)]
-    peer: PeerArgs,
+    procs: launch::ProcessFlags,
     /// The plant's wait strategy (default: --wait, else by mode).
     #[arg(long)]
     plant_wait: Option<WaitStrategy>,
@@ -405,7 +401,7 @@ fn bench(a: &BenchArgs) -> Result<u8> {
 }
 
 fn launch_cmd(a: &LaunchArgs, domain_given: bool) -> Result<u8> {
-    let mut common = a.common.clone();
+    let mut common = a.procs.common.clone();
     if !domain_given {
         common.domain = launch::unique_domain();
     }
@@ -413,8 +409,8 @@ fn launch_cmd(a: &LaunchArgs, domain_given: bool) -> Result<u8> {
     common.scenario.load()?;
     let spec = LaunchSpec {
         common,
-        plant: a.plant.clone(),
-        peer: a.peer.clone(),
+        plant: a.procs.plant.clone(),
+        peer: a.procs.peer.clone(),
         plant_wait: a.plant_wait,
         pin: a
             .pin

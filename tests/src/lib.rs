@@ -24,12 +24,10 @@
 pub mod campaign;
 pub mod soak;
 
-use clap::Parser;
 use cosim::launch::{Bins, LaunchOutcome, LaunchSpec, Running};
 use plant_proc::node::outcome::Outcome;
 use plant_proc::node::PlantConfig;
 use shared_types::record::Summary;
-use shared_types::runtime::args::{CommonArgs, PeerArgs, PlantArgs};
 use shared_types::runtime::hygiene::Applied;
 use shared_types::runtime::process::{settle_wait, Context};
 use shared_types::runtime::stage::{self, StageConfig, StageReport};
@@ -41,51 +39,12 @@ use std::process::Command;
 use std::sync::OnceLock;
 use std::time::Duration;
 
-/// The flags of all three processes, parsed like a user's.
-#[derive(Parser, Debug, Clone)]
-pub struct Flags {
-    #[command(flatten)]
-    /// Common.
-    pub common: CommonArgs,
-    #[command(flatten)]
-    /// Plant.
-    pub plant: PlantArgs,
-    #[command(flatten)]
-    /// Peers.
-    pub peer: PeerArgs,
-}
+/// The flags of the three processes, parsed as `cosim launch` parses them.
+pub use cosim::launch::ProcessFlags as Flags;
 
-impl Flags {
-    /// The supervisor's spec of these flags: the mode's default waits,
-    /// placement and priorities, a made-up domain, no status line.
-    pub fn into_spec(self) -> LaunchSpec {
-        LaunchSpec {
-            common: self.common,
-            plant: self.plant,
-            peer: self.peer,
-            plant_wait: None,
-            pin: None,
-            prio: None,
-            generated_domain: true,
-            status: false,
-        }
-    }
-
-    /// Parse `args` (without the program name); panics on a bad flag.
-    pub fn of(args: &[String]) -> Flags {
-        Flags::parse_args(args).unwrap_or_else(|e| panic!("{e}"))
-    }
-
-    /// Parse `args` (without the program name); a bad flag is one line.
-    pub fn parse_args(args: &[String]) -> Result<Flags, String> {
-        let mut v = vec!["test".to_string()];
-        v.extend(args.iter().cloned());
-        Flags::try_parse_from(v).map_err(|e| {
-            let first = e.to_string();
-            let first = first.lines().next().unwrap_or("").trim().to_string();
-            format!("bad flags {args:?}: {first}")
-        })
-    }
+/// Parse `args` (without the program name); panics on a bad flag.
+pub fn flags_of(args: &[String]) -> Flags {
+    Flags::parse_args(args).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// `target/<profile>` of the running test executable.
@@ -424,7 +383,7 @@ pub fn mem_run(tag: &str, args: &[&str]) -> MemRun {
     let mut a = flags(args);
     a.extend(["--domain".into(), unique_domain(tag)]);
     a.extend(["--out".into(), out.display().to_string()]);
-    let f = Flags::of(&a);
+    let f = flags_of(&a);
     let domain = MemDomain::new();
     let peer = |role: Role| {
         let f = f.clone();

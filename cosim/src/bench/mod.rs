@@ -11,11 +11,10 @@
 
 pub mod lockstep_study;
 
-use crate::launch::{Bins, LaunchSpec};
+use crate::launch::{Bins, ProcessFlags};
 use serde::{Deserialize, Serialize};
 use shared_types::record::hist::HistStats;
 use shared_types::record::summary::{Hygiene, HygieneReport, Summary};
-use shared_types::runtime::args::{CommonArgs, PeerArgs, PlantArgs};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -210,17 +209,6 @@ pub struct BenchConfig {
     pub markdown: Option<PathBuf>,
 }
 
-/// The flags of a launch, parsed like a user's.
-#[derive(clap::Parser, Debug)]
-struct Flags {
-    #[command(flatten)]
-    common: CommonArgs,
-    #[command(flatten)]
-    plant: PlantArgs,
-    #[command(flatten)]
-    peer: PeerArgs,
-}
-
 fn launch(bins: &Bins, out: &Path, args: &[String]) -> Result<Summary, String> {
     launch_with(bins, out, args, &Placement::default())
 }
@@ -270,22 +258,12 @@ fn launch_with(
     args: &[String],
     place: &Placement,
 ) -> Result<Summary, String> {
-    use clap::Parser;
-    let mut v = vec!["bench".to_string()];
-    v.extend(args.iter().cloned());
+    let mut v = args.to_vec();
     v.extend(["--domain".into(), crate::launch::unique_domain()]);
     v.extend(["--out".into(), out.display().to_string()]);
-    let f = Flags::try_parse_from(&v).map_err(|e| e.to_string())?;
-    let spec = LaunchSpec {
-        common: f.common,
-        plant: f.plant,
-        peer: f.peer,
-        plant_wait: None,
-        pin: place.pin.clone(),
-        prio: place.prio,
-        generated_domain: true,
-        status: false,
-    };
+    let mut spec = ProcessFlags::parse_args(&v)?.into_spec();
+    spec.pin = place.pin.clone();
+    spec.prio = place.prio;
     let o = spec.start(bins)?.wait();
     if let Some(f) = &o.fault {
         eprintln!("cosim bench: {f}");
