@@ -315,6 +315,28 @@ pub struct DistSummary {
     pub std: Option<f64>,
 }
 
+impl DistSummary {
+    /// The summary with quantiles `q(p)` for p = 0.05, 0.25, 0.5, 0.75, 0.95.
+    pub fn new(
+        (min, max): (f64, f64),
+        mean: f64,
+        std: Option<f64>,
+        q: impl Fn(f64) -> f64,
+    ) -> DistSummary {
+        DistSummary {
+            max,
+            mean,
+            min,
+            q05: q(0.05),
+            q25: q(0.25),
+            q50: q(0.5),
+            q75: q(0.75),
+            q95: q(0.95),
+            std,
+        }
+    }
+}
+
 /// mean, std (n − 1), min, 5/25/50/75/95 % quantiles, max of `values`; the
 /// result does not depend on their order.
 pub fn distribution(values: &[f64]) -> Distribution {
@@ -342,17 +364,7 @@ pub fn distribution(values: &[f64]) -> Distribution {
     let q = |p| sorted_quantile(&s, p).unwrap_or(f64::NAN);
     Distribution {
         count: values.len() as u64,
-        summary: Some(DistSummary {
-            max: s[s.len() - 1],
-            mean,
-            min: s[0],
-            q05: q(0.05),
-            q25: q(0.25),
-            q50: q(0.5),
-            q75: q(0.75),
-            q95: q(0.95),
-            std,
-        }),
+        summary: Some(DistSummary::new((s[0], s[s.len() - 1]), mean, std, q)),
     }
 }
 

@@ -108,17 +108,7 @@ impl Streamed {
         };
         Distribution {
             count: self.count,
-            summary: Some(DistSummary {
-                max: self.max,
-                mean,
-                min: self.min,
-                q05: q(0.05),
-                q25: q(0.25),
-                q50: q(0.5),
-                q75: q(0.75),
-                q95: q(0.95),
-                std,
-            }),
+            summary: Some(DistSummary::new((self.min, self.max), mean, std, q)),
         }
     }
 
