@@ -42,11 +42,6 @@ use std::time::Duration;
 /// The flags of the three processes, parsed as `cosim launch` parses them.
 pub use cosim::launch::ProcessFlags as Flags;
 
-/// Parse `args` (without the program name); panics on a bad flag.
-pub fn flags_of(args: &[String]) -> Flags {
-    Flags::parse_args(args).unwrap_or_else(|e| panic!("{e}"))
-}
-
 /// `target/<profile>` of the running test executable.
 pub fn profile_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("current_exe");
@@ -380,10 +375,12 @@ fn context(role: Role, f: &Flags) -> Context {
 /// flags `args` (as a user writes them; no hygiene is applied).
 pub fn mem_run(tag: &str, args: &[&str]) -> MemRun {
     let out = scratch(tag).join("mem");
-    let mut a = flags(args);
-    a.extend(["--domain".into(), unique_domain(tag)]);
-    a.extend(["--out".into(), out.display().to_string()]);
-    let f = flags_of(&a);
+    let f = Spec {
+        args: flags(args),
+        out: out.clone(),
+        domain: unique_domain(tag),
+    }
+    .flags();
     let domain = MemDomain::new();
     let peer = |role: Role| {
         let f = f.clone();
