@@ -140,7 +140,11 @@ impl ProcessFlags {
 
     /// The spec of a launch of these flags with the mode's default waits,
     /// placement and priorities, a made-up domain and no status line.
-    pub fn into_spec(self) -> LaunchSpec {
+    pub fn into_spec(mut self) -> LaunchSpec {
+        // A replay's scenario is the run's own (no flag needed).
+        self.common
+            .scenario
+            .replaying(self.plant.latency.as_deref());
         LaunchSpec {
             common: self.common,
             plant: self.plant,

@@ -57,9 +57,9 @@ struct McArgs {
     /// (mc_partial.json) instead of a report; `cosim mc-merge` combines them.
     #[arg(long, value_name = "I/N")]
     shard: Option<cosim::mc::Shard>,
-    /// When u acts: ideal (over the whole step) or arrival.
-    #[arg(long, default_value = "ideal")]
-    actuation: String,
+    /// When u acts: arrival (from its arrival time; the default) or ideal (over the whole step).
+    #[arg(long)]
+    actuation: Option<String>,
     /// Latency model of every path (as for `cosim sim`; not replay).
     #[arg(long, default_value = "none")]
     latency: String,
@@ -102,9 +102,9 @@ struct SweepArgs {
     /// One point (repeat the flag): none | const:DUR | uniform:MIN:MAX | hgrm:FILE, optionally ,loss:P.
     #[arg(long = "latency", value_name = "SPEC", required = true)]
     latencies: Vec<String>,
-    /// When u acts at every point: arrival (from its arrival time) or ideal.
-    #[arg(long, default_value = "arrival")]
-    actuation: String,
+    /// When u acts at every point: arrival (from its arrival time; the default) or ideal.
+    #[arg(long)]
+    actuation: Option<String>,
     /// A real-time run folder (from `cosim launch --mode realtime`) to mark
     /// on the figure: its loop latency p50/p99 and miss rate (repeatable).
     #[arg(long, value_name = "RUN_DIR")]
@@ -154,9 +154,10 @@ struct SimArgs {
     /// Output folder (default runs/<scenario>-seed<seed>-in-process).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// When u acts: ideal (over the whole step) or arrival (from its arrival time).
-    #[arg(long, default_value = "ideal")]
-    actuation: String,
+    /// When u acts: arrival (from its arrival time; the default) or ideal (over the whole
+    /// step). A replay takes the actuation of the run it replays.
+    #[arg(long)]
+    actuation: Option<String>,
     /// Latency model: none | const:DUR | uniform:MIN:MAX | hgrm:FILE | replay:DIR, optionally ,loss:P.
     #[arg(long, default_value = "none")]
     latency: String,
@@ -202,14 +203,21 @@ fn say(text: &str) {
     let _ = writeln!(std::io::stdout().lock(), "{text}");
 }
 
+/// `--actuation`, if given (the one rule of `Actuation` otherwise).
+fn actuation(a: Option<&str>) -> Result<Option<shared_types::latency::Actuation>> {
+    a.map(|a| a.parse().map_err(anyhow::Error::msg)).transpose()
+}
+
 fn sim(a: &SimArgs) -> Result<u8> {
-    let s = a.scenario.load()?;
+    let mut scenario = a.scenario.clone();
+    scenario.replaying(Some(&a.latency));
+    let s = scenario.load()?;
     let out = a
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/{}-seed{}-in-process", s.name, s.sim.seed)));
     let cfg = plant_proc::WorldConfig {
-        actuation: a.actuation.parse().map_err(anyhow::Error::msg)?,
+        actuation: actuation(a.actuation.as_deref())?,
         latency: a.latency.parse().map_err(anyhow::Error::msg)?,
     };
     let outcome = cosim::run_in_process(&s, &cfg, &out)?;
@@ -272,7 +280,7 @@ fn mc(a: &McArgs) -> Result<u8> {
     let cfg = cosim::mc::McConfig {
         scenario: s,
         world: plant_proc::WorldConfig {
-            actuation: a.actuation.parse().map_err(anyhow::Error::msg)?,
+            actuation: actuation(a.actuation.as_deref())?,
             latency,
         },
         paths: a.ensemble.paths,
@@ -315,7 +323,7 @@ fn sweep(a: &SweepArgs) -> Result<u8> {
     });
     let cfg = cosim::sweep::SweepConfig {
         scenario: s,
-        actuation: a.actuation.parse().map_err(anyhow::Error::msg)?,
+        actuation: actuation(a.actuation.as_deref())?.unwrap_or_default(),
         latencies,
         paths: a.ensemble.paths,
         grid: a.ensemble.grid,
@@ -406,6 +414,8 @@ fn launch_cmd(a: &LaunchArgs, domain_given: bool) -> Result<u8> {
         common.domain = launch::unique_domain();
     }
     common.check().map_err(anyhow::Error::msg)?;
+    // A replay's scenario is the run's own (no flag needed).
+    common.scenario.replaying(a.procs.plant.latency.as_deref());
     common.scenario.load()?;
     let spec = LaunchSpec {
         common,

@@ -1,21 +1,22 @@
-//! The in-process run: the world step of `plant_proc::world` with the
-//! controller and the actuator called in place of the two processes, in the
-//! same order, with no IPC, recording through the same [`Recorder`]. The
-//! three-process co-simulation must reproduce it bit for bit, so equality
-//! between the two is a property of the transport alone.
+//! The in-process run: the one engine (`plant_proc::engine`) with the
+//! controller and the actuator stages called in place of their processes
+//! ([`InProcess`]) and virtual time, recording through the same
+//! [`Recorder`]. The lockstep run is the same loop with peers over a
+//! transport, so the two are equal bit for bit by construction.
 //!
-//! Data path: [`Simulation::step_into`] drives one step into any record
-//! sink: the crash-safe [`Recorder`] for `cosim sim` ([`run_in_process`]),
-//! or the in-memory row assembler behind [`Simulation::next_row`] for the
-//! Monte Carlo and the tests.
+//! Data path: [`Simulation::step_into`] drives one engine step into any
+//! record sink: the crash-safe [`Recorder`] for `cosim sim`
+//! ([`run_in_process`]), or the in-memory row assembler behind
+//! [`Simulation::next_row`] for the Monte Carlo and the tests.
 
-use ctrl_proc::Controller;
-use hysteresis_proc::BoucWen;
-use plant_proc::{Skip, World, WorldConfig, WorldError};
+use ctrl_proc::CtrlStage;
+use hysteresis_proc::{ActStage, BoucWen};
+use plant_proc::engine::{self, InProcess, Stop, Virtual};
+use plant_proc::{World, WorldConfig, WorldError};
 use shared_types::record::summary::{EndedBy, RunFacts};
 use shared_types::record::{
-    ActuatorRecord, ControlRecord, Divergence, LogMeta, Missing, Recorder, RowAssembler, RunMode,
-    Sink, StepRecord, Summary,
+    ActuatorRecord, ControlRecord, Divergence, LogMeta, Missing, RecordError, Recorder,
+    RowAssembler, RunMode, Sink, StepRecord, Summary,
 };
 use shared_types::Valid;
 use std::path::Path;
@@ -32,12 +33,14 @@ pub enum Next<'a> {
     End(Option<Divergence>),
 }
 
+/// The ring of the in-process run.
+type Ring = InProcess<CtrlStage, ActStage>;
+
 /// The composed models and their state.
 #[derive(Debug)]
 pub struct Simulation {
     world: World,
-    ctrl: Controller,
-    act: BoucWen,
+    ring: Ring,
     rows: RowAssembler,
     /// Zero latency: each row is whole at its own step, so it is taken
     /// straight from the step's events instead of the assembler.
@@ -109,17 +112,20 @@ impl Simulation {
             direct: world.zero_latency().then(Direct::default),
             out: None,
             world,
-            ctrl: Controller::from_scenario(s),
-            act: BoucWen::from_scenario(s),
+            ring: InProcess::new(
+                CtrlStage::from_scenario(s),
+                ActStage::from_scenario(s),
+                s.order(),
+            ),
             end: None,
         })
     }
 
-    /// One step into `sink`: begin, controller, actuator, finish. Ok(false)
-    /// when every step is done.
+    /// One engine step into `sink`: begin, controller, actuator, finish.
+    /// Ok(false) when every step is done.
     #[inline]
-    pub fn step_into<S: Sink>(&mut self, sink: &mut S) -> Result<bool, Divergence> {
-        step_models(&mut self.world, &mut self.ctrl, &mut self.act, sink)
+    pub fn step_into<S: Sink>(&mut self, sink: &mut S) -> Result<bool, Stop<RecordError>> {
+        engine::step(&mut self.world, &mut self.ring, &mut Virtual, sink)
     }
 
     /// The next row, in order (a late sample holds its row back until it
@@ -129,7 +135,7 @@ impl Simulation {
             if self.end.is_none() {
                 let dt = self.world.dt();
                 d.begin();
-                match step_models(&mut self.world, &mut self.ctrl, &mut self.act, d) {
+                match engine::step(&mut self.world, &mut self.ring, &mut Virtual, d) {
                     Ok(true) => {
                         let i = d.cur;
                         d.cur = 1 - i;
@@ -138,8 +144,8 @@ impl Simulation {
                         r.t = r.k as f64 * dt;
                         return Next::Row(&d.rows[i]);
                     }
-                    Ok(false) => self.end = Some(None),
-                    Err(e) => self.end = Some(Some(e)),
+                    Ok(false) | Err(Stop::Failed(_)) => self.end = Some(None),
+                    Err(Stop::Diverged(e)) => self.end = Some(Some(e)),
                 }
             }
             return Next::End(self.end.clone().flatten());
@@ -151,19 +157,19 @@ impl Simulation {
             if let Some(end) = &self.end {
                 return Next::End(end.clone());
             }
-            let r = step_models(
+            let r = engine::step(
                 &mut self.world,
-                &mut self.ctrl,
-                &mut self.act,
+                &mut self.ring,
+                &mut Virtual,
                 &mut self.rows,
             );
             match r {
                 Ok(true) => {}
-                Ok(false) => {
+                Ok(false) | Err(Stop::Failed(_)) => {
                     self.rows.finish();
                     self.end = Some(None);
                 }
-                Err(d) => {
+                Err(Stop::Diverged(d)) => {
                     self.rows.finish();
                     self.end = Some(Some(d));
                 }
@@ -191,51 +197,8 @@ impl Simulation {
 
     /// The actuator model (its piece counts, its state).
     pub fn actuator(&self) -> &BoucWen {
-        &self.act
+        &self.ring.act().0
     }
-}
-
-/// One step of the three models into `sink` (see [`Simulation::step_into`]).
-#[inline]
-fn step_models<S: Sink>(
-    world: &mut World,
-    ctrl: &mut Controller,
-    act: &mut BoucWen,
-    sink: &mut S,
-) -> Result<bool, Divergence> {
-    let Some(b) = world.begin()? else {
-        return Ok(false);
-    };
-    let (k, n) = (b.k, world.order());
-    if b.skip == Skip::Ctrl {
-        world.missing(k, Missing::CtrlSkipped, sink);
-    } else {
-        let c = ctrl.step(b.t, &b.x[..n]);
-        world.control(k, &c, None, sink);
-        if b.skip == Skip::Act {
-            world.missing(k, Missing::ActSkipped, sink);
-        } else {
-            let (a, error) = match act.step(c.v) {
-                Ok(a) => (
-                    ActuatorRecord {
-                        u: a.u,
-                        varsigma: a.varsigma,
-                    },
-                    false,
-                ),
-                Err(_) => (
-                    ActuatorRecord {
-                        u: f64::NAN,
-                        varsigma: f64::NAN,
-                    },
-                    true,
-                ),
-            };
-            world.actuator(k, &a, c.v, error, None, sink);
-        }
-    }
-    world.finish(sink)?;
-    Ok(true)
 }
 
 /// The result of a recorded run.
@@ -251,20 +214,10 @@ pub struct RunOutcome {
 /// `timing.csv`, `summary.json`, mode "in-process").
 pub fn run_in_process(s: &Valid, cfg: &WorldConfig, out: &Path) -> anyhow::Result<RunOutcome> {
     let mut sim = Simulation::with_config(s, cfg)?;
-    let meta = LogMeta {
-        n: s.order(),
-        steps: sim.steps(),
-        dt: s.sim.dt,
-        dt_ns: s.dt_ns(),
-        seed: s.sim.seed,
-        fingerprint: s.fingerprint(),
-        scenario: s.name.clone(),
-        mode: RunMode::InProcess,
-        rate_scale: 1.0,
-        period_ns: 0,
-    };
+    let meta = LogMeta::of(s, sim.steps(), RunMode::InProcess, 1.0, 0);
     let start = Instant::now();
     let mut rec = Recorder::create(out, &meta)?;
+    s.write_to_run(out).map_err(anyhow::Error::msg)?;
     // Render on the second CPU while the models run, a row once no sample
     // can still arrive for it.
     // If the files cannot be started now, the end tries again (and says why).
@@ -273,10 +226,8 @@ pub fn run_in_process(s: &Valid, cfg: &WorldConfig, out: &Path) -> anyhow::Resul
         match sim.step_into(&mut rec) {
             Ok(true) => {}
             Ok(false) => break None,
-            Err(d) => break Some(d),
-        }
-        if let Some(e) = rec.error() {
-            return Err(e.clone().into());
+            Err(Stop::Diverged(d)) => break Some(d),
+            Err(Stop::Failed(e)) => return Err(e.into()),
         }
     };
     let rendered = rec.finish()?;

@@ -160,7 +160,7 @@ fn a_point_equals_cosim_mc_at_its_latency() {
     let m = mc::run(&McConfig {
         scenario: sc,
         world: WorldConfig {
-            actuation: shared_types::latency::Actuation::Arrival,
+            actuation: Some(shared_types::latency::Actuation::Arrival),
             latency: spec,
         },
         paths: 4,
@@ -205,7 +205,7 @@ fn misses_are_counted_as_the_record_counts_them() {
     {
         let sc = scenario("example2", Some(5), Some(0.3));
         let world = WorldConfig {
-            actuation: shared_types::latency::Actuation::Arrival,
+            actuation: Some(shared_types::latency::Actuation::Arrival),
             latency: spec.parse().expect("spec"),
         };
         let p = mc::run_path(&sc, &world, 0, 100).expect("path");
@@ -222,7 +222,7 @@ fn misses_are_counted_as_the_record_counts_them() {
 fn point_statistics_do_not_grow_with_paths() {
     let sc = scenario("example2", Some(1), Some(0.2));
     let world = WorldConfig {
-        actuation: shared_types::latency::Actuation::Arrival,
+        actuation: Some(shared_types::latency::Actuation::Arrival),
         latency: "const:1500us,loss:0.2".parse().expect("spec"),
     };
     let p = mc::run_path(&sc, &world, 0, 10).expect("path");

@@ -30,11 +30,13 @@ mod fuzzy;
 #[cfg(feature = "process")]
 pub mod node;
 mod reference;
+mod stage;
 
 pub use fuzzy::FuzzyBasis;
 pub use reference::Reference;
 pub use shared_types::scenario::SineTerm;
 pub use shared_types::scenario::MAX_RULES;
+pub use stage::CtrlStage;
 
 /// Largest fuzzy input dimension: X_n ∈ R^{3n}.
 pub const MAX_INPUTS: usize = 3 * MAX_ORDER;

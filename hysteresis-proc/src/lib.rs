@@ -69,6 +69,9 @@
 
 #[cfg(feature = "process")]
 pub mod node;
+mod stage;
+
+pub use stage::ActStage;
 
 use shared_types::Valid;
 

@@ -9,24 +9,13 @@
 
 use crate::noise::{stream_rng, uniform_01, LATENCY_STREAM};
 use rand_pcg::Lcg128Xsl64;
-use shared_types::latency::{Delay, LatencySpec};
+use shared_types::latency::{Actuation, Delay, LatencySpec};
 use shared_types::record::hist::Hgrm;
 use shared_types::record::timing::{self, Skipped, TimingRow};
 use shared_types::record::Summary;
+pub use shared_types::ring::Skip;
 use shared_types::text::one_line;
 use shared_types::Valid;
-
-/// What a replay says a peer did with sample j.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Skip {
-    /// Both stepped on it.
-    #[default]
-    None,
-    /// The controller did not (so neither did the actuator).
-    Ctrl,
-    /// The actuator did not.
-    Act,
-}
 
 #[derive(Debug, Clone)]
 enum Kind {
@@ -35,7 +24,8 @@ enum Kind {
     Uniform(u64, u64),
     /// (percentile, value [ns]) rows of the distribution.
     Hgrm(Vec<(f64, u64)>),
-    Replay(Vec<TimingRow>),
+    /// The recorded timing and the actuation the recorded run used.
+    Replay(Vec<TimingRow>, Actuation),
 }
 
 /// The latency model of a run.
@@ -81,7 +71,10 @@ impl LatencyModel {
                 }
                 Kind::Hgrm(rows)
             }
-            Delay::Replay(dir) => Kind::Replay(read_replay(dir, s)?),
+            Delay::Replay(dir) => {
+                let (rows, actuation) = read_replay(dir, s)?;
+                Kind::Replay(rows, actuation)
+            }
         };
         Ok(LatencyModel {
             kind,
@@ -104,7 +97,15 @@ impl LatencyModel {
     /// A replay: the steps it covers (it ends there).
     pub fn replay_steps(&self) -> Option<u64> {
         match &self.kind {
-            Kind::Replay(rows) => Some(rows.len() as u64),
+            Kind::Replay(rows, _) => Some(rows.len() as u64),
+            _ => None,
+        }
+    }
+
+    /// A replay: the actuation of the run it replays (its bytes depend on it).
+    pub fn replayed_actuation(&self) -> Option<Actuation> {
+        match &self.kind {
+            Kind::Replay(_, a) => Some(*a),
             _ => None,
         }
     }
@@ -117,7 +118,7 @@ impl LatencyModel {
             Kind::Const(ns) => *ns,
             Kind::Uniform(_, b) => *b,
             Kind::Hgrm(rows) => rows.iter().map(|r| r.1).max().unwrap_or(0),
-            Kind::Replay(rows) => rows
+            Kind::Replay(rows, _) => rows
                 .iter()
                 .flat_map(|r| [r.arrival_ns, r.control_arrival_ns])
                 .zip(rows.iter().flat_map(|r| [r.j, r.j]))
@@ -149,14 +150,14 @@ impl LatencyModel {
                 }
                 Some(mean)
             }
-            Kind::Replay(_) => None,
+            Kind::Replay(..) => None,
         }
     }
 
     /// What the replayed run's peers did with sample j.
     pub fn skip(&self, j: u64) -> Skip {
         match &self.kind {
-            Kind::Replay(rows) => match rows.get(j as usize).and_then(|r| r.skipped) {
+            Kind::Replay(rows, _) => match rows.get(j as usize).and_then(|r| r.skipped) {
                 Some(Skipped::Ctrl) => Skip::Ctrl,
                 Some(Skipped::Act) => Skip::Act,
                 _ => Skip::None,
@@ -168,14 +169,14 @@ impl LatencyModel {
     /// When ActuatorSample j, computed at `t_ns` = j·dt, reaches the plant
     /// (None: never).
     pub fn actuator_arrival(&mut self, j: u64, t_ns: u64) -> Option<u64> {
-        if let Kind::Replay(rows) = &self.kind {
+        if let Kind::Replay(rows, _) = &self.kind {
             return rows.get(j as usize).and_then(|r| r.arrival_ns);
         }
         if self.loss > 0.0 && uniform_01(&mut self.rng) < self.loss {
             return None;
         }
         let delay = match &self.kind {
-            Kind::None | Kind::Replay(_) => 0,
+            Kind::None | Kind::Replay(..) => 0,
             Kind::Const(ns) => *ns,
             Kind::Uniform(a, b) => {
                 let u = uniform_01(&mut self.rng);
@@ -196,20 +197,21 @@ impl LatencyModel {
     /// never). Outside a replay, at its own step.
     pub fn control_arrival(&self, j: u64, t_ns: u64) -> Option<u64> {
         match &self.kind {
-            Kind::Replay(rows) => rows.get(j as usize).and_then(|r| r.control_arrival_ns),
+            Kind::Replay(rows, _) => rows.get(j as usize).and_then(|r| r.control_arrival_ns),
             _ => Some(t_ns),
         }
     }
 }
 
-/// The timing of a recorded run, if it is a record of this scenario and seed.
-fn read_replay(dir: &std::path::Path, s: &Valid) -> Result<Vec<TimingRow>, String> {
+/// The timing of a recorded run and its actuation, if it is a record of
+/// this scenario and seed.
+fn read_replay(dir: &std::path::Path, s: &Valid) -> Result<(Vec<TimingRow>, Actuation), String> {
     let shown = one_line(&dir.display().to_string()).into_owned();
     let sum = Summary::read(dir).map_err(|e| format!("--latency replay: {e}"))?;
     let ours = format!("{:016x}", s.fingerprint());
     if sum.scenario_fingerprint != ours || sum.seed != s.sim.seed {
         return Err(format!(
-            "--latency replay: {} is a run of `{}` seed {} (fingerprint {}), this run is `{}` seed {} (fingerprint {ours}); replay it with the same --scenario/--seed/--duration/--noise-scale/--switching",
+            "--latency replay: {} is a run of `{}` seed {} (fingerprint {}), this run is `{}` seed {} (fingerprint {ours}); leave out --scenario/--seed/--duration/--noise-scale/--switching/--actuation: a replay takes them from the run folder",
             shown,
             one_line(&sum.scenario),
             sum.seed,
@@ -234,7 +236,12 @@ fn read_replay(dir: &std::path::Path, s: &Valid) -> Result<Vec<TimingRow>, Strin
             shown
         ));
     }
-    Ok(rows)
+    let actuation = sum
+        .timing
+        .actuation
+        .parse::<Actuation>()
+        .map_err(|e| format!("--latency replay: {shown}/summary.json: {e}"))?;
+    Ok((rows, actuation))
 }
 
 #[cfg(test)]

@@ -5,10 +5,12 @@
 //! plant and its integrators; [`expr`] — its compiled expressions;
 //! [`noise`] and [`switching`] — the seeded ΔW_k and σ_k streams;
 //! [`latency`] — when samples reach the plant. [`world`] composes them into
-//! the one step of docs/MODEL.md that `cosim sim`, the lockstep loop and
-//! the real-time loop share. [`node`] is the process: ports, the two loops,
-//! the record.
+//! the one step of docs/MODEL.md, and [`engine`] is the one loop around it
+//! that `cosim sim`, lockstep and real time share (only the way the ring
+//! is closed and the clock differ). [`node`] is the process: its ports,
+//! its lockstep and real-time peers, the run's outcome.
 
+pub mod engine;
 pub mod expr;
 pub mod latency;
 pub mod noise;

@@ -15,7 +15,7 @@ fn world(actuation: Actuation) -> (World, RowAssembler) {
     let w = World::new(
         &s,
         &WorldConfig {
-            actuation,
+            actuation: Some(actuation),
             latency: LatencySpec::default(),
         },
     )

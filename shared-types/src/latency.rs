@@ -11,12 +11,18 @@
 use std::path::PathBuf;
 
 /// When a sample's input acts on the plant (docs/MODEL.md §9).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+///
+/// The one rule, for every command: `arrival` unless `--actuation ideal`
+/// is given; a replay (`--latency replay:DIR`) takes the actuation of the
+/// run it replays, and refuses a different `--actuation`. With zero
+/// latency the two give the same bytes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Actuation {
     /// u_k over the whole step [t_k, t_{k+1}) if it arrived before t_{k+1},
-    /// else the input in force: zero latency (lockstep, in-process default).
+    /// else the input in force.
     Ideal,
-    /// Each input from the moment it arrives (real-time default).
+    /// Each input from the moment it arrives (the default).
+    #[default]
     Arrival,
 }
 
@@ -27,6 +33,12 @@ impl Actuation {
             Actuation::Ideal => "ideal",
             Actuation::Arrival => "arrival",
         }
+    }
+}
+
+impl std::fmt::Display for Actuation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 

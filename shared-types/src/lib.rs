@@ -1,11 +1,8 @@
 //! The contract between the three processes and every front end, and (with
 //! the `runtime` feature) the runtime that makes them processes.
 //!
-//! ```text
-//! plant-proc ──PlantSample{k,t,σ,x}──▶ ctrl-proc ──ControlSample{k,v,z,θ̂,ι,v̄}──▶ hysteresis-proc
-//!     ▲      ◀──────────(ControlSample, for the record)──────┘                         │
-//!     └───────────────────────────── ActuatorSample{k,u,ς,v} ◀──────────────────────────┘
-//! ```
+//! The ring ([`wire`] has its diagram): plant-proc publishes x_k,
+//! ctrl-proc answers v_k, hysteresis-proc answers u_k.
 //!
 //! The contract: [`scenario`] (the TOML format and the one validator),
 //! [`wire`] (the samples) and [`services`] (their names and roles),
@@ -16,6 +13,7 @@
 
 pub mod latency;
 pub mod record;
+pub mod ring;
 pub mod scenario;
 pub mod services;
 pub mod text;

@@ -70,11 +70,6 @@ impl Role {
         Role::ALL.into_iter().find(|r| *r as u32 == v)
     }
 
-    /// Bit of this role in a set of roles.
-    pub fn bit(self) -> u32 {
-        1 << (self as u32)
-    }
-
     /// The other two roles.
     pub fn peers(self) -> [Role; 2] {
         match self {

@@ -2,10 +2,14 @@
 //! `#[repr(C)]` types that iceoryx2 can place in shared memory as they are.
 //!
 //! ```text
-//! plant-proc ──PlantSample{k,t,σ,x}──▶ ctrl-proc ──ControlSample{k,v,yd,z,θ̂,ι,v̄}──▶ hysteresis-proc
-//!     ▲            (the plant subscribes to ControlSample too: it records)                 │
-//!     └───────────────────────────── ActuatorSample{k,u,ς} ◀───────────────────────────────┘
+//! plant-proc ──PlantSample{k,t,σ,x}──▶ ctrl-proc ──ControlSample{k,v,y_d,z,θ̂,ι,v̄}──▶ hysteresis-proc
+//!     ▲      ◀──────────(ControlSample, for the record)──────┘                            │
+//!     └─────────────────────────── ActuatorSample{k,u,ς,v} ◀───────────────────────────────┘
 //! ```
+//!
+//! docs/WIRE.md is this contract written out for a peer in another
+//! language (sizes, offsets, the order of messages); a test holds the two
+//! together.
 //!
 //! Rules every type here follows:
 //!
@@ -26,55 +30,65 @@ use crate::scenario::MAX_ORDER;
 use iceoryx2_bb_derive_macros::ZeroCopySend;
 use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
-/// Bits of [`Header::flags`].
-pub mod flags {
-    /// The sender ends the run with this sample; its payload carries no step
-    /// data. Sent by the plant when the run is over (completed, diverged or
-    /// failed) and forwarded by the controller so the actuator learns it too.
-    pub const END: u32 = 1 << 0;
-    /// The sender failed or was interrupted: the run is aborted. Combined
-    /// with [`END`].
-    pub const ABORT: u32 = 1 << 1;
-    /// The sender was stopped by SIGINT/SIGTERM. Combined with [`END`] and
-    /// [`ABORT`].
-    pub const INTERRUPTED: u32 = 1 << 2;
-    /// The actuator could not step (non-finite v_k); `u` and `varsigma` are
-    /// NaN. The plant's divergence check on v_k then stops the run exactly
-    /// as the in-process run does.
-    pub const ACTUATOR_ERROR: u32 = 1 << 3;
-    /// A warm-up ping (real time, before tick 0): the controller and the
-    /// actuator echo it at once without stepping their models, so the ring
-    /// is hot and every process is in its loop when the clock starts.
-    pub const PING: u32 = 1 << 4;
-    /// Replay (lockstep): the controller must not step on this PlantSample
-    /// (the real-time run it replays skipped it); it answers with a
-    /// header-only ControlSample carrying [`SKIPPED`], and so does the
-    /// actuator.
-    pub const SKIP_CTRL: u32 = 1 << 5;
-    /// Replay (lockstep): the controller steps, the actuator must not (it
-    /// answers with a header-only ActuatorSample carrying [`SKIPPED`]).
-    /// Set by the plant on the PlantSample, copied by the controller.
-    pub const SKIP_ACT: u32 = 1 << 6;
-    /// The sender did not step on this sample (a replayed skip): no values.
-    pub const SKIPPED: u32 = 1 << 7;
+bitflags::bitflags! {
+    /// The bits of [`Header::flags`] (the wire keeps them as a `u32`; read
+    /// them with [`Header::flags`]). Bits 8..15 of an ABORT carry the fault
+    /// role ([`Flags::fault`]).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    pub struct Flags: u32 {
+        /// The sender ends the run with this sample; its payload carries no
+        /// step data. Sent by the plant when the run is over (completed,
+        /// diverged or failed) and forwarded by the controller so the
+        /// actuator learns it too.
+        const END = 1 << 0;
+        /// The sender failed or was interrupted: the run is aborted.
+        /// Combined with [`Flags::END`].
+        const ABORT = 1 << 1;
+        /// The sender was stopped by SIGINT/SIGTERM. Combined with
+        /// [`Flags::END`] and [`Flags::ABORT`].
+        const INTERRUPTED = 1 << 2;
+        /// The actuator could not step (non-finite v_k); `u` and `varsigma`
+        /// are NaN. The plant's divergence check on v_k then stops the run
+        /// exactly as the in-process run does.
+        const ACTUATOR_ERROR = 1 << 3;
+        /// A warm-up ping (real time, before tick 0): the controller and the
+        /// actuator echo it at once without stepping their models, so the
+        /// ring is hot and every process is in its loop when the clock
+        /// starts.
+        const PING = 1 << 4;
+        /// Replay: the controller must not step on this PlantSample (the
+        /// real-time run it replays skipped it); it answers with a
+        /// header-only ControlSample carrying [`Flags::SKIPPED`], and so
+        /// does the actuator.
+        const SKIP_CTRL = 1 << 5;
+        /// Replay: the controller steps, the actuator must not (it answers
+        /// with a header-only ActuatorSample carrying [`Flags::SKIPPED`]).
+        /// Set by the plant on the PlantSample, copied by the controller.
+        const SKIP_ACT = 1 << 6;
+        /// The sender did not step on this sample (a replayed skip): no
+        /// values.
+        const SKIPPED = 1 << 7;
+        /// The fault role of an ABORT (`services::Role as u32`): the peer
+        /// that died or stopped answering, or the sender itself, so every
+        /// survivor can name it.
+        const FAULT = 0xff << 8;
+    }
+}
 
-    /// Bits 8..15 of an ABORT: the role (`services::Role as u32`) whose
-    /// failure caused it (the peer that died or stopped answering, or the
-    /// sender itself), so every survivor can name it.
-    pub const FAULT_SHIFT: u32 = 8;
-    /// Mask of the fault role bits.
-    pub const FAULT_MASK: u32 = 0xff << FAULT_SHIFT;
+/// Where the fault role sits in [`Flags`].
+const FAULT_SHIFT: u32 = 8;
 
-    /// `flags` with the fault role set.
+impl Flags {
+    /// These flags with the fault role set.
     #[inline]
-    pub fn with_fault(flags: u32, role: crate::services::Role) -> u32 {
-        (flags & !FAULT_MASK) | ((role as u32) << FAULT_SHIFT)
+    pub fn with_fault(self, role: crate::services::Role) -> Flags {
+        (self - Flags::FAULT) | Flags::from_bits_retain((role as u32) << FAULT_SHIFT)
     }
 
     /// The fault role of an ABORT, if set.
     #[inline]
-    pub fn fault(flags: u32) -> Option<crate::services::Role> {
-        crate::services::Role::from_u32((flags & FAULT_MASK) >> FAULT_SHIFT)
+    pub fn fault(self) -> Option<crate::services::Role> {
+        crate::services::Role::from_u32((self & Flags::FAULT).bits() >> FAULT_SHIFT)
     }
 }
 
@@ -97,7 +111,8 @@ pub struct Stamps {
     pub act_recv_ns: u64,
     /// Actuator: just before publishing the ActuatorSample.
     pub act_send_ns: u64,
-    /// Plant: ActuatorSample received (filled by the plant locally).
+    /// Zero on the wire: the plant times the receipt of an ActuatorSample
+    /// on its own clock and keeps it to itself (the slot keeps the layout).
     pub plant_recv_ns: u64,
     /// Controller: time spent in the controller step itself (model only,
     /// without the IPC) [ns].
@@ -115,7 +130,7 @@ pub struct Header {
     pub k: u64,
     /// t_k = k·dt [s].
     pub t: f64,
-    /// Bits of [`flags`].
+    /// The bits of [`Flags`] (read with [`Header::flags`]).
     pub flags: u32,
     /// Plant order n (entries used in the vectors).
     pub n: u32,
@@ -134,16 +149,28 @@ pub struct Header {
 pub const NONE: u64 = u64::MAX;
 
 impl Header {
-    /// Whether [`flags::END`] is set.
+    /// The flags, typed (unknown bits kept).
     #[inline]
-    pub fn is_end(&self) -> bool {
-        self.flags & flags::END != 0
+    pub fn flags(&self) -> Flags {
+        Flags::from_bits_retain(self.flags)
     }
 
-    /// Whether [`flags::PING`] is set.
+    /// Set the flags.
+    #[inline]
+    pub fn set_flags(&mut self, f: Flags) {
+        self.flags = f.bits();
+    }
+
+    /// Whether [`Flags::END`] is set.
+    #[inline]
+    pub fn is_end(&self) -> bool {
+        self.flags().contains(Flags::END)
+    }
+
+    /// Whether [`Flags::PING`] is set.
     #[inline]
     pub fn is_ping(&self) -> bool {
-        self.flags & flags::PING != 0
+        self.flags().contains(Flags::PING)
     }
 }
 

@@ -262,7 +262,7 @@ pub fn reference_in(args: &[&str], out: &Path) -> Result<Vec<u8>, String> {
         .load()
         .map_err(|e| format!("scenario: {e}"))?;
     let cfg = plant_proc::WorldConfig {
-        actuation: f.plant.actuation.as_deref().unwrap_or("ideal").parse()?,
+        actuation: f.plant.actuation.as_deref().map(str::parse).transpose()?,
         latency: f.plant.latency.as_deref().unwrap_or("none").parse()?,
     };
     let run = cosim::run_in_process(&s, &cfg, out)

@@ -63,7 +63,7 @@ fn check_points(cfg: &SweepConfig) -> Result<Vec<(f64, f64)>> {
     for spec in &cfg.latencies {
         if matches!(spec.delay, Delay::Replay(_)) {
             bail!(
-                "--latency `{spec}`: a replay is one recorded run, not a model of many paths; use `cosim sim --latency {spec}`"
+                "--latency `{spec}`: a replay is one recorded run, not a model of many paths; replay it with `cosim sim --scenario S --seed N --latency {spec}` (the actuation comes from the run folder)"
             );
         }
         let model = LatencyModel::new(spec, &cfg.scenario).map_err(anyhow::Error::msg)?;
@@ -86,7 +86,7 @@ pub fn run(cfg: &SweepConfig) -> Result<SweepReport> {
     let mc_of = |latency: &LatencySpec| McConfig {
         scenario: cfg.scenario.clone(),
         world: WorldConfig {
-            actuation: cfg.actuation,
+            actuation: Some(cfg.actuation),
             latency: latency.clone(),
         },
         paths: cfg.paths,

@@ -1,44 +1,93 @@
-//! The lockstep loop: each step waits for the whole ring, so exactly one
-//! sample is in flight per hop and nothing is dropped. Per step: begin
-//! (σ_k, check x_k), publish x_k (with a replayed skip's flag), receive
-//! ControlSample k and ActuatorSample k, hand them to the world (whose
-//! latency model says when they arrive: at once by default), finish the
-//! step. The round trip and its five segments are timed.
+//! Lockstep peers: the ring closed over a transport with one sample in
+//! flight per hop and nothing dropped. Per step: publish x_k (with a
+//! replayed skip's flag), receive ControlSample k and ActuatorSample k,
+//! hand them to the world by the ring's rules ([`engine::deliver`], whose
+//! latency model says when they arrive: at once by default). The round
+//! trip and its five segments are timed. The loop is the engine's, with
+//! virtual time: the same loop as `cosim sim`.
 
-use super::outcome::{End, LoopResult, Outcome};
-use super::ports::{check_seq, connect};
+use super::outcome::{LoopResult, Outcome};
+use super::ports::{check_seq, connect, Ports};
 use super::PlantConfig;
-use crate::latency::Skip;
-use crate::world::World;
+use crate::engine::{self, Peers, Tick, Virtual};
+use crate::world::{Begun, World};
 use shared_types::record::hist::LatencyHist;
 use shared_types::record::summary::{LockstepStats, Segments};
-use shared_types::record::{ActuatorRecord, ControlRecord, Missing, Recorder};
+use shared_types::record::{Recorder, Sink};
 use shared_types::runtime::clock::mono_ns;
 use shared_types::runtime::signals::stop_requested;
 use shared_types::runtime::transport::{Transport, Tx};
 use shared_types::runtime::wait::{Expect, Waiter};
 use shared_types::runtime::NodeError;
 use shared_types::services::Role;
-use shared_types::wire::{flags, ActuatorSample, ControlSample};
 use std::time::Instant;
 
-/// The record of a ControlSample.
-pub fn control_record(c: &ControlSample) -> ControlRecord {
-    ControlRecord {
-        yd: c.yd,
-        z: c.z,
-        theta: c.theta,
-        iota: c.iota,
-        vbar: c.vbar,
-        v: c.v,
-    }
+/// The lockstep peers over a transport, and the timing of each round trip.
+struct Lockstep<'a, Tr: Transport> {
+    ports: &'a mut Ports<Tr>,
+    waiter: Waiter,
+    n: u32,
+    round_trip: LatencyHist,
+    /// plant→ctrl, ctrl compute, ctrl→act, act compute, act→plant.
+    seg: [LatencyHist; 5],
+    cap_hits: u64,
 }
 
-/// The record of an ActuatorSample.
-pub fn actuator_record(a: &ActuatorSample) -> ActuatorRecord {
-    ActuatorRecord {
-        u: a.u,
-        varsigma: a.varsigma,
+impl<Tr: Transport> Peers for Lockstep<'_, Tr> {
+    type Error = NodeError;
+
+    #[inline]
+    fn exchange<S: Sink>(
+        &mut self,
+        b: &Begun,
+        _tick: &Tick,
+        world: &mut World,
+        sink: &mut S,
+    ) -> Result<(), NodeError> {
+        if let Some(sig) = stop_requested() {
+            return Err(NodeError::Interrupted(sig));
+        }
+        let (k, n) = (b.k, self.n);
+        self.ports.tx.send_with(|p| {
+            p.header.k = k;
+            p.header.t = b.t;
+            p.header.n = n;
+            p.header.set_flags(b.skip.flags());
+            p.sigma = b.sigma;
+            p.x = b.x;
+            p.header.stamps.plant_send_ns = mono_ns();
+        })?;
+        let peers = &self.ports.peers;
+        let expect = |peer, what| Expect {
+            peer,
+            pid: peers.pid(peer),
+            what,
+            k,
+        };
+        let ctrl = expect(Role::Ctrl, "ControlSample");
+        let act = expect(Role::Actuator, "ActuatorSample");
+        let c = self.waiter.recv(&mut self.ports.rx_ctrl, ctrl)?;
+        check_seq(&c.header, Role::Ctrl, "ControlSample", k)?;
+        let a = self.waiter.recv(&mut self.ports.rx_act, act)?;
+        let recv_ns = mono_ns();
+        check_seq(&a.header, Role::Actuator, "ActuatorSample", k)?;
+        engine::deliver(world, k, &c, &a, sink);
+        self.cap_hits = a.cap_hits;
+        let st = &a.header.stamps;
+        self.round_trip
+            .record(recv_ns.saturating_sub(st.plant_send_ns));
+        let marks = [
+            st.plant_send_ns,
+            st.ctrl_recv_ns,
+            st.ctrl_send_ns,
+            st.act_recv_ns,
+            st.act_send_ns,
+            recv_ns,
+        ];
+        for (h, w) in self.seg.iter_mut().zip(marks.windows(2)) {
+            h.record(w[1].saturating_sub(w[0]));
+        }
+        Ok(())
     }
 }
 
@@ -56,93 +105,23 @@ pub fn run<Tr: Transport>(
     };
     let waiter = Waiter::new(cfg.wait, cfg.timeout);
     let n = world.order() as u32;
-    let (ctrl_pid, act_pid) = (ports.peers.pid(Role::Ctrl), ports.peers.pid(Role::Actuator));
-    let mut round_trip = LatencyHist::new();
-    let mut seg: [LatencyHist; 5] = Default::default();
-    let mut cap_hits = 0;
-    let start = Instant::now();
-    let end = loop {
-        if let Some(sig) = stop_requested() {
-            break End::Failed(NodeError::Interrupted(sig));
-        }
-        let b = match world.begin() {
-            Ok(Some(b)) => b,
-            Ok(None) => break End::Completed,
-            Err(d) => break End::Diverged(d),
-        };
-        let k = b.k;
-        let skip = match b.skip {
-            Skip::None => 0,
-            Skip::Ctrl => flags::SKIP_CTRL,
-            Skip::Act => flags::SKIP_ACT,
-        };
-        let sent = ports.tx.send_with(|p| {
-            p.header.k = k;
-            p.header.t = b.t;
-            p.header.n = n;
-            p.header.flags = skip;
-            p.sigma = b.sigma;
-            p.x = b.x;
-            p.header.stamps.plant_send_ns = mono_ns();
-        });
-        if let Err(e) = sent {
-            break End::Failed(e);
-        }
-        let expect = |peer, pid, what| Expect { peer, pid, what, k };
-        let c = match waiter.recv(
-            &mut ports.rx_ctrl,
-            expect(Role::Ctrl, ctrl_pid, "ControlSample"),
-        ) {
-            Ok(c) => c,
-            Err(e) => break End::Failed(e),
-        };
-        if let Err(e) = check_seq(&c.header, Role::Ctrl, "ControlSample", k) {
-            break End::Failed(e);
-        }
-        let a = match waiter.recv(
-            &mut ports.rx_act,
-            expect(Role::Actuator, act_pid, "ActuatorSample"),
-        ) {
-            Ok(a) => a,
-            Err(e) => break End::Failed(e),
-        };
-        let recv_ns = mono_ns();
-        if let Err(e) = check_seq(&a.header, Role::Actuator, "ActuatorSample", k) {
-            break End::Failed(e);
-        }
-        if c.header.flags & flags::SKIPPED != 0 {
-            world.missing(k, Missing::CtrlSkipped, &mut rec);
-        } else {
-            world.control(k, &control_record(&c), None, &mut rec);
-            if a.header.flags & flags::SKIPPED != 0 {
-                world.missing(k, Missing::ActSkipped, &mut rec);
-            } else {
-                let error = a.header.flags & flags::ACTUATOR_ERROR != 0;
-                world.actuator(k, &actuator_record(&a), a.v, error, None, &mut rec);
-            }
-        }
-        cap_hits = a.cap_hits;
-        let st = &a.header.stamps;
-        round_trip.record(recv_ns.saturating_sub(st.plant_send_ns));
-        let marks = [
-            st.plant_send_ns,
-            st.ctrl_recv_ns,
-            st.ctrl_send_ns,
-            st.act_recv_ns,
-            st.act_send_ns,
-            recv_ns,
-        ];
-        for (h, w) in seg.iter_mut().zip(marks.windows(2)) {
-            h.record(w[1].saturating_sub(w[0]));
-        }
-        if let Err(d) = world.finish(&mut rec) {
-            break End::Diverged(d);
-        }
-        if let Some(e) = rec.error() {
-            break End::Failed(NodeError::Record(e.clone()));
-        }
+    let mut peers = Lockstep {
+        ports: &mut ports,
+        waiter,
+        n,
+        round_trip: LatencyHist::new(),
+        seg: Default::default(),
+        cap_hits: 0,
     };
+    let start = Instant::now();
+    let end = engine::run(&mut world, &mut peers, &mut Virtual, &mut rec);
     let wall_s = start.elapsed().as_secs_f64();
+    let Lockstep {
+        round_trip,
+        seg,
+        cap_hits,
+        ..
+    } = peers;
     ports.shutdown(&end, rec.committed(), n, &waiter);
     let [p2c, cc, c2a, ac, a2p] = seg.map(|h| h.stats());
     let r = LoopResult {

@@ -7,13 +7,14 @@
 //! Data path: [`main`] turns the flags into a [`PlantConfig`], creates the
 //! [`Recorder`] (a run that cannot create its record stops here, before
 //! any peer is waited for), opens the transport and runs [`run`]:
-//! [`ports`] connects, [`lockstep`] or [`realtime`] loops, [`ports`]
-//! shuts down, and [`outcome`] renders the record, writes the summary and
-//! says how it ended. Tests drive [`run`] over the in-memory transport.
+//! [`ports`] connects, the engine ([`crate::engine`]) loops with the
+//! [`lockstep`] or the [`realtime`] peers, [`ports`] shuts down, and
+//! [`outcome`] renders the record, writes the summary and says how it
+//! ended. Tests drive [`run`] over the in-memory transport.
 
-pub mod lockstep;
+mod lockstep;
 pub mod outcome;
-pub mod ports;
+pub(crate) mod ports;
 pub mod realtime;
 
 use crate::world::{World, WorldConfig};
@@ -69,12 +70,13 @@ impl PlantConfig {
     /// The config of the flags.
     pub fn from_args(c: &CommonArgs, p: &PlantArgs, ctx: &Context) -> Result<Self, NodeError> {
         let timeout = c.check()?;
-        let s = c.scenario.load()?;
+        let mut scenario = c.scenario.clone();
+        scenario.replaying(p.latency.as_deref());
+        let s = scenario.load()?;
         let bad = |flag: &'static str, message: String| NodeError::Flag { flag, message };
         let actuation = match &p.actuation {
-            Some(a) => a.parse::<Actuation>().map_err(NodeError::Input)?,
-            None if c.mode == Mode::Realtime => Actuation::Arrival,
-            None => Actuation::Ideal,
+            Some(a) => Some(a.parse::<Actuation>().map_err(NodeError::Input)?),
+            None => None,
         };
         let latency = match &p.latency {
             Some(l) => l.parse::<LatencySpec>().map_err(NodeError::Input)?,
@@ -138,30 +140,11 @@ impl PlantConfig {
 
     /// The record's header facts.
     pub fn log_meta(&self, steps: u64) -> LogMeta {
-        let s = &self.scenario;
-        LogMeta {
-            n: s.order(),
-            steps,
-            dt: s.sim.dt,
-            dt_ns: s.dt_ns(),
-            seed: s.sim.seed,
-            fingerprint: s.fingerprint(),
-            scenario: s.name.clone(),
-            mode: match self.mode {
-                Mode::Lockstep => RunMode::Lockstep,
-                Mode::Realtime => RunMode::Realtime,
-            },
-            rate_scale: if self.mode == Mode::Realtime {
-                self.rate_scale
-            } else {
-                1.0
-            },
-            period_ns: if self.mode == Mode::Realtime {
-                self.period_ns
-            } else {
-                0
-            },
-        }
+        let mode = match self.mode {
+            Mode::Lockstep => RunMode::Lockstep,
+            Mode::Realtime => RunMode::Realtime,
+        };
+        LogMeta::of(&self.scenario, steps, mode, self.rate_scale, self.period_ns)
     }
 }
 
@@ -185,6 +168,9 @@ fn run_opened<Tr: Transport>(
         World::new(&cfg.scenario, &cfg.world).map_err(|e| NodeError::Input(e.to_string()))?;
     let mut rec = Recorder::create(&cfg.out, &cfg.log_meta(world.steps()))?;
     rec.keep_log(cfg.keep_log);
+    cfg.scenario
+        .write_to_run(&cfg.out)
+        .map_err(NodeError::Input)?;
     match tr {
         Ok(tr) => Ok(run(tr, cfg, world, rec)),
         Err(e) => Ok(Outcome::finish(

@@ -7,23 +7,15 @@ use super::PlantConfig;
 use crate::world::World;
 use shared_types::record::log::Rendered;
 use shared_types::record::summary::{EndedBy, LockstepStats, ProcessInfo, RealtimeStats, RunFacts};
-use shared_types::record::{Divergence, Recorder, RunMode, Summary};
+use shared_types::record::{Recorder, RunMode, Summary};
 use shared_types::runtime::process::Finish;
 use shared_types::runtime::Mode;
 use shared_types::runtime::NodeError;
 use shared_types::services::Role;
 
-/// How the step loop ended.
-#[derive(Debug, Clone, Default)]
-pub enum End {
-    /// Every step done.
-    #[default]
-    Completed,
-    /// A signal left its bound (rows 0..k−1 kept).
-    Diverged(Divergence),
-    /// The run could not go on (a peer, a signal, the record).
-    Failed(NodeError),
-}
+/// How the plant's loop ended: the engine's end, failed by a peer, a
+/// signal or the record.
+pub type End = crate::engine::End<NodeError>;
 
 impl LoopResult {
     /// A loop that could not start.

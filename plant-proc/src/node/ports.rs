@@ -10,7 +10,7 @@ use shared_types::runtime::transport::{Peers, Rx, Transport, Tx, Wire};
 use shared_types::runtime::wait::{Expect, Waiter};
 use shared_types::runtime::NodeError;
 use shared_types::services::{Role, LINKS};
-use shared_types::wire::{flags, ActuatorSample, ControlSample, HasHeader, Hello, PlantSample};
+use shared_types::wire::{ActuatorSample, ControlSample, Flags, HasHeader, Hello, PlantSample};
 use std::time::Duration;
 
 /// The plant's three ports and its peers.
@@ -59,13 +59,13 @@ impl<Tr: Transport> Ports<Tr> {
     /// for their END acknowledgements.
     pub fn shutdown(&mut self, end: &End, steps: u64, n: u32, waiter: &Waiter) {
         let fl = match end {
-            End::Completed | End::Diverged(_) => flags::END,
+            End::Completed | End::Diverged(_) => Flags::END,
             End::Failed(e) => e.abort_flags(Role::Plant),
         };
         let _ = self.tx.send_with(|p| {
             p.header.k = steps;
             p.header.n = n;
-            p.header.flags = fl;
+            p.header.set_flags(fl);
         });
         let ack = waiter.timeout.min(Duration::from_secs(1));
         let at_fault = fault(end);
@@ -111,7 +111,7 @@ pub fn check_seq(
     k: u64,
 ) -> Result<(), NodeError> {
     if h.is_end() {
-        return Err(NodeError::from_abort(peer, k, h.flags));
+        return Err(NodeError::from_abort(peer, k, h.flags()));
     }
     if h.k != k {
         return Err(NodeError::Sequence {

@@ -43,6 +43,9 @@ pub struct HistStats {
     pub count: u64,
     /// Mean.
     pub mean: f64,
+    /// Standard deviation (the jitter of the figure).
+    #[serde(default)]
+    pub stddev: f64,
 }
 
 impl LatencyHist {
@@ -105,6 +108,7 @@ impl LatencyHist {
             max: if empty { 0 } else { self.h.max() },
             count: self.h.len(),
             mean: if empty { 0.0 } else { self.h.mean() },
+            stddev: if empty { 0.0 } else { self.h.stdev() },
         }
     }
 
@@ -302,16 +306,6 @@ impl Hgrm {
         let text = std::fs::read_to_string(path)
             .map_err(|e| format!("cannot read {}: {e}", crate::text::path(path)))?;
         Hgrm::parse(&text, &path.display().to_string())
-    }
-
-    /// The value [µs] at quantile `q` ∈ [0, 1]: the first row whose
-    /// percentile reaches q (the inverse of the distribution's CDF).
-    pub fn value_at(&self, q: f64) -> Option<f64> {
-        self.rows
-            .iter()
-            .find(|r| r.percentile >= q)
-            .or(self.rows.last())
-            .map(|r| r.value)
     }
 }
 

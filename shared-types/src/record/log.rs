@@ -530,6 +530,11 @@ fn publish(p: *mut u64, i: usize, v: u64) {
 
 impl Sink for Recorder {
     #[inline]
+    fn error(&self) -> Option<&RecordError> {
+        self.failed.as_ref()
+    }
+
+    #[inline]
     fn control(&mut self, j: u64, arrival_ns: u64, c: &ControlRecord) {
         let n = self.n;
         let Some(p) = self.slot(j) else { return };

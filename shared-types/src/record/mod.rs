@@ -31,6 +31,32 @@ pub use rows::RowAssembler;
 pub use summary::{RunMode, Summary, TraceStats};
 pub use trace::{ActuatorRecord, ControlRecord, StepRecord};
 
+impl LogMeta {
+    /// The record's header facts for a run of scenario `s` making `steps`
+    /// steps in `mode`; real time adds its rate scale and wall period.
+    pub fn of(
+        s: &crate::Valid,
+        steps: u64,
+        mode: RunMode,
+        rate_scale: f64,
+        period_ns: u64,
+    ) -> Self {
+        let realtime = mode == RunMode::Realtime;
+        LogMeta {
+            n: s.order(),
+            steps,
+            dt: s.sim.dt,
+            dt_ns: s.dt_ns(),
+            seed: s.sim.seed,
+            fingerprint: s.fingerprint(),
+            scenario: s.name.clone(),
+            mode,
+            rate_scale: if realtime { rate_scale } else { 1.0 },
+            period_ns: if realtime { period_ns } else { 0 },
+        }
+    }
+}
+
 /// What the plant learned about a sample that will never arrive.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Missing {
@@ -60,4 +86,10 @@ pub trait Sink {
     fn missing(&mut self, j: u64, what: Missing);
     /// Step k is complete: σ_k, x_k and the ΔW_k that stepped it.
     fn step(&mut self, k: u64, sigma: u32, x: &[f64], dw: f64);
+    /// The first failure of the sink (a record that cannot grow), after
+    /// which the run must stop; an in-memory sink never fails.
+    #[inline]
+    fn error(&self) -> Option<&RecordError> {
+        None
+    }
 }

@@ -222,6 +222,13 @@ pub struct Latencies {
     pub tick_lateness_ns: HistStats,
     /// Wall time between consecutive ticks.
     pub tick_period_ns: HistStats,
+    /// Wall time between the arrivals of u_{k−1} and u_k, for steps k
+    /// within the window after a mode switch (the jitter of the input).
+    #[serde(default)]
+    pub u_period_after_switch_ns: HistStats,
+    /// The same for the other steps.
+    #[serde(default)]
+    pub u_period_steady_ns: HistStats,
 }
 
 /// Allocations of a loop after its warm-up.

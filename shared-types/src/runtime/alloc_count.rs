@@ -11,6 +11,10 @@
 //! loop after warm-up.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+
+/// Steps (or samples) after which a loop counts as warmed up: its
+/// allocations are counted from here.
+pub const WARMUP: u64 = 1000;
 use std::cell::Cell;
 
 thread_local! {

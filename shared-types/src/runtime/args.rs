@@ -113,12 +113,16 @@ pub mod defaults {
     }
 }
 
+/// The scenario of a command given no `--scenario`.
+pub const DEFAULT_SCENARIO: &str = "example2";
+
 /// Scenario selection and overrides, the same for every entry point.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ScenarioArgs {
-    /// Built-in scenario name (example1, example2, ...) or path to a TOML file.
-    #[arg(long, default_value = "example2")]
-    pub scenario: String,
+    /// Built-in scenario name (example1, example2, ...) or path to a TOML file
+    /// [default: example2; a replay: the scenario of the run it replays].
+    #[arg(long)]
+    pub scenario: Option<String>,
     /// Seed of the noise and switching streams (overrides sim.seed).
     #[arg(long)]
     pub seed: Option<u64>,
@@ -144,14 +148,39 @@ impl ScenarioArgs {
         }
     }
 
+    /// The scenario's name or path (the default if none was given).
+    pub fn name(&self) -> &str {
+        self.scenario.as_deref().unwrap_or(DEFAULT_SCENARIO)
+    }
+
     /// Load, override and validate the scenario.
     pub fn load(&self) -> Result<Valid, ScenarioError> {
-        crate::scenario::load(&self.scenario, &self.overrides())
+        crate::scenario::load(self.name(), &self.overrides())
+    }
+
+    /// A replay of run folder DIR (`latency` is `replay:DIR`) with no
+    /// `--scenario`: the scenario is the one the run saved there
+    /// ([`crate::scenario::RUN_SCENARIO_FILE`]), so the replay needs no
+    /// flag. Folders of older runs hold none: the default stays, and the
+    /// replay's fingerprint check refuses a mismatch in one line.
+    pub fn replaying(&mut self, latency: Option<&str>) {
+        if self.scenario.is_some() {
+            return;
+        }
+        let Some(spec) = latency.and_then(|l| l.parse::<crate::latency::LatencySpec>().ok()) else {
+            return;
+        };
+        if let crate::latency::Delay::Replay(dir) = &spec.delay {
+            let saved = dir.join(crate::scenario::RUN_SCENARIO_FILE);
+            if saved.is_file() {
+                self.scenario = Some(saved.display().to_string());
+            }
+        }
     }
 
     /// The same flags as arguments (for the supervisor).
     pub fn to_args(&self) -> Vec<String> {
-        let mut a = vec!["--scenario".to_string(), self.scenario.clone()];
+        let mut a = vec!["--scenario".to_string(), self.name().to_string()];
         if let Some(s) = self.seed {
             a.extend(["--seed".into(), s.to_string()]);
         }

@@ -3,6 +3,7 @@
 //! the processes and the supervisor share.
 
 use crate::services::Role;
+use crate::wire::Flags;
 use std::time::Duration;
 
 /// Everything that can end a process's participation in a run. `Display` is
@@ -218,9 +219,8 @@ impl NodeError {
     }
 
     /// The END flags that tell the peers about this error.
-    pub fn abort_flags(&self, me: Role) -> u32 {
-        use crate::wire::flags;
-        let mut fl = flags::END | flags::ABORT;
+    pub fn abort_flags(&self, me: Role) -> Flags {
+        let mut fl = Flags::END | Flags::ABORT;
         if matches!(
             self,
             NodeError::Interrupted(_)
@@ -229,19 +229,18 @@ impl NodeError {
                     ..
                 }
         ) {
-            fl |= flags::INTERRUPTED;
+            fl |= Flags::INTERRUPTED;
         }
-        flags::with_fault(fl, self.fault(me))
+        fl.with_fault(self.fault(me))
     }
 
     /// Build the error for an END|ABORT received from `peer` at step `k`.
-    pub fn from_abort(peer: Role, k: u64, fl: u32) -> NodeError {
-        use crate::wire::flags;
+    pub fn from_abort(peer: Role, k: u64, fl: Flags) -> NodeError {
         NodeError::PeerAborted {
             peer,
             k,
-            interrupted: fl & flags::INTERRUPTED != 0,
-            fault: flags::fault(fl),
+            interrupted: fl.contains(Flags::INTERRUPTED),
+            fault: fl.fault(),
         }
     }
 }

@@ -49,11 +49,6 @@ pub struct Context {
 }
 
 impl Context {
-    /// Print a line on stderr, prefixed with the process name.
-    pub fn say(&self, line: &str) {
-        eprintln!("{}: {line}", self.role.process_name());
-    }
-
     /// Fill our Hello's hygiene fields.
     pub fn stamp_hello(&self, h: &mut Hello) {
         let r = &self.hygiene.report;

@@ -70,14 +70,3 @@ pub fn process_alive(pid: u32) -> bool {
         .and_then(|i| line[i + 1..].iter().find(|b| !b.is_ascii_whitespace()));
     !matches!(state, Some(b'Z') | Some(b'X') | Some(b'x'))
 }
-
-/// Ask this process to stop as if a signal had come (tests, the in-memory
-/// transport's supervisor).
-pub fn request_stop(sig: i32) {
-    STOP_SIGNAL.store(sig, Ordering::Relaxed);
-}
-
-/// Forget a stop request (tests that run several nodes in one process).
-pub fn clear_stop() {
-    STOP_SIGNAL.store(0, Ordering::Relaxed);
-}

@@ -1,68 +1,30 @@
 //! The loop of the two middle processes of the ring, `ctrl-proc` and
-//! `hysteresis-proc`: receive the upstream sample k, step the model,
-//! publish sample k downstream. Everything but the model step is the same
-//! for both, so it lives here once; each process supplies a [`Stage`].
+//! `hysteresis-proc`: receive the upstream sample k, answer it through the
+//! ring's rules ([`crate::ring::respond`]: skips, header, the stage's
+//! `process`), stamp the hop, publish sample k downstream. Each process
+//! supplies only its [`Stage`]; its place in the ring ([`crate::ring::hop`])
+//! follows from its role.
 //!
 //! Per sample: a ping (warm-up) is echoed at once with its stamps and no
 //! step; an END is forwarded (it is also the plant's acknowledgement) and
-//! ends the loop, with an error if it carried ABORT; a replayed skip (the
-//! stage's skip flag, or SKIPPED from upstream) is answered with a
-//! header-only SKIPPED sample and no step; any other sample must be step k
-//! (in real time a later k is accepted and the gap counted as skipped:
-//! older samples were overwritten while we were busy). Every output names
-//! the step we stepped on before ([`Stage::prev`]), so the plant can tell
-//! which samples we skipped. A SIGINT/SIGTERM is looked for before every
-//! sample and ends the loop as an interrupt. A failure of our own is announced downstream
-//! as END|ABORT (best effort).
+//! ends the loop, with an error if it carried ABORT; any other sample must
+//! be step k (in real time a later k is accepted and the gap counted as
+//! skipped: older samples were overwritten while we were busy). Every
+//! output names the step we stepped on before, so the plant can tell which
+//! samples we skipped. A SIGINT/SIGTERM is looked for before every sample
+//! and ends the loop as an interrupt. A failure of our own is announced
+//! downstream as END|ABORT (best effort).
 
-use super::alloc_count::AllocSnapshot;
+use super::alloc_count::{AllocSnapshot, WARMUP};
 use super::clock::{mono_ns, sleep_until};
 use super::error::NodeError;
 use super::mode::Mode;
 use super::signals::stop_requested;
 use super::transport::{Rx, Transport, Tx, Wire};
 use super::wait::{Expect, WaitStrategy, Waiter};
-use crate::services::{Link, Role};
-use crate::wire::{flags, HasHeader, Header, Hello, Stamps, NONE};
+use crate::ring::{self, Hop, Stage};
+use crate::wire::{Flags, HasHeader, Header, Hello, Stamps, NONE};
 use std::time::Duration;
-
-/// Samples after which the loop counts as warmed up (allocation report).
-pub const WARMUP: u64 = 1000;
-
-/// What a middle process does with one sample; the rest is [`run`]'s.
-pub trait Stage {
-    /// The sample received from upstream.
-    type In: Wire + HasHeader;
-    /// The sample published downstream.
-    type Out: Wire + HasHeader;
-    /// The model's result of one step, kept outside the sample so that the
-    /// step is timed apart from the send.
-    type Step;
-    /// Our role.
-    const ROLE: Role;
-    /// Who publishes [`Self::In`].
-    const UPSTREAM: Role;
-    /// The link we subscribe to.
-    const INPUT: &'static Link;
-    /// The link we publish on.
-    const OUTPUT: &'static Link;
-    /// Name of [`Self::In`] in error messages, e.g. "PlantSample".
-    const IN_NAME: &'static str;
-    /// The flag of an input we must not step on (a replayed skip).
-    const SKIP: u32;
-    /// Input flags we pass downstream unchanged.
-    const PASS: u32;
-
-    /// Step the model on sample k.
-    fn step(&mut self, input: &Self::In) -> Self::Step;
-    /// Write the step's values (and flags, if any) into the outgoing sample;
-    /// its header's k, t, n, stamps and prev fields are set by the loop.
-    fn fill(step: &Self::Step, out: &mut Self::Out);
-    /// Our three stamps in the sample's [`Stamps`]: (receive, compute, send).
-    fn hop(st: &mut Stamps) -> (&mut u64, &mut u64, &mut u64);
-    /// Our "previous step" field of the header.
-    fn prev(h: &mut Header) -> &mut u64;
-}
 
 /// How the loop runs.
 #[derive(Debug, Clone, Copy)]
@@ -94,13 +56,13 @@ pub struct StageReport {
 }
 
 impl StageReport {
-    /// The stderr line of the allocations (ours must be 0), and the skips.
-    pub fn lines(&self, role: Role, mode: Mode, skipped_what: &str) -> Vec<String> {
-        let name = role.process_name();
+    /// The stderr lines of the allocations (ours must be 0; iceoryx2 0.10
+    /// allocates once per loan, by design) and of the skips.
+    pub fn lines(&self, mode: Mode, skipped_what: &str) -> Vec<String> {
         let mut v = Vec::new();
         if let Some(d) = self.alloc {
             v.push(format!(
-                "{name}: allocations after warm-up ({} samples): ours {}, iceoryx2 {}",
+                "allocations after warm-up ({} samples): ours {}, iceoryx2 {} (one per loan, by design in 0.10)",
                 self.handled.saturating_sub(WARMUP),
                 d.ours,
                 d.ipc
@@ -108,11 +70,152 @@ impl StageReport {
         }
         if mode == Mode::Realtime && self.skipped > 0 {
             v.push(format!(
-                "{name}: {} {skipped_what} skipped (overwritten before read)",
+                "{} {skipped_what} skipped (overwritten before read)",
                 self.skipped
             ));
         }
         v
+    }
+}
+
+/// What one received sample asks of the loop.
+enum Flow {
+    /// Go on with the next sample.
+    Next,
+    /// The run is over (the END was forwarded).
+    Done,
+}
+
+/// The loop's state between samples.
+struct StageLoop<'a, Tr: Transport, S: Stage>
+where
+    S::In: Wire,
+    S::Out: Wire,
+{
+    rx: Tr::Rx<S::In>,
+    tx: Tr::Tx<S::Out>,
+    cfg: &'a StageConfig,
+    hop: Hop,
+    waiter: Waiter,
+    upstream_pid: u32,
+    /// The step expected next.
+    k: u64,
+    /// The step we stepped on last ([`NONE`] before the first).
+    last: u64,
+    /// The plant's send stamp of the last sample stepped on [ns].
+    last_stamp: u64,
+    report: StageReport,
+    warm: Option<AllocSnapshot>,
+}
+
+/// Open both ports, shake hands, wait for the connections.
+fn connect<Tr: Transport, S: Stage>(
+    tr: &mut Tr,
+    cfg: &StageConfig,
+    hop: &Hop,
+) -> Result<(Tr::Rx<S::In>, Tr::Tx<S::Out>, u32), NodeError>
+where
+    S::In: Wire,
+    S::Out: Wire,
+{
+    let mut rx = tr.subscriber::<S::In>(hop.input)?;
+    let mut tx = tr.publisher::<S::Out>(hop.output)?;
+    let peers = tr.handshake(&cfg.hello)?;
+    rx.set_publisher(peers.hello(hop.upstream));
+    tx.wait_connected(cfg.timeout)?;
+    rx.wait_connected(cfg.timeout)?;
+    Ok((rx, tx, peers.pid(hop.upstream)))
+}
+
+impl<Tr: Transport, S: Stage> StageLoop<'_, Tr, S>
+where
+    S::In: Wire,
+    S::Out: Wire,
+{
+    /// Real time: sleep through most of the period instead of polling it
+    /// away (`--wake-ahead-us`).
+    fn doze(&self) {
+        if self.cfg.mode == Mode::Realtime && self.cfg.wake_ahead_ns > 0 && self.last_stamp > 0 {
+            let at = (self.last_stamp + self.cfg.period_ns).saturating_sub(self.cfg.wake_ahead_ns);
+            if mono_ns() < at {
+                sleep_until(at);
+            }
+        }
+    }
+
+    /// Send a header-only answer to `h`.
+    fn bare(&mut self, h: &Header, flags: Flags, stamps: Stamps) -> Result<(), NodeError> {
+        let (role, last) = (S::ROLE, self.last);
+        self.tx.send_with(|o| {
+            *o.header_mut() = ring::answer_header(role, h, flags, stamps, last);
+        })
+    }
+
+    /// Receive one sample and answer it.
+    fn serve_one(&mut self, stage: &mut S) -> Result<Flow, NodeError> {
+        // A SIGINT/SIGTERM sent to us: checked every step, as the plant
+        // does (the wait looks only when it falls back to polling, which a
+        // lockstep peer that is always answered in time may never do).
+        if let Some(sig) = stop_requested() {
+            return Err(NodeError::Interrupted(sig));
+        }
+        self.doze();
+        let expect = Expect {
+            peer: self.hop.upstream,
+            pid: self.upstream_pid,
+            what: self.hop.in_name,
+            k: self.k,
+        };
+        let input = self.waiter.recv(&mut self.rx, expect)?;
+        let h = *input.header();
+        if h.is_ping() {
+            // Warm-up: echo at once, no step.
+            self.bare(&h, h.flags(), h.stamps)?;
+            return Ok(Flow::Next);
+        }
+        if h.is_end() {
+            // The run is over: forward the END (downstream learns it from
+            // us). END|ABORT: a peer failed; the survivors exit non-zero too.
+            let _ = self.bare(&h, h.flags(), Stamps::default());
+            if h.flags().contains(Flags::ABORT) {
+                return Err(NodeError::from_abort(self.hop.upstream, h.k, h.flags()));
+            }
+            return Ok(Flow::Done);
+        }
+        if self.cfg.mode == Mode::Realtime && h.k > self.k {
+            // Older samples were overwritten while we were busy.
+            self.report.skipped += h.k - self.k;
+            self.k = h.k;
+        }
+        if h.k != self.k {
+            return Err(NodeError::Sequence {
+                peer: self.hop.upstream,
+                what: self.hop.in_name,
+                expected: self.k,
+                got: h.k,
+            });
+        }
+        let recv_ns = mono_ns();
+        let last = self.last;
+        let mut stepped = false;
+        self.tx.send_with(|o| {
+            stepped = ring::respond(stage, &input, last, o);
+            let compute_ns = mono_ns().saturating_sub(recv_ns);
+            if stepped {
+                let st = &mut o.header_mut().stamps;
+                ring::stamp(S::ROLE, st, recv_ns, compute_ns, mono_ns());
+            }
+        })?;
+        self.k += 1;
+        if stepped {
+            self.last_stamp = h.stamps.plant_send_ns;
+            self.last = h.k;
+            self.report.handled += 1;
+            if self.report.handled == WARMUP {
+                self.warm = Some(AllocSnapshot::now());
+            }
+        }
+        Ok(Flow::Next)
     }
 }
 
@@ -121,150 +224,49 @@ pub fn run<Tr: Transport, S: Stage>(
     mut tr: Tr,
     cfg: &StageConfig,
     mut stage: S,
-) -> (StageReport, Result<(), NodeError>) {
-    let mut report = StageReport::default();
-    let mut rx = match tr.subscriber::<S::In>(S::INPUT) {
-        Ok(r) => r,
-        Err(e) => return (report, Err(e)),
+) -> (StageReport, Result<(), NodeError>)
+where
+    S::In: Wire,
+    S::Out: Wire,
+{
+    let hop = ring::hop(S::ROLE);
+    let (rx, tx, upstream_pid) = match connect::<Tr, S>(&mut tr, cfg, &hop) {
+        Ok(c) => c,
+        Err(e) => return (StageReport::default(), Err(e)),
     };
-    let mut tx = match tr.publisher::<S::Out>(S::OUTPUT) {
-        Ok(t) => t,
-        Err(e) => return (report, Err(e)),
-    };
-    let connected = tr.handshake(&cfg.hello).and_then(|peers| {
-        rx.set_publisher(peers.hello(S::UPSTREAM));
-        tx.wait_connected(cfg.timeout)?;
-        rx.wait_connected(cfg.timeout)?;
-        Ok(peers)
-    });
-    let peers = match connected {
-        Ok(p) => p,
-        Err(e) => return (report, Err(e)),
-    };
-    let waiter = Waiter::new(cfg.wait, cfg.timeout);
-    let upstream_pid = peers.pid(S::UPSTREAM);
-    let mut k: u64 = 0;
-    let mut last: u64 = NONE;
-    let mut forwarded = false;
-    let mut warm: Option<AllocSnapshot> = None;
-    let mut last_stamp: u64 = 0;
-    // A header-only sample: k, n, flags and stamps.
-    let bare = |o: &mut S::Out, h: &Header, fl: u32, st: Stamps, last: u64| {
-        let oh: &mut Header = o.header_mut();
-        oh.k = h.k;
-        oh.t = h.t;
-        oh.n = h.n;
-        oh.flags = fl;
-        oh.stamps = st;
-        oh.ctrl_prev = h.ctrl_prev;
-        oh.act_prev = h.act_prev;
-        *S::prev(oh) = last;
+    let mut l: StageLoop<'_, Tr, S> = StageLoop {
+        rx,
+        tx,
+        cfg,
+        hop,
+        waiter: Waiter::new(cfg.wait, cfg.timeout),
+        upstream_pid,
+        k: 0,
+        last: NONE,
+        last_stamp: 0,
+        report: StageReport::default(),
+        warm: None,
     };
     let res = loop {
-        // A SIGINT/SIGTERM sent to us: checked every step, as the plant
-        // does (the wait looks only when it falls back to polling, which a
-        // lockstep peer that is always answered in time may never do).
-        if let Some(sig) = stop_requested() {
-            break Err(NodeError::Interrupted(sig));
-        }
-        if cfg.mode == Mode::Realtime && cfg.wake_ahead_ns > 0 && last_stamp > 0 {
-            // Sleep through most of the period instead of polling it away.
-            let at = (last_stamp + cfg.period_ns).saturating_sub(cfg.wake_ahead_ns);
-            if mono_ns() < at {
-                sleep_until(at);
-            }
-        }
-        let expect = Expect {
-            peer: S::UPSTREAM,
-            pid: upstream_pid,
-            what: S::IN_NAME,
-            k,
-        };
-        let input = match waiter.recv(&mut rx, expect) {
-            Ok(p) => p,
+        match l.serve_one(&mut stage) {
+            Ok(Flow::Next) => {}
+            Ok(Flow::Done) => break Ok(()),
             Err(e) => break Err(e),
-        };
-        let h = *input.header();
-        if h.is_ping() {
-            // Warm-up: echo at once, no step.
-            if let Err(e) = tx.send_with(|o| bare(o, &h, h.flags, h.stamps, last)) {
-                break Err(e);
-            }
-            continue;
-        }
-        if h.is_end() {
-            // The run is over: forward the END (downstream learns it from
-            // us). END|ABORT: a peer failed; the survivors exit non-zero too.
-            let _ = tx.send_with(|o| bare(o, &h, h.flags, Stamps::default(), last));
-            if h.flags & flags::ABORT != 0 {
-                forwarded = true;
-                break Err(NodeError::from_abort(S::UPSTREAM, h.k, h.flags));
-            }
-            break Ok(());
-        }
-        if cfg.mode == Mode::Realtime && h.k > k {
-            // Older samples were overwritten while we were busy.
-            report.skipped += h.k - k;
-            k = h.k;
-        }
-        if h.k != k {
-            break Err(NodeError::Sequence {
-                peer: S::UPSTREAM,
-                what: S::IN_NAME,
-                expected: k,
-                got: h.k,
-            });
-        }
-        if h.flags & (S::SKIP | flags::SKIPPED) != 0 {
-            // A replayed skip: answer without stepping.
-            let fl = flags::SKIPPED | (h.flags & S::PASS);
-            if let Err(e) = tx.send_with(|o| bare(o, &h, fl, h.stamps, last)) {
-                break Err(e);
-            }
-            k += 1;
-            continue;
-        }
-        let recv_ns = mono_ns();
-        last_stamp = h.stamps.plant_send_ns;
-        let step = stage.step(&input);
-        let compute_ns = mono_ns().saturating_sub(recv_ns);
-        let sent = tx.send_with(|o| {
-            S::fill(&step, o);
-            let oh = o.header_mut();
-            oh.k = k;
-            oh.t = h.t;
-            oh.n = h.n;
-            oh.flags |= h.flags & S::PASS;
-            oh.stamps = h.stamps;
-            oh.ctrl_prev = h.ctrl_prev;
-            oh.act_prev = h.act_prev;
-            *S::prev(oh) = last;
-            let (recv, compute, send) = S::hop(&mut oh.stamps);
-            *recv = recv_ns;
-            *compute = compute_ns;
-            *send = mono_ns();
-        });
-        if let Err(e) = sent {
-            break Err(e);
-        }
-        last = k;
-        k += 1;
-        report.handled += 1;
-        if report.handled == WARMUP {
-            warm = Some(AllocSnapshot::now());
         }
     };
-    report.alloc = warm.map(AllocSnapshot::since);
-    if let (Err(e), false) = (&res, forwarded) {
-        // Tell the others the run is aborted (best effort).
-        let fl = e.abort_flags(S::ROLE);
-        let h = Header {
-            k,
-            ..Header::default()
-        };
-        let _ = tx.send_with(|o| bare(o, &h, fl, Stamps::default(), last));
+    l.report.alloc = l.warm.map(AllocSnapshot::since);
+    if let Err(e) = &res {
+        if !matches!(e, NodeError::PeerAborted { .. }) {
+            // Tell the others the run is aborted (best effort); a
+            // forwarded abort has been passed on already.
+            let h = Header {
+                k: l.k,
+                ..Header::default()
+            };
+            let _ = l.bare(&h, e.abort_flags(S::ROLE), Stamps::default());
+        }
     }
-    (report, res)
+    (l.report, res)
 }
 
 impl StageConfig {
@@ -302,7 +304,11 @@ pub fn serve<S: Stage>(
     s: &crate::Valid,
     stage: S,
     skipped_what: &str,
-) -> Result<super::process::Finish, NodeError> {
+) -> Result<super::process::Finish, NodeError>
+where
+    S::In: Wire,
+    S::Out: Wire,
+{
     use super::args::TransportKind;
     use super::transport::{iox::Iox, uds::Uds};
     let cfg = StageConfig::from_args(c, p, ctx, s)?;
@@ -311,8 +317,8 @@ pub fn serve<S: Stage>(
         TransportKind::Iceoryx2 => run(Iox::open(&opts)?, &cfg, stage),
         TransportKind::Uds => run(Uds::open(&opts)?, &cfg, stage),
     };
-    for line in report.lines(S::ROLE, c.mode, skipped_what) {
-        eprintln!("{line}");
+    for line in report.lines(c.mode, skipped_what) {
+        eprintln!("{}: {line}", S::ROLE.process_name());
     }
     res.map(|()| super::process::Finish::Completed)
 }

@@ -69,13 +69,6 @@ impl WaitStrategy {
     }
 }
 
-impl WaitStrategy {
-    /// Whether receivers will block on events (so senders must notify).
-    pub fn needs_events(&self) -> bool {
-        self.block
-    }
-}
-
 impl std::fmt::Display for WaitStrategy {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let mut parts: Vec<String> = Vec::new();

@@ -495,6 +495,30 @@ impl Valid {
 
 /// Resolve a built-in name or read a path, apply the command-line
 /// overrides and validate: the one way every front end gets a scenario.
+/// The file of a run folder that holds the run's effective scenario
+/// (overrides applied), so that a replay of the folder needs no flag.
+pub const RUN_SCENARIO_FILE: &str = "scenario.toml";
+
+impl Valid {
+    /// Write the effective scenario into the run folder `dir`
+    /// ([`RUN_SCENARIO_FILE`]); one line on failure.
+    pub fn write_to_run(&self, dir: &Path) -> Result<(), String> {
+        let path = dir.join(RUN_SCENARIO_FILE);
+        let text = toml::to_string(&self.0).map_err(|e| {
+            format!(
+                "cannot write {}: {e}",
+                one_line(&path.display().to_string())
+            )
+        })?;
+        std::fs::write(&path, text).map_err(|e| {
+            format!(
+                "cannot write {}: {e}",
+                one_line(&path.display().to_string())
+            )
+        })
+    }
+}
+
 pub fn load(name_or_path: &str, o: &Overrides) -> Result<Valid, ScenarioError> {
     let mut s = Scenario::load(name_or_path)?.scenario;
     s.apply_overrides(o)?;

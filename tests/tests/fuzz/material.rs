@@ -93,7 +93,7 @@ pub fn run_files() -> &'static RunFiles {
     F.get_or_init(|| {
         let dir = material_dir("run");
         let cfg = WorldConfig {
-            actuation: Actuation::Arrival,
+            actuation: Some(Actuation::Arrival),
             latency: BASE_LATENCY.parse().expect("latency"),
         };
         cosim::run_in_process(base_valid(), &cfg, &dir).expect("material run");
@@ -168,7 +168,7 @@ pub fn logs() -> &'static [Vec<u8>] {
     static L: OnceLock<Vec<Vec<u8>>> = OnceLock::new();
     L.get_or_init(|| {
         let lat = WorldConfig {
-            actuation: Actuation::Arrival,
+            actuation: Some(Actuation::Arrival),
             latency: BASE_LATENCY.parse().expect("latency"),
         };
         let plain = WorldConfig::default();

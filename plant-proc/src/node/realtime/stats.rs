@@ -1,7 +1,7 @@
 //! The real-time histograms (pre-sized, never allocating), their `.hgrm`
 //! files, the summary section, and the table printed after a run.
 
-use shared_types::record::hist::LatencyHist;
+use shared_types::record::hist::{HistStats, LatencyHist};
 use shared_types::record::summary::{Latencies, RealtimeStats, Summary};
 use std::path::Path;
 
@@ -36,11 +36,15 @@ pub struct Hists {
     pub tick_lateness: LatencyHist,
     /// Between consecutive ticks.
     pub tick_period: LatencyHist,
+    /// Between the arrivals of u_{k−1} and u_k, near a mode switch.
+    pub u_period_after_switch: LatencyHist,
+    /// The same, steady steps.
+    pub u_period_steady: LatencyHist,
 }
 
 impl Hists {
     /// (file stem, histogram), in the order of the table.
-    pub fn named(&self) -> [(&'static str, &LatencyHist); 14] {
+    pub fn named(&self) -> [(&'static str, &LatencyHist); 16] {
         [
             ("loop_latency", &self.loop_latency),
             ("loop_latency_co", &self.loop_latency_co),
@@ -56,6 +60,8 @@ impl Hists {
             ("plant_compute", &self.plant_compute),
             ("tick_lateness", &self.tick_lateness),
             ("tick_period", &self.tick_period),
+            ("u_period_after_switch", &self.u_period_after_switch),
+            ("u_period_steady", &self.u_period_steady),
         ]
     }
 
@@ -76,6 +82,8 @@ impl Hists {
             plant_compute_ns: self.plant_compute.stats(),
             tick_lateness_ns: self.tick_lateness.stats(),
             tick_period_ns: self.tick_period.stats(),
+            u_period_after_switch_ns: self.u_period_after_switch.stats(),
+            u_period_steady_ns: self.u_period_steady.stats(),
         }
     }
 
@@ -90,42 +98,54 @@ impl Hists {
     }
 }
 
-/// The table printed after the summary (µs).
+/// The rows of the table: (short plain name, what it measures, figure).
+fn rows(l: &Latencies) -> [(&'static str, &'static str, &HistStats); 16] {
+    [
+        ("loop", "x_k sent -> u_k received, every sample that came", &l.loop_latency_ns),
+        ("loop from tick", "tick k due -> u_k received, with the samples a stalled loop did not take counted (coordinated omission)", &l.loop_latency_co_ns),
+        ("loop near a switch", "loop, steps within the window after a mode switch", &l.loop_latency_after_switch_ns),
+        ("loop steady", "loop, the other steps", &l.loop_latency_steady_ns),
+        ("plant -> ctrl", "x_k sent -> received by the controller", &l.plant_to_ctrl_ns),
+        ("ctrl compute", "the controller's step", &l.ctrl_compute_ns),
+        ("ctrl -> act", "v_k sent -> received by the actuator", &l.ctrl_to_act_ns),
+        ("act compute", "the Bouc-Wen step", &l.act_compute_ns),
+        ("act -> plant", "u_k sent -> received by the plant", &l.act_to_plant_ns),
+        ("ctrl in/out", "the controller's receive -> send", &l.ctrl_residence_ns),
+        ("act in/out", "the actuator's receive -> send", &l.act_residence_ns),
+        ("plant compute", "the plant's step and record", &l.plant_compute_ns),
+        ("tick late", "the plant's wake-up after its tick was due", &l.tick_lateness_ns),
+        ("tick period", "between two ticks", &l.tick_period_ns),
+        ("u period near a switch", "between the arrivals of u_k-1 and u_k, near a switch", &l.u_period_after_switch_ns),
+        ("u period steady", "the same, the other steps", &l.u_period_steady_ns),
+    ]
+}
+
+/// The table printed after the summary (µs), with a legend.
 pub fn table(rt: &RealtimeStats, s: &Summary) -> String {
-    let l = &rt.latency;
-    let rows = [
-        ("loop_latency", &l.loop_latency_ns),
-        ("loop_latency_co", &l.loop_latency_co_ns),
-        ("loop_latency_after_switch", &l.loop_latency_after_switch_ns),
-        ("loop_latency_steady", &l.loop_latency_steady_ns),
-        ("plant_to_ctrl", &l.plant_to_ctrl_ns),
-        ("ctrl_compute", &l.ctrl_compute_ns),
-        ("ctrl_to_act", &l.ctrl_to_act_ns),
-        ("act_compute", &l.act_compute_ns),
-        ("act_to_plant", &l.act_to_plant_ns),
-        ("ctrl_residence", &l.ctrl_residence_ns),
-        ("act_residence", &l.act_residence_ns),
-        ("plant_compute", &l.plant_compute_ns),
-        ("tick_lateness", &l.tick_lateness_ns),
-        ("tick_period", &l.tick_period_ns),
-    ];
     let us = |v: u64| v as f64 / 1000.0;
     let mut t = format!(
-        "{:<26} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}\n",
-        "histogram [µs]", "p50", "p90", "p99", "p99.9", "p99.99", "max", "count"
+        "{:<24} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8}\n",
+        "[µs]", "p50", "p90", "p99", "p99.9", "max", "stddev", "p99-p50", "count"
     );
-    for (name, h) in rows {
+    let rows = rows(&rt.latency);
+    for (name, _, h) in &rows {
         t += &format!(
-            "{name:<26} {:>10.2} {:>10.2} {:>10.2} {:>10.2} {:>10.2} {:>10.2} {:>10}\n",
+            "{name:<24} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8}\n",
             us(h.p50),
             us(h.p90),
             us(h.p99),
             us(h.p999),
-            us(h.p9999),
             us(h.max),
+            h.stddev / 1000.0,
+            us(h.p99.saturating_sub(h.p50)),
             h.count
         );
     }
+    t += "legend:\n";
+    for (name, what, _) in &rows {
+        t += &format!("  {name:<24} {what}\n");
+    }
+    t += "  counts differ: the hops and the splits count u_k that arrived in time for their own step; \"loop\" counts late ones too; \"loop from tick\" adds the samples a stall skipped\n";
     let hy = |h: &shared_types::record::summary::Hygiene| {
         format!(
             "{}{} cpus {:?}{}{}",
@@ -140,15 +160,26 @@ pub fn table(rt: &RealtimeStats, s: &Summary) -> String {
             if h.pm_qos { " pm-qos" } else { "" }
         )
     };
+    let tm = &s.timing;
     t += &format!(
-        "rate {:.1} Hz   deadline misses {} (rate {:.6})   late samples {}   real-time factor {:.4}   allocations after warm-up {}\n",
-        rt.rate_hz,
-        s.timing.deadline_misses,
-        s.timing.miss_rate,
-        s.timing.late_samples,
-        rt.real_time_factor,
-        rt.alloc.map_or("n/a".to_string(), |a| format!("ours {}, iceoryx2 {}", a.ours, a.ipc))
+        "rate {:.1} Hz   real-time factor {:.4}\n",
+        rt.rate_hz, rt.real_time_factor
     );
+    t += &format!(
+        "deadline misses {} of {} steps ({:.4} %): {} u_k arrived late, {} never arrived\n",
+        tm.deadline_misses,
+        s.steps,
+        tm.miss_rate * 100.0,
+        tm.late_samples,
+        tm.never_arrived
+    );
+    t += &match rt.alloc {
+        Some(a) => format!(
+            "allocations after warm-up (tick {}, {} ticks): ours {}; iceoryx2 {} (0.10 allocates once per loan, by design)\n",
+            a.after_tick, a.ticks, a.ours, a.ipc
+        ),
+        None => "allocations after warm-up: n/a (the run was shorter than the warm-up)\n".into(),
+    };
     t += &format!(
         "hygiene: plant-proc {} | ctrl-proc {} | hysteresis-proc {}",
         hy(&rt.rt.plant),

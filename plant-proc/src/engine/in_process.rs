@@ -1,0 +1,101 @@
+//! The ring closed in place: the controller and the actuator stages are
+//! called directly, in the order the processes run them, on the same wire
+//! samples, through the same ring rules (`cosim sim`, `cosim mc`,
+//! `cosim sweep`). No IPC, no clock: the latency model says when each
+//! answer arrives.
+
+use super::{deliver, Peers, Tick};
+use crate::world::{Begun, World};
+use shared_types::record::{RecordError, Sink};
+use shared_types::ring::{self, Stage};
+use shared_types::wire::{ActuatorSample, ControlSample, PlantSample, Zeroed, NONE};
+
+/// The two middle stages, called in place of their processes.
+#[derive(Debug)]
+pub struct InProcess<C, A> {
+    ctrl: C,
+    act: A,
+    plant: PlantSample,
+    control: ControlSample,
+    actuator: ActuatorSample,
+    /// The step each stage stepped on last ([`NONE`] before the first).
+    ctrl_last: u64,
+    act_last: u64,
+    n: u32,
+}
+
+impl<C, A> InProcess<C, A>
+where
+    C: Stage<In = PlantSample, Out = ControlSample>,
+    A: Stage<In = ControlSample, Out = ActuatorSample>,
+{
+    /// The ring of these two stages for a plant of order `n`.
+    pub fn new(ctrl: C, act: A, n: usize) -> Self {
+        InProcess {
+            ctrl,
+            act,
+            plant: PlantSample::zeroed(),
+            control: ControlSample::zeroed(),
+            actuator: ActuatorSample::zeroed(),
+            ctrl_last: NONE,
+            act_last: NONE,
+            n: n as u32,
+        }
+    }
+
+    /// The controller stage.
+    pub fn ctrl(&self) -> &C {
+        &self.ctrl
+    }
+
+    /// The actuator stage.
+    pub fn act(&self) -> &A {
+        &self.act
+    }
+}
+
+impl<C, A> Peers for InProcess<C, A>
+where
+    C: Stage<In = PlantSample, Out = ControlSample>,
+    A: Stage<In = ControlSample, Out = ActuatorSample>,
+{
+    type Error = RecordError;
+
+    #[inline]
+    fn exchange<S: Sink>(
+        &mut self,
+        b: &Begun,
+        _tick: &Tick,
+        world: &mut World,
+        sink: &mut S,
+    ) -> Result<(), RecordError> {
+        let p = &mut self.plant;
+        *p = PlantSample::zeroed();
+        p.header.k = b.k;
+        p.header.t = b.t;
+        p.header.n = self.n;
+        p.header.set_flags(b.skip.flags());
+        p.sigma = b.sigma;
+        p.x = b.x;
+        self.control = ControlSample::zeroed();
+        if ring::respond(
+            &mut self.ctrl,
+            &self.plant,
+            self.ctrl_last,
+            &mut self.control,
+        ) {
+            self.ctrl_last = b.k;
+        }
+        self.actuator = ActuatorSample::zeroed();
+        if ring::respond(
+            &mut self.act,
+            &self.control,
+            self.act_last,
+            &mut self.actuator,
+        ) {
+            self.act_last = b.k;
+        }
+        deliver(world, b.k, &self.control, &self.actuator, sink);
+        Ok(())
+    }
+}
