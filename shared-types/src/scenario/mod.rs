@@ -427,13 +427,59 @@ impl Scenario {
         (self.sim.dt * 1e9).round() as u64
     }
 
-    /// A hash of the effective scenario (after overrides), seed included:
-    /// peers compare it at start-up. Stable for one build of the project.
+    /// The canonical form the [`Scenario::fingerprint`] hashes: the
+    /// effective scenario (after overrides, with every default filled in)
+    /// as compact JSON, without `description`: the keys `name`, `sim`,
+    /// `plant`, `switching`, `actuator`, `controller`, `reference` in this
+    /// order, each table's keys in the order of its fields here, floats in
+    /// serde_json's shortest round-trip form (docs/WIRE.md §4).
+    pub fn canonical_form(&self) -> String {
+        /// The scenario without its free text, borrowed.
+        #[derive(Serialize)]
+        struct Canonical<'a> {
+            name: &'a str,
+            sim: &'a SimSpec,
+            plant: &'a PlantSpec,
+            switching: &'a SwitchingSpec,
+            actuator: &'a ActuatorSpec,
+            controller: &'a ControllerSpec,
+            reference: &'a ReferenceSpec,
+        }
+        // Exhaustive on purpose: a new field must be placed in (or
+        // explicitly out of) the canonical form.
+        let Scenario {
+            name,
+            description: _,
+            sim,
+            plant,
+            switching,
+            actuator,
+            controller,
+            reference,
+        } = self;
+        let c = Canonical {
+            name,
+            sim,
+            plant,
+            switching,
+            actuator,
+            controller,
+            reference,
+        };
+        // Serialising these plain structs cannot fail; keep a stable
+        // stand-in rather than panic if it ever did.
+        serde_json::to_string(&c).unwrap_or_else(|e| format!("unserialisable scenario: {e}"))
+    }
+
+    /// The fingerprint peers compare at start-up (docs/WIRE.md §4): FNV-1a
+    /// 64 over the UTF-8 bytes of [`Scenario::canonical_form`]. It covers
+    /// everything that defines the run (seed, duration, noise scale,
+    /// switching included) except the free-text description, and does not
+    /// depend on the Rust release (a pinned value in the tests guards it).
     pub fn fingerprint(&self) -> u64 {
-        use std::hash::{Hash, Hasher};
-        let text = toml::to_string(self).unwrap_or_else(|_| format!("{self:?}"));
-        let mut h = std::collections::hash_map::DefaultHasher::new();
-        text.hash(&mut h);
+        use std::hash::Hasher;
+        let mut h = fnv::FnvHasher::default();
+        h.write(self.canonical_form().as_bytes());
         h.finish()
     }
 }
