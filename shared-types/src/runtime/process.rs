@@ -3,7 +3,8 @@
 //! install the signal handlers, apply the real-time hygiene (each refused
 //! item one warning line), settle the wait strategy (never an unbounded
 //! poll under SCHED_FIFO), run the role's node, and turn its end into one
-//! exit code: 0 done, 1 failed, 3 diverged, 130 interrupted.
+//! exit code: 0 done, 1 failed, 3 diverged, 130 interrupted. With
+//! `--print-fingerprint` it prints the scenario's fingerprint and exits.
 
 use super::args::CommonArgs;
 use super::error::{exit_code, NodeError};
@@ -35,6 +36,11 @@ struct Cli<R: clap::Args> {
     common: CommonArgs,
     #[command(flatten)]
     own: R,
+    /// Print the fingerprint of the effective scenario (the scenario flags
+    /// applied; 16 hex digits, as the handshake compares it) and exit: for
+    /// a client in another language (docs/WIRE.md §4).
+    #[arg(long)]
+    print_fingerprint: bool,
 }
 
 /// What the skeleton hands to a node.
@@ -111,8 +117,20 @@ where
         Ok(a) => a,
         Err(e) => e.exit(),
     };
-    install_signal_handlers();
     let common = &args.common;
+    if args.print_fingerprint {
+        return match common.scenario.load() {
+            Ok(s) => {
+                println!("{:016x}", s.fingerprint());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("{name}: {e}");
+                ExitCode::from(exit_code::FAILURE)
+            }
+        };
+    }
+    install_signal_handlers();
     if let Err(e) = common.check() {
         eprintln!("{name}: {e}");
         return ExitCode::from(exit_code::FAILURE);
