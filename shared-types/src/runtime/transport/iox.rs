@@ -1,18 +1,31 @@
 //! The iceoryx2 transport: one node per process in the domain's
 //! `global.prefix`, zero-copy publish/subscribe per link, and an event
-//! service per link for the subscribers that block.
+//! service per link for the subscribers that block. docs/WIRE.md §6 gives
+//! every setting below to writers of peers in other languages.
 //!
-//! Lockstep: safe overflow off, no history, one publisher, a subscriber
-//! buffer of 2 and a publisher that retries until delivered (giving up
-//! after the timeout, so a hung peer cannot block a sender forever); the
-//! ring itself keeps one sample in flight per hop, the second slot only
-//! ever holds an END behind an unread sample of a dead peer.
+//! Every data service has one subscriber slot (and one event listener
+//! slot) beyond the ring's own ([`SPARE_SUBSCRIBERS`]), so that a
+//! read-only tap can join a running run. The connection checks still
+//! count only the ring's subscribers (the handshake has already made sure
+//! that they exist), so a missing tap never blocks and an extra one never
+//! counts for a missing peer.
 //!
-//! Real time: safe overflow on and a publisher that never waits: a slow
-//! peer loses its oldest samples and never blocks the plant's tick. The
-//! peers keep a buffer of [`RT_BUFFER`] (stale samples are overwritten);
-//! the plant, which records every sample that reaches it, keeps
-//! [`RT_BUFFER_PLANT`].
+//! Safe overflow is on in both modes: a subscriber whose buffer is full
+//! loses its oldest sample and never holds up the publisher, so a slow tap
+//! cannot exert back-pressure on the ring.
+//!
+//! Lockstep: no history, one publisher, a subscriber buffer of
+//! [`LOCKSTEP_BUFFER`] (2). The ring itself keeps one sample in flight per
+//! hop (each process sends step k+1 only after step k came back), so a
+//! ring subscriber's buffer never holds more than a sample and an END
+//! behind it and nothing of the ring is ever overwritten; the publisher's
+//! retry-until-delivered strategy (giving up after the timeout) only
+//! applies to a service without safe overflow and is kept for that case.
+//!
+//! Real time: a publisher that never waits: a slow peer loses its oldest
+//! samples and never blocks the plant's tick. The peers keep a buffer of
+//! [`RT_BUFFER`] (stale samples are overwritten); the plant, which records
+//! every sample that reaches it, keeps [`RT_BUFFER_PLANT`].
 //!
 //! Node creation removes the stale resources of dead nodes of the domain,
 //! so a run after `kill -9` starts cleanly; a peer's liveness is its node's
@@ -41,15 +54,46 @@ use std::time::{Duration, Instant};
 
 type IoxService = ipc::Service;
 
-/// Subscriber buffer of a role on the data services: 2 in lockstep (one
-/// sample in flight plus an END); in real time [`RT_BUFFER`] for the peers
-/// and [`RT_BUFFER_PLANT`] for the plant.
-fn buffer_size(mode: Mode, role: Role) -> usize {
+/// Subscriber buffer of a role on the data services: [`LOCKSTEP_BUFFER`]
+/// in lockstep; in real time [`RT_BUFFER`] for the peers and
+/// [`RT_BUFFER_PLANT`] for the plant. The largest of a mode is the
+/// service's `subscriber_max_buffer_size` (a tap may ask for up to it).
+pub fn buffer_size(mode: Mode, role: Role) -> usize {
     match (mode, role) {
-        (Mode::Lockstep, _) => 2,
+        (Mode::Lockstep, _) => LOCKSTEP_BUFFER,
         (Mode::Realtime, Role::Plant) => RT_BUFFER_PLANT,
         (Mode::Realtime, _) => RT_BUFFER,
     }
+}
+
+/// Subscriber (and event listener) slots of every data service beyond the
+/// ring's own: room for one read-only tap.
+pub const SPARE_SUBSCRIBERS: usize = 1;
+/// `max_nodes` of every service (the three processes, a tap, room to spare).
+pub const MAX_NODES: usize = 8;
+/// A subscriber's buffer in lockstep: one sample in flight plus an END.
+pub const LOCKSTEP_BUFFER: usize = 2;
+/// Safe overflow of every service, in both modes (see the module doc).
+pub const SAFE_OVERFLOW: bool = true;
+/// History of the data services: none (a late subscriber starts with the
+/// next sample).
+pub const DATA_HISTORY: usize = 0;
+/// Publishers of a data service.
+pub const DATA_PUBLISHERS: usize = 1;
+/// Samples a subscriber may hold at once (each is copied out and released).
+pub const MAX_BORROWED: usize = 1;
+/// Samples a publisher may have on loan at once.
+pub const MAX_LOANED: usize = 1;
+/// The Hello service: history per publisher (a late subscriber still gets
+/// every Hello sent before it joined).
+pub const HELLO_HISTORY: usize = 1;
+/// The Hello service: subscriber buffer, and publishers and subscribers
+/// (three processes and one more).
+pub const HELLO_SLOTS: usize = 4;
+
+/// `max_subscribers` of a data service: its ring subscribers and the spare.
+pub fn max_subscribers(link: &Link) -> usize {
+    link.subscribers.len() + SPARE_SUBSCRIBERS
 }
 
 /// A peer's subscriber buffer in real time, with safe overflow: a slow
@@ -140,17 +184,16 @@ impl Iox {
 
     fn data_service<T: Wire>(&self, link: &'static Link) -> Result<PsFactory<T>, NodeError> {
         let name = service_name(link.service, &self.opts.domain)?;
-        let realtime = self.opts.mode == Mode::Realtime;
         self.node
             .service_builder(&name)
             .publish_subscribe::<T>()
-            .enable_safe_overflow(realtime)
-            .history_size(0)
+            .enable_safe_overflow(SAFE_OVERFLOW)
+            .history_size(DATA_HISTORY)
             .subscriber_max_buffer_size(buffer_size(self.opts.mode, Role::Plant))
-            .subscriber_max_borrowed_samples(1)
-            .max_publishers(1)
-            .max_subscribers(link.subscribers.len())
-            .max_nodes(8)
+            .subscriber_max_borrowed_samples(MAX_BORROWED)
+            .max_publishers(DATA_PUBLISHERS)
+            .max_subscribers(max_subscribers(link))
+            .max_nodes(MAX_NODES)
             .open_or_create()
             .map_err(|e| self.open_err("service", link.service, format!("{e:?}")))
     }
@@ -163,8 +206,8 @@ impl Iox {
             .service_builder(&sn)
             .event()
             .max_notifiers(1)
-            .max_listeners(link.subscribers.len())
-            .max_nodes(8)
+            .max_listeners(max_subscribers(link))
+            .max_nodes(MAX_NODES)
             .open_or_create()
             .map_err(|e| self.open_err("event service", link.service, format!("{e:?}")))
     }
@@ -334,15 +377,16 @@ impl Transport for Iox {
     fn publisher<T: Wire>(&mut self, link: &'static Link) -> Result<IoxTx<T>, NodeError> {
         let service = self.data_service::<T>(link)?;
         let timeout = self.opts.timeout;
+        // With safe overflow (both modes) a full subscriber buffer loses its
+        // oldest sample and the strategy is not consulted; it is kept for a
+        // service created without overflow.
         let strategy = match self.opts.mode {
             Mode::Lockstep => iceoryx2::prelude::BackpressureStrategy::RetryUntilDelivered,
-            // Never wait for a slow subscriber: safe overflow replaces its
-            // oldest sample (the strategy only applies without overflow).
             Mode::Realtime => iceoryx2::prelude::BackpressureStrategy::DiscardData,
         };
         let publisher = service
             .publisher_builder()
-            .max_loaned_samples(1)
+            .max_loaned_samples(MAX_LOANED)
             .backpressure_strategy(strategy)
             .set_backpressure_handler(move |info: &iceoryx2::port::BackpressureInfo| {
                 if info.elapsed_time >= timeout {
@@ -421,18 +465,18 @@ impl Transport for Iox {
             .node
             .service_builder(&name)
             .publish_subscribe::<Hello>()
-            .enable_safe_overflow(true)
-            .history_size(1)
-            .subscriber_max_buffer_size(4)
-            .max_publishers(4)
-            .max_subscribers(4)
-            .max_nodes(8)
+            .enable_safe_overflow(SAFE_OVERFLOW)
+            .history_size(HELLO_HISTORY)
+            .subscriber_max_buffer_size(HELLO_SLOTS)
+            .max_publishers(HELLO_SLOTS)
+            .max_subscribers(HELLO_SLOTS)
+            .max_nodes(MAX_NODES)
             .open_or_create()
             .map_err(|e| self.open_err("service", services::HELLO, format!("{e:?}")))?;
         let subscriber = service
             .subscriber_builder()
-            .buffer_size(4)
-            .history_request(1)
+            .buffer_size(HELLO_SLOTS)
+            .history_request(HELLO_HISTORY)
             .create()
             .map_err(|e| self.open_err("subscriber", services::HELLO, format!("{e:?}")))?;
         let publisher = service
