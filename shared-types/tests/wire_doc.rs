@@ -9,7 +9,7 @@ use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 use shared_types::scenario::{load, Overrides, MAX_ORDER};
 use shared_types::services::{self, LINKS, PROTOCOL_VERSION};
 use shared_types::wire::{
-    flags, ActuatorSample, ControlSample, Header, Hello, PlantSample, Stamps, HELLO_NAME_LEN, NONE,
+    ActuatorSample, ControlSample, Flags, Header, Hello, PlantSample, Stamps, HELLO_NAME_LEN, NONE,
 };
 use std::mem::{align_of, offset_of, size_of};
 
@@ -256,14 +256,14 @@ fn constants_and_flags_match_the_code() {
     assert_eq!(consts.len(), 4);
 
     let want = [
-        ("END", flags::END),
-        ("ABORT", flags::ABORT),
-        ("INTERRUPTED", flags::INTERRUPTED),
-        ("ACTUATOR_ERROR", flags::ACTUATOR_ERROR),
-        ("PING", flags::PING),
-        ("SKIP_CTRL", flags::SKIP_CTRL),
-        ("SKIP_ACT", flags::SKIP_ACT),
-        ("SKIPPED", flags::SKIPPED),
+        ("END", Flags::END.bits()),
+        ("ABORT", Flags::ABORT.bits()),
+        ("INTERRUPTED", Flags::INTERRUPTED.bits()),
+        ("ACTUATOR_ERROR", Flags::ACTUATOR_ERROR.bits()),
+        ("PING", Flags::PING.bits()),
+        ("SKIP_CTRL", Flags::SKIP_CTRL.bits()),
+        ("SKIP_ACT", Flags::SKIP_ACT.bits()),
+        ("SKIPPED", Flags::SKIPPED.bits()),
     ];
     let rows = table(&doc, heading, "flag");
     let got: Vec<(String, u32)> = rows
@@ -276,9 +276,9 @@ fn constants_and_flags_match_the_code() {
     let want: Vec<(String, u32)> = want.iter().map(|(n, v)| (n.to_string(), *v)).collect();
     assert_eq!(got, want);
     let text = section(&doc, heading);
-    assert_eq!(flags::FAULT_SHIFT, 8);
-    assert!(text.contains(&format!("`FAULT_SHIFT` = {}", flags::FAULT_SHIFT)));
-    assert!(text.contains(&format!("`FAULT_MASK` = {:#x}", flags::FAULT_MASK)));
+    assert!(text.contains(&format!("`FAULT` = {:#x}", Flags::FAULT.bits())));
+    let f = Flags::END.with_fault(shared_types::services::Role::Actuator);
+    assert_eq!(f.bits(), 1 | (3 << 8), "the role number sits at bit 8");
 }
 
 #[test]
