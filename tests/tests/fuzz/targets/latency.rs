@@ -164,11 +164,11 @@ pub fn run(input: &Input) {
     };
     let _ = model.max_delay_ns(v.dt_ns());
     let cfg = WorldConfig {
-        actuation: if input.arrival {
+        actuation: Some(if input.arrival {
             Actuation::Arrival
         } else {
             Actuation::Ideal
-        },
+        }),
         latency: spec,
     };
     let mut sim = Simulation::with_config(v, &cfg)
