@@ -70,20 +70,15 @@ pub trait Peers {
 }
 
 /// How the step loop ended.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub enum End<E> {
     /// Every step done.
+    #[default]
     Completed,
     /// A signal left its bound (rows 0..k−1 kept).
     Diverged(Divergence),
     /// The run could not go on.
     Failed(E),
-}
-
-impl<E> Default for End<E> {
-    fn default() -> Self {
-        End::Completed
-    }
 }
 
 /// Why one step did not complete.

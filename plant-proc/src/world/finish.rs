@@ -160,13 +160,13 @@ impl World {
             }
             Actuation::Arrival => {
                 let mut pieces = [(0.0f64, 0.0f64); MAX_PIECES];
-                for i in 0..p.len {
+                for (i, piece) in pieces.iter_mut().enumerate().take(p.len) {
                     let to = if i + 1 < p.len {
                         p.bounds[i + 1].0
                     } else {
                         end
                     };
-                    pieces[i] = (p.bounds[i].1, (to - p.bounds[i].0) as f64 / 1e9);
+                    *piece = (p.bounds[i].1, (to - p.bounds[i].0) as f64 / 1e9);
                 }
                 self.plant.step_pieces(x, &pieces[..p.len], sigma, dw);
             }

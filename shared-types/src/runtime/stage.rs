@@ -108,12 +108,23 @@ where
     warm: Option<AllocSnapshot>,
 }
 
+/// A stage's two connected ports and the upstream peer's pid.
+struct Ports<Tr: Transport, S: Stage>
+where
+    S::In: Wire,
+    S::Out: Wire,
+{
+    rx: Tr::Rx<S::In>,
+    tx: Tr::Tx<S::Out>,
+    upstream_pid: u32,
+}
+
 /// Open both ports, shake hands, wait for the connections.
 fn connect<Tr: Transport, S: Stage>(
     tr: &mut Tr,
     cfg: &StageConfig,
     hop: &Hop,
-) -> Result<(Tr::Rx<S::In>, Tr::Tx<S::Out>, u32), NodeError>
+) -> Result<Ports<Tr, S>, NodeError>
 where
     S::In: Wire,
     S::Out: Wire,
@@ -124,7 +135,11 @@ where
     rx.set_publisher(peers.hello(hop.upstream));
     tx.wait_connected(cfg.timeout)?;
     rx.wait_connected(cfg.timeout)?;
-    Ok((rx, tx, peers.pid(hop.upstream)))
+    Ok(Ports {
+        rx,
+        tx,
+        upstream_pid: peers.pid(hop.upstream),
+    })
 }
 
 impl<Tr: Transport, S: Stage> StageLoop<'_, Tr, S>
@@ -230,7 +245,11 @@ where
     S::Out: Wire,
 {
     let hop = ring::hop(S::ROLE);
-    let (rx, tx, upstream_pid) = match connect::<Tr, S>(&mut tr, cfg, &hop) {
+    let Ports {
+        rx,
+        tx,
+        upstream_pid,
+    } = match connect::<Tr, S>(&mut tr, cfg, &hop) {
         Ok(c) => c,
         Err(e) => return (StageReport::default(), Err(e)),
     };

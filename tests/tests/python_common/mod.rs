@@ -230,7 +230,7 @@ impl Run {
                 "{name} did not end within {deadline:?}: {stderr}"
             );
             ended.push(Ended {
-                name: *name,
+                name,
                 code: status.and_then(|s| s.code()),
                 stderr,
             });
