@@ -1,0 +1,288 @@
+//! `cosim launch`: the supervisor of the three processes. It starts
+//! `ctrl-proc`, `hysteresis-proc` and `plant-proc` in a domain of their own
+//! (unique per launch unless one is given), hands each its flags, watches
+//! them, forwards SIGINT/SIGTERM, and ends with one exit code (0 ok, 1
+//! error, 3 diverged, 130 interrupted, 128+N a process killed by signal N).
+//!
+//! Faults are named once, the way a user reads them, by the supervisor:
+//! "ctrl-proc was killed by signal 9 (SIGKILL) at step 182,087 (t =
+//! 182.087 s); trace kept up to step 182,086 in DIR"; a process stopped by
+//! a SIGINT/SIGTERM sent to it alone is named alike ("... was interrupted
+//! by signal 15 (SIGTERM) at step ..."), while an interrupt through the
+//! supervisor (Ctrl-C) is no fault and names nobody. A process that fails
+//! before the first step stops the others at once and only its own line is
+//! printed; mid-run the survivors notice on their own (within the peer
+//! timeout) and are stopped after it. A process that stops answering is
+//! named by the line of the peer that waited on it (when its peers time
+//! out in a chain, the one whose silent peer did not itself time out). If
+//! the plant died, its crash-safe
+//! record is rendered here. Every process's stderr goes to `DIR/launch.log`;
+//! the warnings they share are printed once. On a terminal, a real-time run
+//! shows a status line once a second, read from the plant's record.
+//!
+//! This file says what to launch ([`LaunchSpec`], [`ProcessFlags`], the
+//! executables [`Bins`], the `--pin`/`--prio` parsers). The rest, one job
+//! each: [`supervise`] starts and watches the three and gathers their ends;
+//! [`fault`] names the fault and picks the exit code; [`status`] draws the
+//! live status line; [`recover`] renders the record of a dead writer;
+//! [`cleanup`] removes a domain's iceoryx2 files. Data path: flags →
+//! [`LaunchSpec`] → [`LaunchSpec::start`] → [`Running`] →
+//! [`Running::wait`] → [`LaunchOutcome`].
+
+mod cleanup;
+mod fault;
+mod recover;
+mod status;
+mod supervise;
+
+pub use cleanup::cleanup_domain;
+pub use recover::{recover, Recovered};
+pub use supervise::{catch_signals, LaunchOutcome, ProcEnd, Running};
+
+use shared_types::runtime::args::{CommonArgs, PeerArgs, PlantArgs};
+use shared_types::runtime::wait::WaitStrategy;
+use shared_types::services::Role;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
+
+/// The three executables.
+#[derive(Debug, Clone)]
+pub struct Bins {
+    /// plant-proc.
+    pub plant: PathBuf,
+    /// ctrl-proc.
+    pub ctrl: PathBuf,
+    /// hysteresis-proc.
+    pub act: PathBuf,
+}
+
+impl Bins {
+    /// The executables in folder `dir`.
+    pub fn in_dir(dir: &Path) -> Bins {
+        Bins {
+            plant: dir.join("plant-proc"),
+            ctrl: dir.join("ctrl-proc"),
+            act: dir.join("hysteresis-proc"),
+        }
+    }
+
+    /// The executables next to the running one (`target/<profile>/`, also
+    /// from `target/<profile>/deps/` for a test executable).
+    pub fn beside_me() -> Result<Bins, String> {
+        let exe = std::env::current_exe().map_err(|e| format!("cannot find myself: {e}"))?;
+        let mut dir = exe
+            .parent()
+            .ok_or("the executable has no folder")?
+            .to_path_buf();
+        if dir.file_name().is_some_and(|n| n == "deps") {
+            if let Some(p) = dir.parent() {
+                dir = p.to_path_buf();
+            }
+        }
+        let b = Bins::in_dir(&dir);
+        for p in [&b.plant, &b.ctrl, &b.act] {
+            if !p.is_file() {
+                return Err(format!(
+                    "missing {} (build the three: cargo build --release -p plant-proc -p ctrl-proc -p hysteresis-proc)",
+                    p.display()
+                ));
+            }
+        }
+        Ok(b)
+    }
+
+    fn of(&self, r: Role) -> &Path {
+        match r {
+            Role::Plant => &self.plant,
+            Role::Ctrl => &self.ctrl,
+            Role::Actuator => &self.act,
+        }
+    }
+}
+
+/// What to launch.
+#[derive(Debug, Clone)]
+pub struct LaunchSpec {
+    /// The flags of all three.
+    pub common: CommonArgs,
+    /// The plant's.
+    pub plant: PlantArgs,
+    /// The peers'.
+    pub peer: PeerArgs,
+    /// The plant's wait, if not `--wait`'s.
+    pub plant_wait: Option<WaitStrategy>,
+    /// CPUs of plant, controller, actuator (instead of the defaults).
+    pub pin: Option<[Vec<usize>; 3]>,
+    /// SCHED_FIFO priorities (1..=99) of plant, controller, actuator
+    /// (instead of `--fifo` or the default layout).
+    pub prio: Option<[i32; 3]>,
+    /// Whether the domain was made up for this launch (removed after).
+    pub generated_domain: bool,
+    /// Show the live status line (only on a terminal).
+    pub status: bool,
+}
+
+/// The flags of the three processes, as a user hands them to
+/// `cosim launch` (without the supervisor's own).
+#[derive(clap::Parser, Debug, Clone)]
+pub struct ProcessFlags {
+    /// The flags all three take.
+    #[command(flatten)]
+    pub common: CommonArgs,
+    /// The plant's.
+    #[command(flatten)]
+    pub plant: PlantArgs,
+    /// The peers'.
+    #[command(flatten)]
+    pub peer: PeerArgs,
+}
+
+impl ProcessFlags {
+    /// Parse `args` (without the program name); a bad flag is one line.
+    pub fn parse_args(args: &[String]) -> Result<ProcessFlags, String> {
+        use clap::Parser;
+        let v = std::iter::once("cosim".to_string()).chain(args.iter().cloned());
+        ProcessFlags::try_parse_from(v).map_err(|e| {
+            let text = e.to_string();
+            let first = text.lines().next().unwrap_or("").trim();
+            format!("bad flags {args:?}: {first}")
+        })
+    }
+
+    /// The spec of a launch of these flags with the mode's default waits,
+    /// placement and priorities, a made-up domain and no status line.
+    pub fn into_spec(self) -> LaunchSpec {
+        LaunchSpec {
+            common: self.common,
+            plant: self.plant,
+            peer: self.peer,
+            plant_wait: None,
+            pin: None,
+            prio: None,
+            generated_domain: true,
+            status: false,
+        }
+    }
+}
+
+/// A made-up domain no other run uses.
+pub fn unique_domain() -> String {
+    use std::sync::atomic::AtomicU32;
+    static N: AtomicU32 = AtomicU32::new(0);
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos() % 1_000_000_000_000)
+        .unwrap_or(0);
+    format!(
+        "run-{}-{}-{nanos}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+/// Parse `--prio P:C:A`: three SCHED_FIFO priorities in 1..=99.
+pub fn parse_prio(s: &str) -> Result<[i32; 3], String> {
+    let parts: Vec<&str> = s.split(':').collect();
+    let prio = |p: &str| -> Result<i32, String> {
+        match p.trim().parse::<i32>() {
+            Ok(v) if (1..=99).contains(&v) => Ok(v),
+            _ => Err(format!(
+                "--prio `{s}`: `{p}` is not a SCHED_FIFO priority in 1..=99"
+            )),
+        }
+    };
+    match parts[..] {
+        [p, c, a] => Ok([prio(p)?, prio(c)?, prio(a)?]),
+        _ => Err(format!("--prio `{s}`: expected P:C:A, e.g. 81:80:80")),
+    }
+}
+
+/// Parse `--pin P:C:A` (each a comma-separated CPU list).
+pub fn parse_pin(s: &str) -> Result<[Vec<usize>; 3], String> {
+    let parts: Vec<&str> = s.split(':').collect();
+    if parts.len() != 3 {
+        return Err(format!("--pin `{s}`: expected P:C:A, e.g. 0:1:1"));
+    }
+    let list = |p: &str| -> Result<Vec<usize>, String> {
+        p.split(',')
+            .map(|c| {
+                c.trim()
+                    .parse::<usize>()
+                    .map_err(|_| format!("--pin `{s}`: `{c}` is not a CPU number"))
+            })
+            .collect()
+    };
+    Ok([list(parts[0])?, list(parts[1])?, list(parts[2])?])
+}
+
+impl LaunchSpec {
+    /// The run folder the plant will write.
+    pub fn out_dir(&self) -> Result<PathBuf, String> {
+        if let Some(o) = &self.plant.out {
+            return Ok(o.clone());
+        }
+        let s = self.common.scenario.load().map_err(|e| e.to_string())?;
+        Ok(PathBuf::from(format!(
+            "runs/{}-seed{}-{}",
+            s.name, s.sim.seed, self.common.mode
+        )))
+    }
+
+    fn args(&self, role: Role, out: &Path) -> Vec<String> {
+        let mut a = self.common.to_args_shared();
+        let wait = match role {
+            Role::Plant => self.plant_wait.or(self.common.wait),
+            _ => self.common.wait,
+        };
+        if let Some(w) = wait {
+            a.extend(["--wait".into(), w.to_string()]);
+        }
+        let mut hy = self.common.hygiene.clone();
+        if let Some(p) = &self.pin {
+            hy.cpu = Some(
+                match role {
+                    Role::Plant => &p[0],
+                    Role::Ctrl => &p[1],
+                    Role::Actuator => &p[2],
+                }
+                .clone(),
+            );
+        }
+        if let Some(p) = self.prio {
+            hy.no_fifo = false;
+            hy.fifo = Some(match role {
+                Role::Plant => p[0],
+                Role::Ctrl => p[1],
+                Role::Actuator => p[2],
+            });
+        }
+        a.extend(hy.to_args());
+        match role {
+            Role::Plant => {
+                let mut p = self.plant.clone();
+                p.out = Some(out.to_path_buf());
+                a.extend(p.to_args());
+            }
+            _ => a.extend(self.peer.to_args()),
+        }
+        a
+    }
+}
+
+/// `1234567` as `1,234,567`.
+pub fn thousands(v: u64) -> String {
+    let s = v.to_string();
+    let mut out = String::new();
+    for (i, c) in s.chars().enumerate() {
+        if i > 0 && (s.len() - i).is_multiple_of(3) {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// CPUs this machine has online.
+pub fn cpu_count() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}

@@ -1,0 +1,385 @@
+//! The supervisor proper: start the three processes (controller and
+//! actuator first), capture their output, watch them every 5 ms, forward
+//! SIGINT/SIGTERM, stop the survivors once one failed (SIGTERM after the
+//! peer timeout plus 1 s, or at once before the first step; SIGKILL 2 s
+//! later), and turn their ends into one [`LaunchOutcome`]. Data path:
+//! [`LaunchSpec`] → children (stderr/stdout lines captured by threads) →
+//! [`ProcEnd`]s → `launch.log`, the record recovered if the plant died,
+//! [`super::fault::verdict`] → [`LaunchOutcome`].
+
+use super::cleanup::cleanup_domain;
+use super::fault;
+use super::recover::recover;
+use super::status::StatusLine;
+use super::{Bins, LaunchSpec};
+use shared_types::record::log::LogView;
+use shared_types::record::Summary;
+use shared_types::runtime::args::Mode;
+use shared_types::services::Role;
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicI32, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+impl LaunchSpec {
+    /// Start the three (controller and actuator first).
+    pub fn start(&self, bins: &Bins) -> Result<Running, String> {
+        let out = self.out_dir()?;
+        let mut children = Vec::new();
+        for role in [Role::Ctrl, Role::Actuator, Role::Plant] {
+            let child = Command::new(bins.of(role))
+                .args(self.args(role, &out))
+                .stdin(Stdio::null())
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
+                .map_err(|e| format!("cannot start {}: {e}", bins.of(role).display()));
+            match child {
+                Ok(c) => children.push((role, c)),
+                Err(e) => {
+                    for (_, c) in &mut children {
+                        let _ = c.kill();
+                        let _ = c.wait();
+                    }
+                    return Err(e);
+                }
+            }
+        }
+        let started = Instant::now();
+        let procs = children
+            .into_iter()
+            .map(|(role, mut c)| {
+                let out = capture(c.stdout.take());
+                let err = capture(c.stderr.take());
+                Proc {
+                    role,
+                    child: c,
+                    stdout: out,
+                    stderr: err,
+                    ended: None,
+                }
+            })
+            .collect();
+        Ok(Running {
+            procs,
+            started,
+            out,
+            domain: self.common.domain.clone(),
+            generated_domain: self.generated_domain,
+            timeout: Duration::from_secs_f64(self.common.timeout),
+            dt: self.common.scenario.load().map(|s| s.sim.dt).unwrap_or(0.0),
+            status: self.status && self.common.mode == Mode::Realtime,
+        })
+    }
+}
+
+type Lines = Arc<Mutex<Vec<String>>>;
+
+fn capture<R: std::io::Read + Send + 'static>(r: Option<R>) -> Lines {
+    let lines: Lines = Arc::new(Mutex::new(Vec::new()));
+    if let Some(r) = r {
+        let l = Arc::clone(&lines);
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(r).lines() {
+                let Ok(line) = line else { break };
+                if let Ok(mut v) = l.lock() {
+                    v.push(line);
+                }
+            }
+        });
+    }
+    lines
+}
+
+/// One child.
+#[derive(Debug)]
+struct Proc {
+    role: Role,
+    child: Child,
+    stdout: Lines,
+    stderr: Lines,
+    ended: Option<(ExitStatus, Duration)>,
+}
+
+/// The three processes while they run.
+#[derive(Debug)]
+pub struct Running {
+    procs: Vec<Proc>,
+    started: Instant,
+    out: PathBuf,
+    domain: String,
+    generated_domain: bool,
+    timeout: Duration,
+    dt: f64,
+    status: bool,
+}
+
+/// How one process ended.
+#[derive(Debug, Clone)]
+pub struct ProcEnd {
+    /// Which.
+    pub role: Role,
+    /// Exit code, if it exited.
+    pub code: Option<i32>,
+    /// Signal, if one killed it.
+    pub signal: Option<i32>,
+    /// Its stderr lines.
+    pub stderr: Vec<String>,
+    /// Its stdout lines.
+    pub stdout: Vec<String>,
+    /// When it ended, after the start.
+    pub after: Duration,
+}
+
+/// How the launch ended.
+#[derive(Debug, Clone)]
+pub struct LaunchOutcome {
+    /// The supervisor's exit code.
+    pub exit: u8,
+    /// The one line naming the fault, if there was one.
+    pub fault: Option<String>,
+    /// Each process (plant, controller, actuator).
+    pub procs: Vec<ProcEnd>,
+    /// The run folder.
+    pub out: PathBuf,
+    /// The run's summary, if one was written (or recovered).
+    pub summary: Option<Summary>,
+    /// Warnings of the processes, each once.
+    pub warnings: Vec<String>,
+}
+
+impl LaunchOutcome {
+    /// The process of `role`.
+    pub fn proc(&self, role: Role) -> &ProcEnd {
+        &self.procs[match role {
+            Role::Plant => 0,
+            Role::Ctrl => 1,
+            Role::Actuator => 2,
+        }]
+    }
+}
+
+/// The first process that ended unsuccessfully, as the supervisor saw it.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct FirstFailure {
+    /// Which.
+    pub(super) role: Role,
+    /// How it ended.
+    pub(super) status: ExitStatus,
+    /// Steps committed by then (the largest count seen before).
+    pub(super) committed: u64,
+}
+
+/// The signal the supervisor received (SIGINT/SIGTERM), 0 if none.
+static SUPERVISOR_SIGNAL: AtomicI32 = AtomicI32::new(0);
+
+extern "C" fn on_signal(sig: libc::c_int) {
+    SUPERVISOR_SIGNAL.store(sig, Ordering::Relaxed);
+}
+
+/// Catch SIGINT/SIGTERM in the supervisor (they are forwarded).
+pub fn catch_signals() {
+    for sig in [libc::SIGINT, libc::SIGTERM] {
+        // SAFETY: a handler that only stores an atomic.
+        unsafe {
+            let mut sa: libc::sigaction = std::mem::zeroed();
+            sa.sa_sigaction = on_signal as *const () as libc::sighandler_t;
+            libc::sigemptyset(&mut sa.sa_mask);
+            libc::sigaction(sig, &sa, std::ptr::null_mut());
+        }
+    }
+}
+
+impl Running {
+    /// The pid of `role`.
+    pub fn pid(&self, role: Role) -> u32 {
+        self.procs
+            .iter()
+            .find(|p| p.role == role)
+            .map_or(0, |p| p.child.id())
+    }
+
+    /// Send `sig` to `role`.
+    pub fn signal(&self, role: Role, sig: i32) {
+        let pid = self.pid(role);
+        if pid > 0 {
+            // SAFETY: kill(2) on our own child.
+            unsafe {
+                libc::kill(pid as i32, sig);
+            }
+        }
+    }
+
+    /// The run folder.
+    pub fn out(&self) -> &Path {
+        &self.out
+    }
+
+    /// Time since the three were started: the clock of [`ProcEnd::after`].
+    pub fn since_start(&self) -> Duration {
+        self.started.elapsed()
+    }
+
+    /// Steps committed so far by the plant (0 before its record exists).
+    pub fn committed(&self) -> u64 {
+        LogView::open(&self.out).map_or(0, |v| v.committed())
+    }
+
+    fn reap(&mut self) {
+        let now = self.started.elapsed();
+        for p in &mut self.procs {
+            if p.ended.is_none() {
+                if let Ok(Some(st)) = p.child.try_wait() {
+                    p.ended = Some((st, now));
+                }
+            }
+        }
+    }
+
+    fn stop_all(&self, sig: i32) {
+        for p in &self.procs {
+            if p.ended.is_none() {
+                // SAFETY: kill(2) on our own child.
+                unsafe {
+                    libc::kill(p.child.id() as i32, sig);
+                }
+            }
+        }
+    }
+
+    /// Wait for all three, stopping them as the module doc says.
+    pub fn wait(mut self) -> LaunchOutcome {
+        let mut first: Option<FirstFailure> = None;
+        let mut stop_at: Option<Instant> = None;
+        let mut killed_at: Option<Instant> = None;
+        let mut forwarded = false;
+        let mut status = StatusLine::new(self.status, self.dt);
+        // Steps seen committed, every 50 ms: the plant removes its record
+        // once rendered, so a failure reaped after that must not read as
+        // one before the first step.
+        let mut seen: u64 = 0;
+        let mut rounds: u64 = 0;
+        loop {
+            if first.is_none() && rounds.is_multiple_of(10) {
+                seen = seen.max(self.committed());
+            }
+            rounds += 1;
+            self.reap();
+            let sig = SUPERVISOR_SIGNAL.load(Ordering::Relaxed);
+            if sig != 0 && !forwarded {
+                forwarded = true;
+                self.stop_all(sig);
+                stop_at = Some(Instant::now() + self.timeout + Duration::from_secs(1));
+            }
+            if first.is_none() {
+                if let Some(p) = self
+                    .procs
+                    .iter()
+                    .filter(|p| p.ended.is_some_and(|(st, _)| !st.success()))
+                    .min_by_key(|p| p.ended.map(|e| e.1))
+                {
+                    let (st, _) = p.ended.unwrap_or_else(|| unreachable!("filtered"));
+                    let committed = self.committed().max(seen);
+                    first = Some(FirstFailure {
+                        role: p.role,
+                        status: st,
+                        committed,
+                    });
+                    if committed == 0 && sig == 0 {
+                        // Start-up failure: nothing to wait for.
+                        self.stop_all(libc::SIGTERM);
+                        stop_at = Some(Instant::now() + Duration::from_secs(2));
+                    } else {
+                        stop_at = Some(Instant::now() + self.timeout + Duration::from_secs(1));
+                    }
+                }
+            }
+            if self.procs.iter().all(|p| p.ended.is_some()) {
+                break;
+            }
+            if let Some(t) = stop_at {
+                if Instant::now() >= t && killed_at.is_none() {
+                    self.stop_all(libc::SIGTERM);
+                    killed_at = Some(Instant::now());
+                }
+            }
+            if let Some(t) = killed_at {
+                if t.elapsed() > Duration::from_secs(2) {
+                    self.stop_all(libc::SIGKILL);
+                }
+            }
+            status.tick(&self.out);
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        status.clear();
+        // Let the reader threads take the last lines.
+        std::thread::sleep(Duration::from_millis(20));
+        self.finish(first)
+    }
+
+    fn finish(self, first: Option<FirstFailure>) -> LaunchOutcome {
+        use std::os::unix::process::ExitStatusExt;
+        let take = |l: &Lines| l.lock().map(|v| v.clone()).unwrap_or_default();
+        let mut procs: Vec<ProcEnd> = [Role::Plant, Role::Ctrl, Role::Actuator]
+            .iter()
+            .filter_map(|r| self.procs.iter().find(|p| p.role == *r))
+            .map(|p| {
+                let (st, after) = p.ended.unwrap_or_else(|| unreachable!("all ended"));
+                ProcEnd {
+                    role: p.role,
+                    code: st.code(),
+                    signal: st.signal(),
+                    stderr: take(&p.stderr),
+                    stdout: take(&p.stdout),
+                    after,
+                }
+            })
+            .collect();
+        // Every stderr line into the run folder, for diagnosis.
+        let _ = std::fs::create_dir_all(&self.out);
+        if let Ok(mut f) = std::fs::File::create(self.out.join("launch.log")) {
+            for p in &procs {
+                for l in &p.stderr {
+                    let _ = writeln!(f, "{}: {l}", p.role.process_name());
+                }
+            }
+        }
+        if self.generated_domain {
+            cleanup_domain(&self.domain);
+        }
+        let plant = &procs[0];
+        let plant_died = plant.signal.is_some();
+        let mut summary = Summary::read(&self.out).ok();
+        if plant_died || summary.is_none() {
+            if let Ok(r) = recover(&self.out) {
+                summary = Some(r.summary);
+            }
+        }
+        let warnings = fault::shared_warnings(&procs);
+        let interrupted = SUPERVISOR_SIGNAL.load(Ordering::Relaxed) != 0;
+        let steps = summary.as_ref().map_or(0, |s| s.steps);
+        let (exit, fault) = fault::verdict(
+            first.as_ref(),
+            &procs,
+            fault::RunState {
+                steps,
+                interrupted,
+                dt: self.dt,
+                out: &self.out,
+            },
+        );
+        for p in &mut procs {
+            p.stdout.retain(|l| !l.is_empty());
+        }
+        LaunchOutcome {
+            exit,
+            fault,
+            procs,
+            out: self.out,
+            summary,
+            warnings,
+        }
+    }
+}
