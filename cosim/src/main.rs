@@ -8,6 +8,7 @@ use clap::parser::ValueSource;
 use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand};
 use cosim::launch::{self, Bins, LaunchSpec};
 use shared_types::runtime::args::ScenarioArgs;
+use shared_types::runtime::exit_code;
 use shared_types::runtime::wait::WaitStrategy;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -224,7 +225,7 @@ fn sim(a: &SimArgs) -> Result<u8> {
     match &outcome.divergence {
         Some(d) => {
             eprintln!("cosim: {d}");
-            Ok(3)
+            Ok(exit_code::DIVERGED)
         }
         None => Ok(0),
     }
@@ -366,8 +367,7 @@ fn bench(a: &BenchArgs) -> Result<u8> {
     };
     if a.lockstep_study {
         let bins = cosim::launch::Bins::in_dir(&bin_dir);
-        let study = cosim::bench::lockstep_study::run(&bins, &out, a.repeats.max(1), 100.0)
-            .map_err(anyhow::Error::msg)?;
+        let study = cosim::bench::lockstep_study::run(&bins, &out, a.repeats.max(1), 100.0)?;
         println!("{}", cosim::bench::lockstep_study::table(&study));
         return Ok(0);
     }
@@ -384,7 +384,7 @@ fn bench(a: &BenchArgs) -> Result<u8> {
         .to_string(),
         markdown: (!a.no_markdown).then(|| a.markdown.clone()),
     };
-    let b = cosim::bench::run(&cfg).map_err(anyhow::Error::msg)?;
+    let b = cosim::bench::run(&cfg)?;
     let after = load();
     say(&cosim::bench::table(&b));
     say(&cosim::bench::targets(&b));
@@ -393,8 +393,7 @@ fn bench(a: &BenchArgs) -> Result<u8> {
         out.display()
     ));
     if let Some(md) = &cfg.markdown {
-        cosim::bench::write_markdown(md, &b, &cfg, (&before, &after))
-            .map_err(anyhow::Error::msg)?;
+        cosim::bench::write_markdown(md, &b, &cfg, (&before, &after))?;
         say(&format!("wrote {}", md.display()));
     }
     Ok(0)
@@ -412,22 +411,17 @@ fn launch_cmd(a: &LaunchArgs, domain_given: bool) -> Result<u8> {
         plant: a.procs.plant.clone(),
         peer: a.procs.peer.clone(),
         plant_wait: a.plant_wait,
-        pin: a
-            .pin
-            .as_deref()
-            .map(launch::parse_pin)
-            .transpose()
-            .map_err(anyhow::Error::msg)?,
+        pin: a.pin.as_deref().map(launch::parse_pin).transpose()?,
         prio: a.prio,
         generated_domain: !domain_given,
         status: !a.no_status,
     };
     let bins = match &a.bin_dir {
         Some(d) => Bins::in_dir(d),
-        None => Bins::beside_me().map_err(anyhow::Error::msg)?,
+        None => Bins::beside_me()?,
     };
     launch::catch_signals();
-    let running = spec.start(&bins).map_err(anyhow::Error::msg)?;
+    let running = spec.spawn(&bins)?;
     let o = running.wait();
     let plot_dir = (a.plot && o.out.join("trace.csv").exists()).then(|| o.out.clone());
     for w in &o.warnings {
@@ -438,13 +432,13 @@ fn launch_cmd(a: &LaunchArgs, domain_given: bool) -> Result<u8> {
     }
     if let Some(f) = &o.fault {
         eprintln!("cosim launch: {f}");
-    } else if o.exit == 3 {
+    } else if o.exit == exit_code::DIVERGED {
         if let Some(s) = &o.summary {
             if let (Some(t), Some(sig)) = (s.diverged_at, s.diverged_signal) {
                 eprintln!("cosim launch: the run diverged at t = {t} s ({sig})");
             }
         }
-    } else if o.exit == 130 {
+    } else if o.exit == exit_code::INTERRUPTED {
         eprintln!("cosim launch: interrupted");
     }
     if let Some(d) = plot_dir {
@@ -456,7 +450,7 @@ fn launch_cmd(a: &LaunchArgs, domain_given: bool) -> Result<u8> {
 }
 
 fn recover(a: &RecoverArgs) -> Result<u8> {
-    let r = launch::recover(&a.dir).map_err(anyhow::Error::msg)?;
+    let r = launch::recover_dir(&a.dir)?;
     say(&format!(
         "{}: {} committed steps{}; wrote trace.csv, timing.csv and summary.json",
         a.dir.display(),

@@ -5,7 +5,7 @@
 //! over all of them); each run's typed `summary.json` gives steps / wall_s.
 //! Writes `lockstep_study.json` ([`Study`]) and prints the table.
 
-use super::{launch_with, strings, workload, Placement};
+use super::{launch_with, strings, workload, BenchError, Placement};
 use crate::launch::Bins;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -90,8 +90,11 @@ fn median(v: &[f64]) -> f64 {
 }
 
 /// Run the study into `out`.
-pub fn run(bins: &Bins, out: &Path, repeats: usize, duration_s: f64) -> Result<Study, String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+pub fn run(bins: &Bins, out: &Path, repeats: usize, duration_s: f64) -> Result<Study, BenchError> {
+    std::fs::create_dir_all(out).map_err(|source| BenchError::CreateDir {
+        path: out.to_path_buf(),
+        source,
+    })?;
     let cfgs = configs();
     let mut rates: Vec<Vec<f64>> = vec![Vec::new(); cfgs.len()];
     for r in 0..repeats {
@@ -125,9 +128,12 @@ pub fn run(bins: &Bins, out: &Path, repeats: usize, duration_s: f64) -> Result<S
         repeats,
         rows,
     };
-    let text = serde_json::to_string_pretty(&study).map_err(|e| e.to_string())? + "\n";
-    std::fs::write(out.join("lockstep_study.json"), text)
-        .map_err(|e| format!("cannot write lockstep_study.json: {e}"))?;
+    let text = serde_json::to_string_pretty(&study).map_err(|source| BenchError::Serialise {
+        what: "lockstep_study.json",
+        source,
+    })? + "\n";
+    let path = out.join("lockstep_study.json");
+    std::fs::write(&path, text).map_err(|source| BenchError::Write { path, source })?;
     Ok(study)
 }
 

@@ -9,7 +9,10 @@
 //! `--lockstep-study` instead times lockstep configurations side by side
 //! ([`lockstep_study`]).
 
+mod error;
 pub mod lockstep_study;
+
+pub use error::BenchError;
 
 use crate::launch::{Bins, ProcessFlags};
 use serde::{Deserialize, Serialize};
@@ -48,10 +51,15 @@ impl TimerFloor {
     }
 
     /// Read it back.
-    pub fn read(p: &Path) -> Result<Self, String> {
-        let t =
-            std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))?;
-        serde_json::from_str(&t).map_err(|e| format!("{}: {e}", p.display()))
+    pub fn read(p: &Path) -> Result<Self, BenchError> {
+        let t = std::fs::read_to_string(p).map_err(|source| BenchError::Read {
+            path: p.to_path_buf(),
+            source,
+        })?;
+        serde_json::from_str(&t).map_err(|source| BenchError::Json {
+            path: p.to_path_buf(),
+            source,
+        })
     }
 }
 
@@ -209,7 +217,7 @@ pub struct BenchConfig {
     pub markdown: Option<PathBuf>,
 }
 
-fn launch(bins: &Bins, out: &Path, args: &[String]) -> Result<Summary, String> {
+fn launch(bins: &Bins, out: &Path, args: &[String]) -> Result<Summary, BenchError> {
     launch_with(bins, out, args, &Placement::default())
 }
 
@@ -257,18 +265,18 @@ fn launch_with(
     out: &Path,
     args: &[String],
     place: &Placement,
-) -> Result<Summary, String> {
+) -> Result<Summary, BenchError> {
     let mut v = args.to_vec();
     v.extend(["--domain".into(), crate::launch::unique_domain()]);
     v.extend(["--out".into(), out.display().to_string()]);
-    let mut spec = ProcessFlags::parse_args(&v)?.into_spec();
+    let mut spec = ProcessFlags::from_args(&v)?.into_spec();
     spec.pin = place.pin.clone();
     spec.prio = place.prio;
-    let o = spec.start(bins)?.wait();
+    let o = spec.spawn(bins)?.wait();
     if let Some(f) = &o.fault {
         eprintln!("cosim bench: {f}");
     }
-    Summary::read(out)
+    Summary::read(out).map_err(BenchError::Summary)
 }
 
 /// The benchmark's workload: example2 under random switching (rate 0.05 /s).
@@ -287,7 +295,7 @@ fn strings(a: &[&str]) -> Vec<String> {
 }
 
 /// cyclictest's wake-up latency, if rt-tests is installed: (entry, note).
-fn cyclictest(rate_hz: u64, seconds: f64) -> Result<Entry, String> {
+fn cyclictest(rate_hz: u64, seconds: f64) -> Result<Entry, BenchError> {
     let interval_us = 1_000_000 / rate_hz;
     let loops = (seconds * rate_hz as f64).round() as u64;
     let out = Command::new("cyclictest")
@@ -306,11 +314,10 @@ fn cyclictest(rate_hz: u64, seconds: f64) -> Result<Entry, String> {
             "20000",
         ])
         .output()
-        .map_err(|e| format!("cyclictest is absent ({e}); install rt-tests"))?;
+        .map_err(|cause| BenchError::CyclictestAbsent { cause })?;
     if !out.status.success() {
-        return Err(format!(
-            "cyclictest failed: {}",
-            String::from_utf8_lossy(&out.stderr).trim()
+        return Err(BenchError::CyclictestFailed(
+            String::from_utf8_lossy(&out.stderr).trim().to_string(),
         ));
     }
     // The histogram: one line per µs bucket, "<us> <count>".
@@ -343,7 +350,7 @@ fn cyclictest(rate_hz: u64, seconds: f64) -> Result<Entry, String> {
     }
     let total: u64 = buckets.iter().map(|b| b.1).sum::<u64>() + overflows;
     if total == 0 {
-        return Err("cyclictest printed no histogram".into());
+        return Err(BenchError::CyclictestEmpty);
     }
     let q = |p: f64| -> u64 {
         let rank = ((p * total as f64).ceil() as u64).max(1);
@@ -377,7 +384,7 @@ fn cyclictest(rate_hz: u64, seconds: f64) -> Result<Entry, String> {
     })
 }
 
-fn timer_floor(cfg: &BenchConfig, rate: u64, extra: &[&str]) -> Result<Entry, String> {
+fn timer_floor(cfg: &BenchConfig, rate: u64, extra: &[&str]) -> Result<Entry, BenchError> {
     let json = cfg.out.join(format!("timer-{rate}.json"));
     let st = Command::new(cfg.bin_dir.join("timer-floor"))
         .args([
@@ -390,9 +397,9 @@ fn timer_floor(cfg: &BenchConfig, rate: u64, extra: &[&str]) -> Result<Entry, St
         .arg(&json)
         .args(extra)
         .status()
-        .map_err(|e| format!("cannot run timer-floor: {e}"))?;
+        .map_err(BenchError::TimerFloorSpawn)?;
     if !st.success() {
-        return Err(format!("timer-floor exited {st}"));
+        return Err(BenchError::TimerFloorExit(st));
     }
     TimerFloor::read(&json).map(|f| Entry::of_floor(&f))
 }
@@ -484,8 +491,11 @@ fn realtime_runs() -> Vec<RtRun> {
 }
 
 /// Run the benchmark; returns the figures.
-pub fn run(cfg: &BenchConfig) -> Result<Bench, String> {
-    std::fs::create_dir_all(&cfg.out).map_err(|e| format!("{}: {e}", cfg.out.display()))?;
+pub fn run(cfg: &BenchConfig) -> Result<Bench, BenchError> {
+    std::fs::create_dir_all(&cfg.out).map_err(|source| BenchError::CreateDir {
+        path: cfg.out.clone(),
+        source,
+    })?;
     let bins = Bins::in_dir(&cfg.bin_dir);
     let mut b = Bench::new();
     let secs = cfg.seconds;
@@ -499,7 +509,7 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, String> {
             Ok(s) => {
                 b.insert(key.to_string(), Entry::of_summary(&s));
             }
-            Err(e) => eprintln!("cosim bench: {key}: {e}"),
+            Err(e) => eprintln!("cosim bench: {key}: {}", e.line()),
         }
     }
     for (key, rate) in [("timer-1khz", 1000), ("timer-10khz", 10_000)] {
@@ -508,7 +518,7 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, String> {
             Ok(e) => {
                 b.insert(key.into(), e);
             }
-            Err(e) => eprintln!("cosim bench: {key}: {e}"),
+            Err(e) => eprintln!("cosim bench: {key}: {}", e.line()),
         }
     }
     for (key, rate) in [("cyclictest-1khz", 1000), ("cyclictest-10khz", 10_000)] {
@@ -517,7 +527,7 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, String> {
             Ok(e) => {
                 b.insert(key.into(), e);
             }
-            Err(e) => eprintln!("cosim bench: {key}: {e}"),
+            Err(e) => eprintln!("cosim bench: {key}: {}", e.line()),
         }
     }
     for (key, extra) in [
@@ -531,7 +541,7 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, String> {
             Ok(s) => {
                 b.insert(key.into(), Entry::of_summary(&s));
             }
-            Err(e) => eprintln!("cosim bench: {key}: {e}"),
+            Err(e) => eprintln!("cosim bench: {key}: {}", e.line()),
         }
     }
     eprintln!("cosim bench: in-process");
@@ -554,9 +564,12 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, String> {
             b.insert("in-process".into(), Entry::of_summary(&s));
         }
     }
-    let text = serde_json::to_string_pretty(&b).map_err(|e| e.to_string())? + "\n";
-    std::fs::write(cfg.out.join("bench.json"), text)
-        .map_err(|e| format!("cannot write bench.json: {e}"))?;
+    let text = serde_json::to_string_pretty(&b).map_err(|source| BenchError::Serialise {
+        what: "bench.json",
+        source,
+    })? + "\n";
+    let path = cfg.out.join("bench.json");
+    std::fs::write(&path, text).map_err(|source| BenchError::Write { path, source })?;
     Ok(b)
 }
 
@@ -666,7 +679,7 @@ pub fn write_markdown(
     b: &Bench,
     cfg: &BenchConfig,
     load: (&str, &str),
-) -> Result<(), String> {
+) -> Result<(), BenchError> {
     const MARKER: &str = "<!-- notes: kept by cosim bench -->";
     let old = std::fs::read_to_string(path).unwrap_or_default();
     let notes = old
@@ -698,5 +711,8 @@ pub fn write_markdown(
         table(b),
         targets(b),
     );
-    std::fs::write(path, md).map_err(|e| format!("cannot write {}: {e}", path.display()))
+    std::fs::write(path, md).map_err(|source| BenchError::Write {
+        path: path.to_path_buf(),
+        source,
+    })
 }

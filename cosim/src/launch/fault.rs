@@ -12,6 +12,11 @@ use shared_types::services::Role;
 use std::os::unix::process::ExitStatusExt;
 use std::path::Path;
 
+/// [`exit_code::DIVERGED`] as a process's exit status.
+const DIVERGED: i32 = exit_code::DIVERGED as i32;
+/// [`exit_code::INTERRUPTED`] as a process's exit status.
+const INTERRUPTED: i32 = exit_code::INTERRUPTED as i32;
+
 /// What the verdict needs of the run besides its processes.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct RunState<'a> {
@@ -49,7 +54,7 @@ pub(super) fn verdict(
         }) => {
             let steps = run.steps;
             let role = match (st.code(), alone) {
-                (Some(130), Some((who, _))) => who,
+                (Some(INTERRUPTED), Some((who, _))) => who,
                 _ => blamed(procs, first_role),
             };
             let p = procs.iter().find(|p| p.role == role);
@@ -59,8 +64,8 @@ pub(super) fn verdict(
                     role.process_name(),
                     signal_name(sig)
                 ),
-                (None, Some(3)) => format!("{} reported a divergence", role.process_name()),
-                (None, Some(130)) => match alone {
+                (None, Some(DIVERGED)) => format!("{} reported a divergence", role.process_name()),
+                (None, Some(INTERRUPTED)) => match alone {
                     Some((_, sig)) => format!(
                         "{} was interrupted by signal {sig} ({})",
                         role.process_name(),
@@ -103,7 +108,8 @@ pub(super) fn verdict(
             };
             // A divergence or an interrupt through us is not a fault to name.
             let quiet = st.signal().is_none()
-                && (st.code() == Some(3) || (st.code() == Some(130) && alone.is_none()));
+                && (st.code() == Some(DIVERGED)
+                    || (st.code() == Some(INTERRUPTED) && alone.is_none()));
             (code, (!quiet).then_some(line))
         }
     };
@@ -182,7 +188,7 @@ fn interrupted_alone(procs: &[ProcEnd]) -> Option<(Role, i32)> {
     let marker = "interrupted by signal ";
     procs
         .iter()
-        .filter(|p| p.code == Some(exit_code::INTERRUPTED as i32))
+        .filter(|p| p.code == Some(INTERRUPTED))
         .find_map(|p| {
             let sig = p.stderr.iter().find_map(|l| {
                 let rest = &l[l.find(marker)? + marker.len()..];

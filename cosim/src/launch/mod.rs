@@ -30,13 +30,15 @@
 //! [`Running::wait`] → [`LaunchOutcome`].
 
 mod cleanup;
+mod error;
 mod fault;
 mod recover;
 mod status;
 mod supervise;
 
 pub use cleanup::cleanup_domain;
-pub use recover::{recover, Recovered};
+pub use error::LaunchError;
+pub use recover::{recover, recover_dir, Recovered};
 pub use supervise::{catch_signals, LaunchOutcome, ProcEnd, Running};
 
 use shared_types::runtime::args::{CommonArgs, PeerArgs, PlantArgs};
@@ -68,12 +70,9 @@ impl Bins {
 
     /// The executables next to the running one (`target/<profile>/`, also
     /// from `target/<profile>/deps/` for a test executable).
-    pub fn beside_me() -> Result<Bins, String> {
-        let exe = std::env::current_exe().map_err(|e| format!("cannot find myself: {e}"))?;
-        let mut dir = exe
-            .parent()
-            .ok_or("the executable has no folder")?
-            .to_path_buf();
+    pub fn beside_me() -> Result<Bins, LaunchError> {
+        let exe = std::env::current_exe().map_err(LaunchError::CurrentExe)?;
+        let mut dir = exe.parent().ok_or(LaunchError::NoFolder)?.to_path_buf();
         if dir.file_name().is_some_and(|n| n == "deps") {
             if let Some(p) = dir.parent() {
                 dir = p.to_path_buf();
@@ -82,10 +81,7 @@ impl Bins {
         let b = Bins::in_dir(&dir);
         for p in [&b.plant, &b.ctrl, &b.act] {
             if !p.is_file() {
-                return Err(format!(
-                    "missing {} (build the three: cargo build --release -p plant-proc -p ctrl-proc -p hysteresis-proc)",
-                    p.display()
-                ));
+                return Err(LaunchError::MissingExecutable(p.clone()));
             }
         }
         Ok(b)
@@ -139,14 +135,21 @@ pub struct ProcessFlags {
 
 impl ProcessFlags {
     /// Parse `args` (without the program name); a bad flag is one line.
-    pub fn parse_args(args: &[String]) -> Result<ProcessFlags, String> {
+    pub fn from_args(args: &[String]) -> Result<ProcessFlags, LaunchError> {
         use clap::Parser;
         let v = std::iter::once("cosim".to_string()).chain(args.iter().cloned());
         ProcessFlags::try_parse_from(v).map_err(|e| {
             let text = e.to_string();
-            let first = text.lines().next().unwrap_or("").trim();
-            format!("bad flags {args:?}: {first}")
+            LaunchError::Flags {
+                args: args.to_vec(),
+                reason: text.lines().next().unwrap_or("").trim().to_string(),
+            }
         })
+    }
+
+    /// [`Self::from_args`] with the error as its one line of text.
+    pub fn parse_args(args: &[String]) -> Result<ProcessFlags, String> {
+        Ok(Self::from_args(args)?)
     }
 
     /// The spec of a launch of these flags with the mode's default waits,
@@ -181,34 +184,36 @@ pub fn unique_domain() -> String {
 }
 
 /// Parse `--prio P:C:A`: three SCHED_FIFO priorities in 1..=99.
-pub fn parse_prio(s: &str) -> Result<[i32; 3], String> {
+pub fn parse_prio(s: &str) -> Result<[i32; 3], LaunchError> {
     let parts: Vec<&str> = s.split(':').collect();
-    let prio = |p: &str| -> Result<i32, String> {
+    let prio = |p: &str| -> Result<i32, LaunchError> {
         match p.trim().parse::<i32>() {
             Ok(v) if (1..=99).contains(&v) => Ok(v),
-            _ => Err(format!(
-                "--prio `{s}`: `{p}` is not a SCHED_FIFO priority in 1..=99"
-            )),
+            _ => Err(LaunchError::Priority {
+                spec: s.to_string(),
+                part: p.to_string(),
+            }),
         }
     };
     match parts[..] {
         [p, c, a] => Ok([prio(p)?, prio(c)?, prio(a)?]),
-        _ => Err(format!("--prio `{s}`: expected P:C:A, e.g. 81:80:80")),
+        _ => Err(LaunchError::PriorityShape(s.to_string())),
     }
 }
 
 /// Parse `--pin P:C:A` (each a comma-separated CPU list).
-pub fn parse_pin(s: &str) -> Result<[Vec<usize>; 3], String> {
+pub fn parse_pin(s: &str) -> Result<[Vec<usize>; 3], LaunchError> {
     let parts: Vec<&str> = s.split(':').collect();
     if parts.len() != 3 {
-        return Err(format!("--pin `{s}`: expected P:C:A, e.g. 0:1:1"));
+        return Err(LaunchError::PinShape(s.to_string()));
     }
-    let list = |p: &str| -> Result<Vec<usize>, String> {
+    let list = |p: &str| -> Result<Vec<usize>, LaunchError> {
         p.split(',')
             .map(|c| {
-                c.trim()
-                    .parse::<usize>()
-                    .map_err(|_| format!("--pin `{s}`: `{c}` is not a CPU number"))
+                c.trim().parse::<usize>().map_err(|_| LaunchError::PinCpu {
+                    spec: s.to_string(),
+                    part: c.to_string(),
+                })
             })
             .collect()
     };
@@ -217,11 +222,11 @@ pub fn parse_pin(s: &str) -> Result<[Vec<usize>; 3], String> {
 
 impl LaunchSpec {
     /// The run folder the plant will write.
-    pub fn out_dir(&self) -> Result<PathBuf, String> {
+    pub fn out_dir(&self) -> Result<PathBuf, LaunchError> {
         if let Some(o) = &self.plant.out {
             return Ok(o.clone());
         }
-        let s = self.common.scenario.load().map_err(|e| e.to_string())?;
+        let s = self.common.scenario.load()?;
         Ok(PathBuf::from(format!(
             "runs/{}-seed{}-{}",
             s.name, s.sim.seed, self.common.mode
@@ -285,4 +290,50 @@ pub fn thousands(v: u64) -> String {
 /// CPUs this machine has online.
 pub fn cpu_count() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The errors read as one line each, with their cause, as before they
+    /// were typed.
+    #[test]
+    fn errors_are_the_lines_users_read() {
+        let line = |e: LaunchError| String::from(e);
+        assert_eq!(
+            line(parse_prio("81:0:80").expect_err("refused")),
+            "--prio `81:0:80`: `0` is not a SCHED_FIFO priority in 1..=99"
+        );
+        assert_eq!(
+            line(parse_prio("81:80").expect_err("refused")),
+            "--prio `81:80`: expected P:C:A, e.g. 81:80:80"
+        );
+        assert_eq!(
+            line(parse_pin("0:x:1").expect_err("refused")),
+            "--pin `0:x:1`: `x` is not a CPU number"
+        );
+        assert_eq!(
+            line(parse_pin("0:1").expect_err("refused")),
+            "--pin `0:1`: expected P:C:A, e.g. 0:1:1"
+        );
+        assert_eq!(
+            parse_pin("0:1,2:1").ok(),
+            Some([vec![0], vec![1, 2], vec![1]])
+        );
+        let spawn = LaunchError::Spawn {
+            path: PathBuf::from("/nowhere/plant-proc"),
+            source: std::io::Error::from(std::io::ErrorKind::NotFound),
+        };
+        assert_eq!(
+            line(spawn),
+            "cannot start /nowhere/plant-proc: entity not found"
+        );
+        let flags = ProcessFlags::parse_args(&["--no-such-flag".to_string()]).expect_err("refused");
+        assert!(
+            flags.starts_with("bad flags [\"--no-such-flag\"]: error: unexpected argument")
+                && !flags.contains('\n'),
+            "{flags}"
+        );
+    }
 }

@@ -8,6 +8,8 @@ use shared_types::record::summary::EndedBy;
 use shared_types::record::{RunMode, Summary};
 use std::path::Path;
 
+use super::LaunchError;
+
 /// What `cosim recover` produced.
 #[derive(Debug, Clone)]
 pub struct Recovered {
@@ -21,8 +23,8 @@ pub struct Recovered {
 
 /// Render the record of `dir` (after its writer died): `trace.csv`,
 /// `timing.csv` and a `summary.json` saying the run did not finish.
-pub fn recover(dir: &Path) -> Result<Recovered, String> {
-    let (info, r) = shared_types::record::log::render(dir).map_err(|e| e.to_string())?;
+pub fn recover_dir(dir: &Path) -> Result<Recovered, LaunchError> {
+    let (info, r) = shared_types::record::log::render(dir)?;
     // The scenario is not in the record: what the record holds is used.
     let mut s = Summary {
         scenario: info.meta.scenario.clone(),
@@ -69,11 +71,18 @@ pub fn recover(dir: &Path) -> Result<Recovered, String> {
         realtime: None,
     };
     r.stats.fill(&mut s, None);
-    s.write(dir)
-        .map_err(|e| format!("cannot write {}: {e}", dir.join("summary.json").display()))?;
+    s.write(dir).map_err(|source| LaunchError::WriteSummary {
+        path: dir.join("summary.json"),
+        source,
+    })?;
     Ok(Recovered {
         committed: r.committed,
         finished: info.finished,
         summary: s,
     })
+}
+
+/// [`recover_dir`] with the error as its one line of text.
+pub fn recover(dir: &Path) -> Result<Recovered, String> {
+    Ok(recover_dir(dir)?)
 }

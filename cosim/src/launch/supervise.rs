@@ -9,9 +9,9 @@
 
 use super::cleanup::cleanup_domain;
 use super::fault;
-use super::recover::recover;
+use super::recover::recover_dir;
 use super::status::StatusLine;
-use super::{Bins, LaunchSpec};
+use super::{Bins, LaunchError, LaunchSpec};
 use shared_types::record::log::LogView;
 use shared_types::record::Summary;
 use shared_types::runtime::args::Mode;
@@ -25,7 +25,7 @@ use std::time::{Duration, Instant};
 
 impl LaunchSpec {
     /// Start the three (controller and actuator first).
-    pub fn start(&self, bins: &Bins) -> Result<Running, String> {
+    pub fn spawn(&self, bins: &Bins) -> Result<Running, LaunchError> {
         let out = self.out_dir()?;
         let mut children = Vec::new();
         for role in [Role::Ctrl, Role::Actuator, Role::Plant] {
@@ -35,7 +35,10 @@ impl LaunchSpec {
                 .stdout(Stdio::piped())
                 .stderr(Stdio::piped())
                 .spawn()
-                .map_err(|e| format!("cannot start {}: {e}", bins.of(role).display()));
+                .map_err(|source| LaunchError::Spawn {
+                    path: bins.of(role).to_path_buf(),
+                    source,
+                });
             match child {
                 Ok(c) => children.push((role, c)),
                 Err(e) => {
@@ -72,6 +75,11 @@ impl LaunchSpec {
             dt: self.common.scenario.load().map(|s| s.sim.dt).unwrap_or(0.0),
             status: self.status && self.common.mode == Mode::Realtime,
         })
+    }
+
+    /// [`Self::spawn`] with the error as its one line of text.
+    pub fn start(&self, bins: &Bins) -> Result<Running, String> {
+        Ok(self.spawn(bins)?)
     }
 }
 
@@ -353,7 +361,7 @@ impl Running {
         let plant_died = plant.signal.is_some();
         let mut summary = Summary::read(&self.out).ok();
         if plant_died || summary.is_none() {
-            if let Ok(r) = recover(&self.out) {
+            if let Ok(r) = recover_dir(&self.out) {
                 summary = Some(r.summary);
             }
         }
