@@ -259,6 +259,44 @@ fn percentile_label(x: &f64) -> String {
     format!("{p:.digits$}%")
 }
 
+/// What a chart's drawing functions need of its axes: which points can be
+/// drawn (finite, positive on a log axis) and where far ones are pulled in.
+#[derive(Debug, Clone, Copy)]
+struct Axes {
+    /// x axis range.
+    x: (f64, f64),
+    /// y axis range.
+    y: (f64, f64),
+    log_x: bool,
+    log_y: bool,
+}
+
+impl Axes {
+    fn ok_x(&self, x: f64) -> bool {
+        x.is_finite() && (!self.log_x || x > 0.0)
+    }
+
+    fn ok_y(&self, y: f64) -> bool {
+        y.is_finite() && (!self.log_y || y > 0.0)
+    }
+
+    /// Points far outside the axes are pulled in to 100 axis widths beyond
+    /// them (still off the chart): plotters' pixel arithmetic overflows i32
+    /// for a point 1e300 widths away.
+    fn near_x(&self, x: f64) -> f64 {
+        near(x, self.x, self.log_x)
+    }
+
+    fn near_y(&self, y: f64) -> f64 {
+        near(y, self.y, self.log_y)
+    }
+}
+
+/// A chart of the panel's coordinates.
+type Chart<'a, 'b, DB, X, Y> = &'b mut ChartContext<'a, DB, Cartesian2d<X, Y>>;
+
+/// Draw panel `p` on its chart: mesh, bands, series, vertical lines,
+/// marks, the empty note, the legend (if anything has a label).
 fn fill_chart<'a, DB, X, Y>(
     c: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
     p: &Panel,
@@ -269,40 +307,67 @@ where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
-    {
-        let mut mesh = c.configure_mesh();
-        mesh.x_desc(p.x_label.as_str())
-            .y_desc(p.y_label.as_str())
-            .label_style((FONT, 13).into_font())
-            .axis_desc_style((FONT, 14).into_font())
-            .light_line_style(RGBColor(235, 235, 235))
-            .bold_line_style(RGBColor(205, 205, 205));
-        if p.percentile_x {
-            mesh.x_label_formatter(&percentile_label);
-        }
-        mesh.draw().map_err(err)?;
-    }
-    let ok_y = |y: f64| y.is_finite() && (!p.log_y || y > 0.0);
-    let ok_x = |x: f64| x.is_finite() && (!p.log_x || x > 0.0);
-    // Points far outside the axes are pulled in to 100 axis widths beyond
-    // them (still off the chart): plotters' pixel arithmetic overflows i32
-    // for a point 1e300 widths away.
+    draw_mesh(c, p)?;
     let xr = c.x_range();
-    let (x0, x1) = (xr.start, xr.end);
-    let near_x = |x: f64| near(x, (x0, x1), p.log_x);
-    let near_y = |y: f64| near(y, (y0, y1), p.log_y);
+    let axes = Axes {
+        x: (xr.start, xr.end),
+        y: (y0, y1),
+        log_x: p.log_x,
+        log_y: p.log_y,
+    };
+    let mut labelled = draw_bands(c, p, &axes)?;
+    labelled |= draw_series(c, p, &axes)?;
+    labelled |= draw_vlines(c, p, &axes)?;
+    labelled |= draw_marks(c, p, &axes)?;
+    draw_empty_note(c, p)?;
+    if labelled {
+        draw_legend(c, p)?;
+    }
+    Ok(())
+}
+
+/// The grid, the tick labels and the axis labels.
+fn draw_mesh<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel) -> DrawResult<()>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let mut mesh = c.configure_mesh();
+    mesh.x_desc(p.x_label.as_str())
+        .y_desc(p.y_label.as_str())
+        .label_style((FONT, 13).into_font())
+        .axis_desc_style((FONT, 14).into_font())
+        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(205, 205, 205));
+    if p.percentile_x {
+        mesh.x_label_formatter(&percentile_label);
+    }
+    mesh.draw().map_err(err)
+}
+
+/// The shaded bands (their drawable points only); whether one has a label.
+fn draw_bands<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel, ax: &Axes) -> DrawResult<bool>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
     let mut labelled = false;
     for band in &p.bands {
         let pts: Vec<&(f64, f64, f64)> = band
             .points
             .iter()
-            .filter(|q| ok_x(q.0) && ok_y(q.1) && ok_y(q.2))
+            .filter(|q| ax.ok_x(q.0) && ax.ok_y(q.1) && ax.ok_y(q.2))
             .collect();
         if pts.len() < 2 {
             continue;
         }
-        let mut poly: Vec<(f64, f64)> = pts.iter().map(|q| (near_x(q.0), near_y(q.1))).collect();
-        poly.extend(pts.iter().rev().map(|q| (near_x(q.0), near_y(q.2))));
+        let mut poly: Vec<(f64, f64)> = pts
+            .iter()
+            .map(|q| (ax.near_x(q.0), ax.near_y(q.1)))
+            .collect();
+        poly.extend(pts.iter().rev().map(|q| (ax.near_x(q.0), ax.near_y(q.2))));
         let color = band.color;
         let anno = c
             .draw_series(std::iter::once(Polygon::new(
@@ -317,13 +382,24 @@ where
             });
         }
     }
+    Ok(labelled)
+}
+
+/// The series in their styles; whether one has a label.
+fn draw_series<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel, ax: &Axes) -> DrawResult<bool>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let mut labelled = false;
     for s in &p.series {
         let pts: Vec<(f64, f64)> = s
             .points
             .iter()
             .copied()
-            .filter(|q| ok_x(q.0) && ok_y(q.1))
-            .map(|q| (near_x(q.0), near_y(q.1)))
+            .filter(|q| ax.ok_x(q.0) && ax.ok_y(q.1))
+            .map(|q| (ax.near_x(q.0), ax.near_y(q.1)))
             .collect();
         if pts.is_empty() {
             continue;
@@ -366,11 +442,23 @@ where
             });
         }
     }
+    Ok(labelled)
+}
+
+/// The red vertical lines; whether one has a label.
+fn draw_vlines<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel, ax: &Axes) -> DrawResult<bool>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let (y0, y1) = ax.y;
+    let mut labelled = false;
     for (x, label) in &p.vlines {
-        if !ok_x(*x) {
+        if !ax.ok_x(*x) {
             continue;
         }
-        let x = near_x(*x);
+        let x = ax.near_x(*x);
         let anno = c
             .draw_series(LineSeries::new(vec![(x, y0), (x, y1)], RED.stroke_width(1)))
             .map_err(err)?;
@@ -380,8 +468,20 @@ where
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED.stroke_width(1)));
         }
     }
+    Ok(labelled)
+}
+
+/// The dashed marks in their colours; whether one has a label.
+fn draw_marks<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel, ax: &Axes) -> DrawResult<bool>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let (y0, y1) = ax.y;
+    let mut labelled = false;
     for m in &p.marks {
-        if !ok_x(m.x) {
+        if !ax.ok_x(m.x) {
             continue;
         }
         let color = m.color;
@@ -400,35 +500,52 @@ where
             });
         }
     }
+    Ok(labelled)
+}
+
+/// The panel's empty note, in red in the middle, if it has no point.
+fn draw_empty_note<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel) -> DrawResult<()>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
     let empty =
         p.series.iter().all(|s| s.points.is_empty()) && p.bands.iter().all(|b| b.points.is_empty());
-    if empty && !p.empty_note.is_empty() {
-        let area = c.plotting_area();
-        let (w, h) = area.dim_in_pixel();
-        let style = TextStyle::from((FONT, 16).into_font()).color(&RED).pos(
-            plotters::style::text_anchor::Pos::new(
-                plotters::style::text_anchor::HPos::Center,
-                plotters::style::text_anchor::VPos::Center,
-            ),
-        );
-        area.strip_coord_spec()
-            .draw_text(&p.empty_note, &style, ((w / 2) as i32, (h / 2) as i32))
-            .map_err(err)?;
+    if !empty || p.empty_note.is_empty() {
+        return Ok(());
     }
-    if labelled {
-        c.configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(180, 180, 180))
-            .label_font((FONT, 13).into_font())
-            .position(if p.legend_left {
-                SeriesLabelPosition::UpperLeft
-            } else {
-                SeriesLabelPosition::UpperRight
-            })
-            .draw()
-            .map_err(err)?;
-    }
-    Ok(())
+    let area = c.plotting_area();
+    let (w, h) = area.dim_in_pixel();
+    let style = TextStyle::from((FONT, 16).into_font()).color(&RED).pos(
+        plotters::style::text_anchor::Pos::new(
+            plotters::style::text_anchor::HPos::Center,
+            plotters::style::text_anchor::VPos::Center,
+        ),
+    );
+    area.strip_coord_spec()
+        .draw_text(&p.empty_note, &style, ((w / 2) as i32, (h / 2) as i32))
+        .map_err(err)
+}
+
+/// The legend box, upper right (upper left if the panel asks).
+fn draw_legend<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel) -> DrawResult<()>
+where
+    DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    c.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(180, 180, 180))
+        .label_font((FONT, 13).into_font())
+        .position(if p.legend_left {
+            SeriesLabelPosition::UpperLeft
+        } else {
+            SeriesLabelPosition::UpperRight
+        })
+        .draw()
+        .map_err(err)
 }
 
 #[cfg(test)]

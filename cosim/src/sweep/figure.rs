@@ -116,16 +116,33 @@ fn legend_headroom(p: &Panel, floor: Option<(f64, f64)>) -> Option<(f64, f64)> {
 }
 
 /// The sweep figure of `j` (four panels, twice and a half the default
-/// height).
+/// height): against the mean latency, then against the miss rate.
 pub fn figure(j: &SweepJson) -> Figure {
-    let dt = if j.dt >= 1e-3 {
-        format!("{} ms", short(j.dt * 1e3))
-    } else {
-        format!("{} µs", short(j.dt * 1e6))
-    };
-    let lat_x = format!("mean latency [dt] (dt = {dt})");
-    let latency_marks: Vec<Mark> = j
-        .measured
+    let [z1_lat, div_lat] = latency_panels(j);
+    let [z1_miss, div_miss] = miss_panels(j);
+    let mut panels = vec![z1_lat, div_lat, z1_miss, div_miss];
+    for (i, p) in panels.iter_mut().enumerate() {
+        let probability = (i % 2 == 1).then_some((0.0, 1.0));
+        p.y_range = legend_headroom(p, probability);
+    }
+    Figure {
+        title: format!(
+            "{} · latency sweep: {} paths per point (seeds {}..={}) × {:?} s · {} actuation",
+            j.scenario,
+            j.paths,
+            j.seed_base,
+            j.seed_base.saturating_add(j.paths.saturating_sub(1)),
+            j.duration,
+            j.actuation
+        ),
+        panels,
+        size: (FIG_SIZE.0, FIG_SIZE.1 * 5 / 2),
+    }
+}
+
+/// The measured runs' loop latency p50 and p99 [dt], as marks.
+fn latency_marks(j: &SweepJson) -> Vec<Mark> {
+    j.measured
         .iter()
         .enumerate()
         .flat_map(|(i, m)| {
@@ -143,9 +160,12 @@ pub fn figure(j: &SweepJson) -> Figure {
                 },
             ]
         })
-        .collect();
-    let miss_marks: Vec<Mark> = j
-        .measured
+        .collect()
+}
+
+/// The measured runs' miss rates, as marks.
+fn miss_marks(j: &SweepJson) -> Vec<Mark> {
+    j.measured
         .iter()
         .enumerate()
         .map(|(i, m)| Mark {
@@ -158,7 +178,19 @@ pub fn figure(j: &SweepJson) -> Figure {
             ),
             color: color(4 + 2 * i),
         })
-        .collect();
+        .collect()
+}
+
+/// z1 RMS and P(diverge) against the mean latency in sample periods, over
+/// the points without loss, with the measured latencies marked.
+fn latency_panels(j: &SweepJson) -> [Panel; 2] {
+    let dt = if j.dt >= 1e-3 {
+        format!("{} ms", short(j.dt * 1e3))
+    } else {
+        format!("{} µs", short(j.dt * 1e6))
+    };
+    let lat_x = format!("mean latency [dt] (dt = {dt})");
+    let marks = latency_marks(j);
     let no_loss: Vec<&SweepPoint> = j.points.iter().filter(|p| p.loss == 0.0).collect();
     let lat = by(&no_loss, |p| p.delay_mean_dt);
     let (z1_series, z1_bands) = z1_curves(&lat, "", 0);
@@ -168,7 +200,7 @@ pub fn figure(j: &SweepJson) -> Figure {
         y_label: "z1 RMS [–]".into(),
         series: z1_series,
         bands: z1_bands,
-        marks: latency_marks.clone(),
+        marks: marks.clone(),
         empty_note: "no point without loss, or no surviving path".into(),
         ..Panel::default()
     };
@@ -179,12 +211,16 @@ pub fn figure(j: &SweepJson) -> Figure {
         y_label: "P(diverge) [–]".into(),
         series: vec![s],
         bands: vec![b],
-        marks: latency_marks,
+        marks,
         empty_note: "no point without loss".into(),
         ..Panel::default()
     };
-    // Against the miss rate: points of one mean delay (a loss family) are
-    // joined; the points alone in their delay are drawn as markers.
+    [z1_lat, div_lat]
+}
+
+/// The points grouped by mean delay, in order of first appearance: the
+/// families (a delay at several losses) and the points alone in theirs.
+fn loss_families(j: &SweepJson) -> (Vec<Vec<&SweepPoint>>, Vec<&SweepPoint>) {
     let mut groups: Vec<(u64, Vec<&SweepPoint>)> = Vec::new();
     for p in &j.points {
         let key = p.delay_mean_ns.to_bits();
@@ -193,16 +229,25 @@ pub fn figure(j: &SweepJson) -> Figure {
             None => groups.push((key, vec![p])),
         }
     }
-    let singles: Vec<&SweepPoint> = groups
+    let singles = groups
         .iter()
         .filter(|g| g.1.len() == 1)
         .map(|g| g.1[0])
         .collect();
-    let families: Vec<&Vec<&SweepPoint>> = groups
-        .iter()
+    let families = groups
+        .into_iter()
         .filter(|g| g.1.len() > 1)
-        .map(|g| &g.1)
+        .map(|g| g.1)
         .collect();
+    (families, singles)
+}
+
+/// z1 RMS and P(diverge) against the simulated miss rate: the points of
+/// one mean delay (a loss family) joined, the points alone in their delay
+/// as markers, the measured miss rates marked.
+fn miss_panels(j: &SweepJson) -> [Panel; 2] {
+    let marks = miss_marks(j);
+    let (families, singles) = loss_families(j);
     let family_label = |ps: &[&SweepPoint]| {
         let lo = ps.iter().map(|p| p.loss).fold(f64::INFINITY, f64::min);
         let hi = ps.iter().map(|p| p.loss).fold(f64::NEG_INFINITY, f64::max);
@@ -217,7 +262,7 @@ pub fn figure(j: &SweepJson) -> Figure {
         caption: "z1 RMS over t ≥ T/2 (surviving paths) against the simulated miss rate".into(),
         x_label: "deadline miss rate [–]".into(),
         y_label: "z1 RMS [–]".into(),
-        marks: miss_marks.clone(),
+        marks: marks.clone(),
         empty_note: "no surviving path".into(),
         ..Panel::default()
     };
@@ -225,7 +270,7 @@ pub fn figure(j: &SweepJson) -> Figure {
         caption: "P(diverge) against the simulated miss rate".into(),
         x_label: "deadline miss rate [–]".into(),
         y_label: "P(diverge) [–]".into(),
-        marks: miss_marks,
+        marks,
         ..Panel::default()
     };
     for (g, ps) in families.iter().enumerate() {
@@ -257,22 +302,5 @@ pub fn figure(j: &SweepJson) -> Figure {
             style: Style::Markers,
         });
     }
-    let mut panels = vec![z1_lat, div_lat, z1_miss, div_miss];
-    for (i, p) in panels.iter_mut().enumerate() {
-        let probability = (i % 2 == 1).then_some((0.0, 1.0));
-        p.y_range = legend_headroom(p, probability);
-    }
-    Figure {
-        title: format!(
-            "{} · latency sweep: {} paths per point (seeds {}..={}) × {:?} s · {} actuation",
-            j.scenario,
-            j.paths,
-            j.seed_base,
-            j.seed_base.saturating_add(j.paths.saturating_sub(1)),
-            j.duration,
-            j.actuation
-        ),
-        panels,
-        size: (FIG_SIZE.0, FIG_SIZE.1 * 5 / 2),
-    }
+    [z1_miss, div_miss]
 }

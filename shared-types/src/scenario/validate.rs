@@ -21,8 +21,21 @@ impl Scenario {
     }
 
     /// Check everything a run needs. Expressions are checked for syntax and
-    /// variables (`x1..xn`, and `u` outside ψ).
+    /// variables (`x1..xn`, and `u` outside ψ). The sections are checked
+    /// in this order and the first error is returned.
     pub fn validate(&self) -> Result<(), ScenarioError> {
+        let (n, m) = self.check_dimensions()?;
+        self.check_sim()?;
+        self.check_plant_modes(n)?;
+        self.switching.validate(m, self.sim.dt)?;
+        self.check_actuator()?;
+        self.check_controller(n)?;
+        self.check_reference()
+    }
+
+    /// The plant's order n (from `plant.x0`, which must be finite) and its
+    /// number of modes m, each within the supported range.
+    fn check_dimensions(&self) -> Result<(usize, usize), ScenarioError> {
         let n = self.order();
         let m = self.modes();
         if n == 0 || n > MAX_ORDER {
@@ -38,8 +51,12 @@ impl Scenario {
             ));
         }
         finite_vec("plant.x0", &self.plant.x0)?;
+        Ok((n, m))
+    }
 
-        // [sim]
+    /// `[sim]`: dt, a duration of a whole number of steps that fits the ns
+    /// clock, the noise scale and the divergence limit.
+    fn check_sim(&self) -> Result<(), ScenarioError> {
         let s = &self.sim;
         finite("sim.dt", s.dt)?;
         if s.dt <= 0.0 {
@@ -85,8 +102,13 @@ impl Scenario {
         if s.divergence_limit <= 0.0 {
             return Err(invalid("sim.divergence_limit", "must be > 0"));
         }
+        Ok(())
+    }
 
-        // [[plant.modes]]
+    /// `[[plant.modes]]`: n expressions of f (required), g and ψ (optional)
+    /// per mode, each parsing and using only the allowed variables; ψ
+    /// differentiable under Milstein.
+    fn check_plant_modes(&self, n: usize) -> Result<(), ScenarioError> {
         for (j, mode) in self.plant.modes.iter().enumerate() {
             for (name, list, allow_u, required) in [
                 ("f", &mode.f, true, true),
@@ -112,11 +134,12 @@ impl Scenario {
                 }
             }
         }
+        Ok(())
+    }
 
-        // [switching]
-        self.switching.validate(m, s.dt)?;
-
-        // [actuator]
+    /// `[actuator]`: finite Bouc–Wen parameters with a positive finite
+    /// bound (1/(β+χ))^(1/n), n ≥ 1, and at least one RK4 piece.
+    fn check_actuator(&self) -> Result<(), ScenarioError> {
         let a = &self.actuator;
         for (f, v) in [
             ("actuator.mu1", a.mu1),
@@ -156,8 +179,13 @@ impl Scenario {
         if a.max_pieces == 0 {
             return Err(invalid("actuator.max_pieces", "must be >= 1"));
         }
+        Ok(())
+    }
 
-        // [controller]
+    /// `[controller]`: n gains each (k, a positive; λ, γ_i, θ̂0
+    /// non-negative), finite scalars, n − 1 initial virtual states, the
+    /// fuzzy centres and width, at least one substep.
+    fn check_controller(&self, n: usize) -> Result<(), ScenarioError> {
         let c = &self.controller;
         for (f, v, positive) in [
             ("controller.k", &c.k, true),
@@ -212,8 +240,12 @@ impl Scenario {
         if c.substeps == 0 {
             return Err(invalid("controller.substeps", "must be >= 1"));
         }
+        Ok(())
+    }
 
-        // [reference]
+    /// `[reference]`: a finite offset and finite amplitude, frequency and
+    /// phase of every term.
+    fn check_reference(&self) -> Result<(), ScenarioError> {
         finite("reference.offset", self.reference.offset)?;
         for (j, t) in self.reference.terms.iter().enumerate() {
             finite(&format!("reference.terms[{}].amp", j + 1), t.amp)?;
