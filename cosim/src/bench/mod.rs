@@ -17,7 +17,7 @@ pub use error::BenchError;
 use crate::launch::{Bins, ProcessFlags};
 use serde::{Deserialize, Serialize};
 use shared_types::record::hist::HistStats;
-use shared_types::record::summary::{Hygiene, HygieneReport, Summary};
+use shared_types::record::summary::{Hygiene, HygieneReport, SchedPolicy, Summary};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -128,7 +128,7 @@ pub type Bench = BTreeMap<String, Entry>;
 
 /// One line for a process's hygiene.
 pub fn hygiene_line(h: &Hygiene) -> String {
-    let mut s = if h.policy == "SCHED_FIFO" {
+    let mut s = if h.policy == SchedPolicy::Fifo {
         format!("FIFO {}", h.priority)
     } else {
         "OTHER".to_string()

@@ -248,11 +248,65 @@ pub struct HygieneReport {
     pub act: Hygiene,
 }
 
+/// A process's scheduling policy, named in `summary.json` as the kernel
+/// names it (`SCHED_FIFO`, `SCHED_RR`, `SCHED_OTHER`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum SchedPolicy {
+    /// Real-time, first in first out at a priority (1..=99).
+    #[serde(rename = "SCHED_FIFO")]
+    Fifo,
+    /// Real-time, round robin at a priority.
+    #[serde(rename = "SCHED_RR")]
+    RoundRobin,
+    /// The time-sharing default (and every other non-real-time policy).
+    #[default]
+    #[serde(rename = "SCHED_OTHER")]
+    Other,
+}
+
+impl SchedPolicy {
+    /// `SCHED_FIFO`, `SCHED_RR` or `SCHED_OTHER`.
+    pub fn name(self) -> &'static str {
+        match self {
+            SchedPolicy::Fifo => "SCHED_FIFO",
+            SchedPolicy::RoundRobin => "SCHED_RR",
+            SchedPolicy::Other => "SCHED_OTHER",
+        }
+    }
+
+    /// The Hello's `fifo` field: 1 for SCHED_FIFO, 0 otherwise.
+    pub fn hello_flag(self) -> u32 {
+        u32::from(self == SchedPolicy::Fifo)
+    }
+
+    /// The policy a Hello's `fifo` field announces.
+    pub fn from_hello_flag(fifo: u32) -> SchedPolicy {
+        if fifo == 1 {
+            SchedPolicy::Fifo
+        } else {
+            SchedPolicy::Other
+        }
+    }
+}
+
+impl std::fmt::Display for SchedPolicy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Compared with its name (`policy == "SCHED_FIFO"`), as when it was text.
+impl PartialEq<&str> for SchedPolicy {
+    fn eq(&self, other: &&str) -> bool {
+        self.name() == *other
+    }
+}
+
 /// What one process had in force.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Hygiene {
-    /// `SCHED_FIFO` or `SCHED_OTHER`.
-    pub policy: String,
+    /// The scheduling policy.
+    pub policy: SchedPolicy,
     /// FIFO priority (0 for SCHED_OTHER).
     pub priority: i32,
     /// CPUs it may run on.
@@ -461,6 +515,38 @@ mod tests {
     use super::*;
     use crate::record::trace::{ActuatorRecord, ControlRecord};
     use crate::scenario::MAX_ORDER;
+
+    /// The policy is written as the kernel names it, as when it was text,
+    /// so summary.json keeps its bytes; and it reads back.
+    #[test]
+    fn policies_keep_their_names_in_summary_json() {
+        for (p, name) in [
+            (SchedPolicy::Fifo, "SCHED_FIFO"),
+            (SchedPolicy::RoundRobin, "SCHED_RR"),
+            (SchedPolicy::Other, "SCHED_OTHER"),
+        ] {
+            let h = Hygiene {
+                policy: p,
+                priority: 80,
+                cpus: vec![0],
+                mlockall: true,
+                pm_qos: true,
+                timer_slack_ns: 1,
+            };
+            let text = serde_json::to_string(&h).expect("serialises");
+            assert!(
+                text.starts_with(&format!("{{\"policy\":\"{name}\",")),
+                "{text}"
+            );
+            let back: Hygiene = serde_json::from_str(&text).expect("reads back");
+            assert_eq!(back, h);
+            assert_eq!((p.to_string(), p == name), (name.to_string(), true));
+            assert_eq!(
+                SchedPolicy::from_hello_flag(p.hello_flag()) == SchedPolicy::Fifo,
+                p == SchedPolicy::Fifo
+            );
+        }
+    }
 
     /// A damaged record can hold u = ∞; the summary `cosim recover` wrote
     /// from it had `max_abs_u: null` and did not read back (found by the

@@ -7,7 +7,7 @@
 //! [`Applied::report`] says what is actually in force (for `summary.json`
 //! and the Hello), read back from the kernel where it can be.
 
-use crate::record::summary::Hygiene;
+use crate::record::summary::{Hygiene, SchedPolicy};
 use std::fs::File;
 
 /// What a process asks for.
@@ -176,9 +176,9 @@ fn current(locked: bool, pm_qos: bool) -> Hygiene {
     };
     Hygiene {
         policy: match policy {
-            libc::SCHED_FIFO => "SCHED_FIFO".into(),
-            libc::SCHED_RR => "SCHED_RR".into(),
-            _ => "SCHED_OTHER".into(),
+            libc::SCHED_FIFO => SchedPolicy::Fifo,
+            libc::SCHED_RR => SchedPolicy::RoundRobin,
+            _ => SchedPolicy::Other,
         },
         priority: prio,
         cpus: allowed_cpus(),
@@ -201,6 +201,6 @@ impl Applied {
 
     /// Whether this process runs SCHED_FIFO (its waits must not poll unbounded).
     pub fn is_fifo(&self) -> bool {
-        self.report.policy == "SCHED_FIFO"
+        self.report.policy == SchedPolicy::Fifo
     }
 }

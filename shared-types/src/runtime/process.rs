@@ -57,7 +57,7 @@ impl Context {
     /// Fill our Hello's hygiene fields.
     pub fn stamp_hello(&self, h: &mut Hello) {
         let r = &self.hygiene.report;
-        h.fifo = u32::from(r.policy == "SCHED_FIFO");
+        h.fifo = r.policy.hello_flag();
         h.priority = r.priority;
         h.cpus = r
             .cpus

@@ -184,11 +184,7 @@ pub fn run<Tr: Transport>(mut tr: Tr, cfg: &PlantConfig, world: World, rec: Reco
 /// A peer's hygiene as its Hello announced it.
 fn hygiene_of(h: &Hello) -> shared_types::record::summary::Hygiene {
     shared_types::record::summary::Hygiene {
-        policy: if h.fifo == 1 {
-            "SCHED_FIFO".into()
-        } else {
-            "SCHED_OTHER".into()
-        },
+        policy: shared_types::record::summary::SchedPolicy::from_hello_flag(h.fifo),
         priority: h.priority,
         cpus: (0..64).filter(|c| h.cpus & (1 << c) != 0).collect(),
         mlockall: h.hygiene & 1 != 0,
