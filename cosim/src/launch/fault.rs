@@ -143,10 +143,16 @@ fn fmt_t(t: f64) -> String {
     s.to_string()
 }
 
+/// `line` without its process's name in front (`ctrl-proc: `), if it has it.
 fn strip_name(line: &str, role: Role) -> String {
     line.strip_prefix(&format!("{}: ", role.process_name()))
         .unwrap_or(line)
         .to_string()
+}
+
+/// `line` with its process's name in front once (`ctrl-proc: …`).
+pub(super) fn with_name(line: &str, role: Role) -> String {
+    format!("{}: {}", role.process_name(), strip_name(line, role))
 }
 
 /// The last line of `p`'s stderr that is not a warning: its error.
@@ -220,4 +226,24 @@ pub(super) fn shared_warnings(procs: &[ProcEnd]) -> Vec<String> {
     seen.into_iter()
         .map(|(t, who)| format!("warning: {t} ({})", who.join(", ")))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::with_name;
+    use shared_types::services::Role;
+
+    /// launch.log names each line's process once, whether the process
+    /// prefixed the line itself or not.
+    #[test]
+    fn a_line_names_its_process_once() {
+        assert_eq!(
+            with_name("ctrl-proc: warning: x", Role::Ctrl),
+            "ctrl-proc: warning: x"
+        );
+        assert_eq!(
+            with_name("thread 'main' panicked", Role::Plant),
+            "plant-proc: thread 'main' panicked"
+        );
+    }
 }

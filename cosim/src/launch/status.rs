@@ -41,7 +41,8 @@ impl StatusLine {
             return;
         }
         let now = Instant::now();
-        let rtf = self.prev.map_or(0.0, |(t, k)| {
+        // No rate before a second reading: nothing to show yet.
+        let rtf = self.prev.map(|(t, k)| {
             (c.saturating_sub(k)) as f64 * self.dt / now.duration_since(t).as_secs_f64().max(1e-9)
         });
         self.prev = Some((now, c));
@@ -67,21 +68,11 @@ impl StatusLine {
             }
         }
         lat.sort_unstable();
-        let q = |p: f64| -> f64 {
-            if lat.is_empty() {
-                0.0
-            } else {
-                lat[((lat.len() - 1) as f64 * p).round() as usize] as f64 / 1000.0
-            }
-        };
+        let q = |p: f64| lat[((lat.len() - 1) as f64 * p).round() as usize] as f64 / 1000.0;
+        let loop_us = (!lat.is_empty()).then(|| (q(0.5), q(0.99)));
         let line = format!(
-            "\r t = {:.1} s   RTF {:.3}   misses {} ({:.3} %)   loop p50 {:.1} µs   p99 {:.1} µs   ",
-            c as f64 * self.dt,
-            rtf,
-            misses,
-            100.0 * misses as f64 / c as f64,
-            q(0.5),
-            q(0.99)
+            "\r\x1b[2K{}",
+            status_text(c as f64 * self.dt, rtf, misses, c, loop_us)
         );
         let mut o = std::io::stdout().lock();
         let _ = o.write_all(line.as_bytes());
@@ -95,5 +86,47 @@ impl StatusLine {
             let _ = o.write_all(b"\r\x1b[2K");
             let _ = o.flush();
         }
+    }
+}
+
+/// The status line's text: simulated time [s], the real-time factor (once
+/// there is one), the misses among the `committed` steps, and the loop
+/// latency p50/p99 of the last second [µs] (once a sample arrived in it).
+fn status_text(
+    t_s: f64,
+    rtf: Option<f64>,
+    misses: u64,
+    committed: u64,
+    loop_us: Option<(f64, f64)>,
+) -> String {
+    let mut line = format!(" t = {t_s:.1} s   ");
+    if let Some(r) = rtf {
+        line += &format!("RTF {r:.3}   ");
+    }
+    line += &format!(
+        "misses {misses} ({:.3} %)   ",
+        100.0 * misses as f64 / committed.max(1) as f64
+    );
+    if let Some((p50, p99)) = loop_us {
+        line += &format!("loop p50 {p50:.1} µs   p99 {p99:.1} µs   ");
+    }
+    line
+}
+
+#[cfg(test)]
+mod tests {
+    use super::status_text;
+
+    /// The first line has no rate yet and shows none (it showed RTF 0.000).
+    #[test]
+    fn a_figure_is_shown_once_there_is_one() {
+        assert_eq!(
+            status_text(1.0, None, 0, 1000, None),
+            " t = 1.0 s   misses 0 (0.000 %)   "
+        );
+        assert_eq!(
+            status_text(2.0, Some(0.999), 3, 2000, Some((20.1, 64.0))),
+            " t = 2.0 s   RTF 0.999   misses 3 (0.150 %)   loop p50 20.1 µs   p99 64.0 µs   "
+        );
     }
 }

@@ -345,15 +345,7 @@ impl Running {
                 }
             })
             .collect();
-        // Every stderr line into the run folder, for diagnosis.
-        let _ = std::fs::create_dir_all(&self.out);
-        if let Ok(mut f) = std::fs::File::create(self.out.join("launch.log")) {
-            for p in &procs {
-                for l in &p.stderr {
-                    let _ = writeln!(f, "{}: {l}", p.role.process_name());
-                }
-            }
-        }
+        write_log(&self.out, &procs);
         if self.generated_domain {
             cleanup_domain(&self.domain);
         }
@@ -389,5 +381,21 @@ impl Running {
             summary,
             warnings,
         }
+    }
+}
+
+/// Every stderr line into `out/launch.log`, for diagnosis: each once, with
+/// its process's name once (the processes prefix their own lines; a line
+/// without it, such as a panic, gets it here).
+fn write_log(out: &Path, procs: &[ProcEnd]) {
+    let _ = std::fs::create_dir_all(out);
+    if let Ok(f) = std::fs::File::create(out.join("launch.log")) {
+        let mut f = std::io::BufWriter::new(f);
+        for p in procs {
+            for l in &p.stderr {
+                let _ = writeln!(f, "{}", fault::with_name(l, p.role));
+            }
+        }
+        let _ = f.flush();
     }
 }

@@ -179,8 +179,10 @@ pub struct CommonArgs {
     #[arg(long, default_value_t = defaults::MODE)]
     pub mode: Mode,
     /// Domain: runs in different domains never see each other; the three
-    /// processes of one run use the same one.
-    #[arg(long, default_value = defaults::DOMAIN)]
+    /// processes of one run use the same one. `cosim launch` makes a unique
+    /// one per launch (its files removed after the run) unless this is
+    /// given; a process started by hand uses `default`.
+    #[arg(long, default_value = defaults::DOMAIN, hide_default_value = true)]
     pub domain: String,
     /// iceoryx2 (default) or uds (Unix datagram sockets, the baseline).
     #[arg(long, default_value = "iceoryx2")]
