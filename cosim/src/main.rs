@@ -127,9 +127,12 @@ struct McMergeArgs {
 
 #[derive(Args, Debug)]
 struct BenchArgs {
-    /// Seconds per real-time run.
+    /// Wall seconds per real-time run (and per floor).
     #[arg(long, default_value_t = 30.0)]
     seconds: f64,
+    /// Interleaved rounds: every configuration, then the floors, in each.
+    #[arg(long, default_value_t = 3)]
+    rounds: usize,
     /// Output folder (default runs/bench-<date>).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -372,8 +375,12 @@ fn bench(a: &BenchArgs) -> Result<u8> {
         return Ok(0);
     }
     let before = load();
+    if a.rounds == 0 {
+        anyhow::bail!("--rounds must be at least 1");
+    }
     let cfg = cosim::bench::BenchConfig {
         seconds: a.seconds,
+        rounds: a.rounds,
         out: out.clone(),
         bin_dir,
         command: format!(

@@ -68,9 +68,12 @@ pub enum BenchError {
     /// cyclictest exited unsuccessfully.
     #[error("cyclictest failed: {0}")]
     CyclictestFailed(String),
-    /// cyclictest printed nothing to read.
-    #[error("cyclictest printed no histogram")]
+    /// cyclictest printed no sample of some thread.
+    #[error("cyclictest printed no samples")]
     CyclictestEmpty,
+    /// cyclictest's output does not add up.
+    #[error("cyclictest's output: {0}")]
+    CyclictestOutput(String),
     /// `timer-floor` could not be started.
     #[error("cannot run timer-floor")]
     TimerFloorSpawn(#[source] std::io::Error),

@@ -6,7 +6,17 @@
 //! `timer-floor --rate 1000 --seconds 30 [--spin-us N] [hygiene flags] [--json FILE]`
 //! prints the tick lateness percentiles and the missed slots (a wake-up a
 //! whole period late), and optionally writes them as JSON.
+//!
+//! Like the plant's pacer it never skips a tick: a stall of L makes the
+//! ⌊L/T⌋ ticks it passed late, each a missed slot. cyclictest skips the
+//! deadlines a late wake-up passed and counts the stall once; the
+//! benchmark lays cyclictest's samples out on the period grid to count its
+//! missed slots this way (`cosim/src/bench/floor.rs`). Counted alike, the
+//! two agree: run at once on the same CPU (both FIFO 80, 1 kHz, 20 s),
+//! they saw 6 and 6, then 9 and 8 missed slots, where cyclictest's own
+//! count of late wake-ups was 3 and 4.
 
+use anyhow::Context;
 use clap::Parser;
 use cosim::bench::TimerFloor;
 use shared_types::record::hist::LatencyHist;
@@ -38,20 +48,17 @@ struct Args {
     json: Option<PathBuf>,
 }
 
-fn run(a: &Args) -> Result<(), String> {
+fn run(a: &Args) -> anyhow::Result<()> {
     if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 1e6) {
-        return Err(format!(
-            "--rate must be a number in (0, 1e6], got {}",
-            a.rate
-        ));
+        anyhow::bail!("--rate must be a number in (0, 1e6], got {}", a.rate);
     }
     if !(a.seconds.is_finite() && a.seconds > 0.0 && a.seconds <= 86_400.0) {
-        return Err(format!(
+        anyhow::bail!(
             "--seconds must be a number in (0, 86400], got {}",
             a.seconds
-        ));
+        );
     }
-    a.hygiene.check().map_err(|e| e.to_string())?;
+    a.hygiene.check()?;
     let applied = hygiene::apply(&a.hygiene.config(Mode::Realtime, Role::Plant));
     for w in &applied.warnings {
         eprintln!("timer-floor: warning: {w}");
@@ -92,7 +99,7 @@ fn run(a: &Args) -> Result<(), String> {
     );
     if let Some(p) = &a.json {
         r.write(p)
-            .map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+            .with_context(|| format!("cannot write {}", p.display()))?;
     }
     Ok(())
 }
@@ -101,7 +108,7 @@ fn main() -> ExitCode {
     match run(&Args::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("timer-floor: {e}");
+            eprintln!("timer-floor: {e:#}");
             ExitCode::FAILURE
         }
     }

@@ -1,0 +1,234 @@
+//! The benchmark's configurations and how one is launched: the workload
+//! (example2 under random switching), the real-time configurations (the
+//! defaults at 1 and 10 kHz over both transports, the old defaults,
+//! polling peers, and the layout study: the priority layouts and CPU
+//! placements the defaults were chosen from), and [`launch_with`], which
+//! runs one through the supervisor and reads its `summary.json`.
+
+use super::BenchError;
+use crate::launch::{Bins, ProcessFlags};
+use shared_types::record::Summary;
+use std::path::Path;
+
+/// Where the supervisor puts the three and at which priorities (None:
+/// the mode's defaults).
+#[derive(Debug, Clone, Default)]
+pub struct Placement {
+    /// CPUs of plant, controller, actuator.
+    pub pin: Option<[Vec<usize>; 3]>,
+    /// SCHED_FIFO priorities of plant, controller, actuator.
+    pub prio: Option<[i32; 3]>,
+}
+
+impl Placement {
+    /// As `cosim launch` flags (`--pin P:C:A --prio P:C:A`; empty for the defaults).
+    pub fn flags(&self) -> String {
+        let mut f = Vec::new();
+        if let Some(pin) = &self.pin {
+            let cpus = pin.each_ref().map(|v| {
+                v.iter()
+                    .map(ToString::to_string)
+                    .collect::<Vec<_>>()
+                    .join(",")
+            });
+            f.push(format!("--pin {}", cpus.join(":")));
+        }
+        if let Some([p, c, a]) = self.prio {
+            f.push(format!("--prio {p}:{c}:{a}"));
+        }
+        f.join(" ")
+    }
+
+    /// Pinned to one CPU each (plant, controller, actuator).
+    pub fn pinned([p, c, a]: [usize; 3]) -> Self {
+        Placement {
+            pin: Some([vec![p], vec![c], vec![a]]),
+            prio: None,
+        }
+    }
+}
+
+/// One real-time configuration.
+#[derive(Debug, Clone)]
+pub struct RtRun {
+    /// Key in bench.json.
+    pub key: String,
+    /// Launch flags after the workload's.
+    pub flags: Vec<&'static str>,
+    /// Simulated seconds per wall second of `--seconds` (the rate scale).
+    pub factor: f64,
+    /// The supervisor's placement.
+    pub place: Placement,
+    /// Its row in the layout study (what the layout is), if it has one.
+    pub layout: Option<String>,
+}
+
+impl RtRun {
+    /// The rate of its loop [Hz] (example2: dt = 1 ms).
+    pub fn rate_hz(&self) -> u64 {
+        (1000.0 * self.factor).round() as u64
+    }
+
+    /// Its flags as `cosim launch` takes them (`(defaults)` if none).
+    pub fn flags_text(&self) -> String {
+        let f = format!("{} {}", self.flags.join(" "), self.place.flags());
+        match f.trim() {
+            "" => "(defaults)".into(),
+            t => t.to_string(),
+        }
+    }
+}
+
+/// The configurations: the defaults at 1 and 10 kHz over both transports,
+/// the old defaults, the layouts the defaults are chosen from, and polling
+/// peers.
+pub fn realtime_runs() -> Vec<RtRun> {
+    let run = |key: &str, flags: &[&'static str], factor, place, layout: Option<&str>| RtRun {
+        key: key.to_string(),
+        flags: flags.to_vec(),
+        factor,
+        place,
+        layout: layout.map(String::from),
+    };
+    let old = [
+        "--no-fifo",
+        "--no-pm-qos",
+        "--no-pin",
+        "--no-timer-slack",
+        "--wait",
+        "block",
+    ];
+    // Polling peers: SCHED_OTHER (a FIFO poller would starve its CPU), the
+    // plant alone on CPU 0, the peers yielding on CPU 1.
+    let polling = ["--no-fifo", "--spin-us", "100000", "--wait", "yield"];
+    let polling_10k = [&polling[..], &["--rate-scale", "10"]].concat();
+    let polling_10k_uds = [&polling_10k[..], &["--transport", "uds"]].concat();
+    let prio = |p| Placement {
+        pin: None,
+        prio: Some(p),
+    };
+    let d = Placement::default;
+    let k10 = ["--rate-scale", "10"];
+    let mut v = vec![
+        run(
+            "iceoryx2-1khz",
+            &[],
+            1.0,
+            d(),
+            Some("defaults: equal FIFO 80, plant alone, peers together"),
+        ),
+        run("uds-1khz", &["--transport", "uds"], 1.0, d(), None),
+        run(
+            "iceoryx2-1khz-old-defaults",
+            &old,
+            1.0,
+            d(),
+            Some("old defaults: SCHED_OTHER, unpinned, no QoS"),
+        ),
+        run(
+            "iceoryx2-1khz-plant-above",
+            &[],
+            1.0,
+            prio([81, 80, 80]),
+            Some("split, plant above"),
+        ),
+        run(
+            "iceoryx2-1khz-plant-below",
+            &[],
+            1.0,
+            prio([79, 80, 80]),
+            Some("split, plant below"),
+        ),
+        run(
+            "iceoryx2-1khz-pin-0:0:0",
+            &[],
+            1.0,
+            Placement::pinned([0, 0, 0]),
+            Some("all on CPU 0, equal FIFO 80"),
+        ),
+        run(
+            "iceoryx2-1khz-pin-0:0:1",
+            &[],
+            1.0,
+            Placement::pinned([0, 0, 1]),
+            Some("plant and controller on CPU 0"),
+        ),
+    ];
+    v.extend([
+        run(
+            "iceoryx2-10khz",
+            &k10,
+            10.0,
+            d(),
+            Some("defaults: equal FIFO 80, plant alone, peers together"),
+        ),
+        run(
+            "uds-10khz",
+            &["--rate-scale", "10", "--transport", "uds"],
+            10.0,
+            d(),
+            None,
+        ),
+        run(
+            "iceoryx2-10khz-pin-0:0:0",
+            &k10,
+            10.0,
+            Placement::pinned([0, 0, 0]),
+            Some("all on CPU 0, equal FIFO 80"),
+        ),
+    ]);
+    v.extend([
+        run(
+            "iceoryx2-10khz-pinned",
+            &polling_10k,
+            10.0,
+            Placement::pinned([0, 1, 1]),
+            None,
+        ),
+        run(
+            "uds-10khz-pinned",
+            &polling_10k_uds,
+            10.0,
+            Placement::pinned([0, 1, 1]),
+            None,
+        ),
+    ]);
+    v
+}
+
+/// The benchmark's workload: example2 under random switching (rate 0.05 /s).
+pub const WORKLOAD: [&str; 4] = ["--scenario", "example2", "--switching", "random:0.05"];
+
+/// The launch flags of the workload in `mode` for `duration_s` simulated seconds.
+pub fn workload(mode: &str, duration_s: f64) -> Vec<String> {
+    let mut a = strings(&WORKLOAD);
+    a.extend(["--mode", mode, "--duration"].map(String::from));
+    a.push(duration_s.to_string());
+    a
+}
+
+/// `a` as owned strings.
+pub fn strings(a: &[&str]) -> Vec<String> {
+    a.iter().map(|s| s.to_string()).collect()
+}
+
+/// One launch of `args` into `out` with the supervisor's placement; the
+/// run's summary.
+pub fn launch_with(
+    bins: &Bins,
+    out: &Path,
+    args: &[String],
+    place: &Placement,
+) -> Result<Summary, BenchError> {
+    let mut v = args.to_vec();
+    v.extend(["--domain".into(), crate::launch::unique_domain()]);
+    v.extend(["--out".into(), out.display().to_string()]);
+    let mut spec = ProcessFlags::from_args(&v)?.into_spec();
+    spec.pin = place.pin.clone();
+    spec.prio = place.prio;
+    let o = spec.spawn(bins)?.wait();
+    if let Some(f) = &o.fault {
+        eprintln!("cosim bench: {f}");
+    }
+    Summary::read(out).map_err(BenchError::Summary)
+}

@@ -1,0 +1,165 @@
+//! One measured configuration of the benchmark ([`Entry`]), from a run's
+//! `summary.json` or from a floor, and the one-line hygiene of a process.
+//! Data path: `DIR/summary.json` → [`Summary`] → [`Entry`].
+
+use super::floor::TimerFloor;
+use serde::{Deserialize, Serialize};
+use shared_types::record::hist::HistStats;
+use shared_types::record::summary::{Hygiene, HygieneReport, SchedPolicy, Summary};
+
+/// p50, p99, p99.9 and max of a distribution [ns].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Q4 {
+    /// Median.
+    pub p50: u64,
+    /// 99th percentile.
+    pub p99: u64,
+    /// 99.9th percentile.
+    pub p999: u64,
+    /// Largest.
+    pub max: u64,
+}
+
+impl From<&HistStats> for Q4 {
+    fn from(h: &HistStats) -> Self {
+        Q4 {
+            p50: h.p50,
+            p99: h.p99,
+            p999: h.p999,
+            max: h.max,
+        }
+    }
+}
+
+/// One configuration of the benchmark, in one round.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Entry {
+    /// The round (1-based) it was measured in.
+    #[serde(default)]
+    pub round: usize,
+    /// x_k published → u_k received [ns].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loop_latency_ns: Option<Q4>,
+    /// From the scheduled tick [ns].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loop_latency_co_ns: Option<Q4>,
+    /// Actual − scheduled tick (the floors: the wake-up latency) [ns].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tick_lateness_ns: Option<Q4>,
+    /// Lockstep round trip [ns].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub round_trip_ns: Option<Q4>,
+    /// Deadline misses / steps (missed slots / slots for the floors).
+    pub miss_rate: Option<f64>,
+    /// Deadline misses (missed slots).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub deadline_misses: Option<u64>,
+    /// Steps run (slots).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steps: Option<u64>,
+    /// Steps per second of the run's own loop.
+    pub steps_per_s: Option<f64>,
+    /// Simulated per wall time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub real_time_factor: Option<f64>,
+    /// How the run ended.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ended_by: Option<String>,
+    /// The hygiene in force, one line.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hygiene: Option<String>,
+    /// The CPUs the loop's processes (or the floor's threads) ran on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpus: Option<Vec<usize>>,
+}
+
+/// One line for a process's hygiene.
+pub fn hygiene_line(h: &Hygiene) -> String {
+    let mut s = if h.policy == SchedPolicy::Fifo {
+        format!("FIFO {}", h.priority)
+    } else {
+        "OTHER".to_string()
+    };
+    s += &format!(
+        " cpu {}",
+        h.cpus
+            .iter()
+            .map(|c| c.to_string())
+            .collect::<Vec<_>>()
+            .join(",")
+    );
+    if h.mlockall {
+        s += " mlock";
+    }
+    if h.pm_qos {
+        s += " qos";
+    }
+    if h.timer_slack_ns <= 1 {
+        s += " slack1";
+    }
+    s
+}
+
+/// The three processes' hygiene, one line.
+pub fn hygiene_report_line(r: &HygieneReport) -> String {
+    format!(
+        "plant {} / ctrl {} / act {}",
+        hygiene_line(&r.plant),
+        hygiene_line(&r.ctrl),
+        hygiene_line(&r.act)
+    )
+}
+
+/// Every CPU any of the three may run on, in order.
+pub fn cpus_used(r: &HygieneReport) -> Vec<usize> {
+    let mut c: Vec<usize> = [&r.plant, &r.ctrl, &r.act]
+        .iter()
+        .flat_map(|h| h.cpus.iter().copied())
+        .collect();
+    c.sort_unstable();
+    c.dedup();
+    c
+}
+
+impl Entry {
+    /// The entry of a run's summary.
+    pub fn of_summary(s: &Summary) -> Entry {
+        let steps_per_s = (s.wall_s > 0.0).then(|| s.steps as f64 / s.wall_s);
+        let mut e = Entry {
+            miss_rate: Some(s.timing.miss_rate),
+            deadline_misses: Some(s.timing.deadline_misses),
+            steps: Some(s.steps),
+            steps_per_s,
+            ended_by: Some(format!("{:?}", s.ended_by).to_lowercase()),
+            ..Entry::default()
+        };
+        if let Some(rt) = &s.realtime {
+            e.loop_latency_ns = Some((&rt.latency.loop_latency_ns).into());
+            e.loop_latency_co_ns = Some((&rt.latency.loop_latency_co_ns).into());
+            e.tick_lateness_ns = Some((&rt.latency.tick_lateness_ns).into());
+            e.real_time_factor = Some(rt.real_time_factor);
+            e.hygiene = Some(hygiene_report_line(&rt.rt));
+            e.cpus = Some(cpus_used(&rt.rt));
+        }
+        if let Some(l) = &s.lockstep {
+            e.round_trip_ns = Some((&l.round_trip_ns).into());
+            e.miss_rate = None;
+            e.deadline_misses = None;
+        }
+        e
+    }
+
+    /// The entry of a timer floor.
+    pub fn of_floor(f: &TimerFloor) -> Entry {
+        Entry {
+            tick_lateness_ns: Some((&f.tick_lateness_ns).into()),
+            miss_rate: Some(f.miss_rate),
+            deadline_misses: Some(f.missed_slots),
+            steps: Some(f.ticks),
+            steps_per_s: Some(f.rate_hz),
+            hygiene: Some(hygiene_line(&f.hygiene)),
+            cpus: Some(f.hygiene.cpus.clone()),
+            ..Entry::default()
+        }
+    }
+}
