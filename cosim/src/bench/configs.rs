@@ -1,14 +1,19 @@
 //! The benchmark's configurations and how one is launched: the workload
 //! (example2 under random switching), the real-time configurations (the
 //! defaults at 1 and 10 kHz over both transports, the old defaults,
-//! polling peers, and the layout study: the priority layouts and CPU
-//! placements the defaults were chosen from), and [`launch_with`], which
+//! polling peers, and the layout study: the split layouts and, for each
+//! CPU, the ring layout — all three on that CPU at priorities rising along
+//! the ring, plant < controller < actuator), and [`launch_with`], which
 //! runs one through the supervisor and reads its `summary.json`.
 
 use super::BenchError;
 use crate::launch::{Bins, ProcessFlags};
 use shared_types::record::Summary;
 use std::path::Path;
+
+/// The ring layout's priorities: plant < controller < actuator, so each
+/// hop's receiver preempts its sender at once on their one CPU.
+pub const RING_PRIO: [i32; 3] = [70, 75, 80];
 
 /// Where the supervisor puts the three and at which priorities (None:
 /// the mode's defaults).
@@ -46,6 +51,14 @@ impl Placement {
             prio: None,
         }
     }
+
+    /// All three on `cpu`, priorities rising along the ring ([`RING_PRIO`]).
+    pub fn ring(cpu: usize) -> Self {
+        Placement {
+            pin: Some([vec![cpu], vec![cpu], vec![cpu]]),
+            prio: Some(RING_PRIO),
+        }
+    }
 }
 
 /// One real-time configuration.
@@ -80,9 +93,9 @@ impl RtRun {
 }
 
 /// The configurations: the defaults at 1 and 10 kHz over both transports,
-/// the old defaults, the layouts the defaults are chosen from, and polling
-/// peers.
-pub fn realtime_runs() -> Vec<RtRun> {
+/// the old defaults, the layouts the defaults are chosen from (split
+/// layouts and, for each of `cpus`, the ring layout), and polling peers.
+pub fn realtime_runs(cpus: &[usize]) -> Vec<RtRun> {
     let run = |key: &str, flags: &[&'static str], factor, place, layout: Option<&str>| RtRun {
         key: key.to_string(),
         flags: flags.to_vec(),
@@ -154,6 +167,17 @@ pub fn realtime_runs() -> Vec<RtRun> {
             Some("plant and controller on CPU 0"),
         ),
     ];
+    let [rp, rc, ra] = RING_PRIO;
+    let ring_layout = |c: usize| format!("ring on CPU {c}: FIFO {rp} < {rc} < {ra} along the ring");
+    for &c in cpus {
+        v.push(run(
+            &format!("iceoryx2-1khz-ring-cpu{c}"),
+            &[],
+            1.0,
+            Placement::ring(c),
+            Some(&ring_layout(c)),
+        ));
+    }
     v.extend([
         run(
             "iceoryx2-10khz",
@@ -177,6 +201,15 @@ pub fn realtime_runs() -> Vec<RtRun> {
             Some("all on CPU 0, equal FIFO 80"),
         ),
     ]);
+    for &c in cpus {
+        v.push(run(
+            &format!("iceoryx2-10khz-ring-cpu{c}"),
+            &k10,
+            10.0,
+            Placement::ring(c),
+            Some(&ring_layout(c)),
+        ));
+    }
     v.extend([
         run(
             "iceoryx2-10khz-pinned",
@@ -231,4 +264,35 @@ pub fn launch_with(
         eprintln!("cosim bench: {f}");
     }
     Summary::read(out).map_err(BenchError::Summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The layout study has, beside the split defaults, a ring layout on
+    /// each CPU at 1 and 10 kHz: all three on that CPU, priorities rising
+    /// plant < controller < actuator.
+    #[test]
+    fn a_ring_layout_on_each_cpu_at_both_rates() {
+        let runs = realtime_runs(&[0, 1]);
+        let get = |key: &str| runs.iter().find(|r| r.key == key).expect(key);
+        for rate in [1000, 10_000] {
+            let khz = rate / 1000;
+            assert!(get(&format!("iceoryx2-{khz}khz")).layout.is_some());
+            for cpu in [0, 1] {
+                let r = get(&format!("iceoryx2-{khz}khz-ring-cpu{cpu}"));
+                assert_eq!(r.rate_hz(), rate);
+                assert!(
+                    r.flags_text()
+                        .ends_with(&format!("--pin {cpu}:{cpu}:{cpu} --prio 70:75:80")),
+                    "{}",
+                    r.flags_text()
+                );
+                assert!(r.layout.is_some());
+            }
+        }
+        let [p, c, a] = RING_PRIO;
+        assert!(p < c && c < a);
+    }
 }

@@ -2,8 +2,8 @@
 //! side in one sitting under random switching (mean dwell 50 ms), in
 //! `--rounds` interleaved rounds: in each, every real-time configuration
 //! (the three processes over iceoryx2 and Unix sockets at 1 and 10 kHz:
-//! the defaults, the old defaults, polling peers and the layout study of
-//! priorities and placements, [`configs`]), then the
+//! the defaults, the old defaults, polling peers and the layout study —
+//! split layouts and a ring layout on each CPU, [`configs`]), then the
 //! floors ([`floor`]): the timer-only loop with the plant's hygiene, and
 //! cyclictest with one thread on each CPU, from which the floor of every
 //! CPU set a configuration used is computed. Lockstep and in-process
@@ -153,7 +153,7 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, BenchError> {
     })?;
     let bins = Bins::in_dir(&cfg.bin_dir);
     let cpus = shared_types::runtime::hygiene::online_cpus();
-    let rts = realtime_runs();
+    let rts = realtime_runs(&cpus);
     let mut b = Bench {
         rounds: cfg.rounds.max(1),
         seconds: cfg.seconds,
