@@ -1,11 +1,17 @@
 //! One measured configuration of the benchmark ([`Entry`]), from a run's
 //! `summary.json` or from a floor, and the one-line hygiene of a process.
-//! Data path: `DIR/summary.json` → [`Summary`] → [`Entry`].
+//!
+//! The jitter columns read the period between successive u arrivals from
+//! `summary.json` where the plant records it (`latency.u_period_after_switch_ns`
+//! and `latency.u_period_steady_ns`, each with `p50`, `p99` and `stdev`
+//! [ns]); a summary without them leaves the columns empty. Data path:
+//! `DIR/summary.json` → [`Summary`] (+ [`Jitter`]) → [`Entry`].
 
 use super::floor::TimerFloor;
 use serde::{Deserialize, Serialize};
 use shared_types::record::hist::HistStats;
 use shared_types::record::summary::{Hygiene, HygieneReport, SchedPolicy, Summary};
+use std::path::Path;
 
 /// p50, p99, p99.9 and max of a distribution [ns].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -31,6 +37,56 @@ impl From<&HistStats> for Q4 {
     }
 }
 
+/// The spread of the period between successive u arrivals [ns].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct PeriodStats {
+    /// Median.
+    pub p50: u64,
+    /// 99th percentile.
+    pub p99: u64,
+    /// Standard deviation (absent where the summary has none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stdev: Option<f64>,
+}
+
+/// The jitter of the u arrivals: within the window after a mode switch
+/// (`after_switch_window_s` of the summary) and outside it.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Jitter {
+    /// Steps within the window after a switch.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub after_switch: Option<PeriodStats>,
+    /// The other steps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub steady: Option<PeriodStats>,
+}
+
+impl Jitter {
+    /// The u-arrival periods of the run in `dir`, if its summary has them.
+    pub fn of_run(dir: &Path) -> Option<Jitter> {
+        /// The keys of summary.json the jitter is read from.
+        #[derive(Deserialize)]
+        struct Keys {
+            #[serde(default)]
+            latency: Option<Hists>,
+        }
+        #[derive(Deserialize)]
+        struct Hists {
+            #[serde(default)]
+            u_period_after_switch_ns: Option<PeriodStats>,
+            #[serde(default)]
+            u_period_steady_ns: Option<PeriodStats>,
+        }
+        let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+        let h = serde_json::from_str::<Keys>(&text).ok()?.latency?;
+        let j = Jitter {
+            after_switch: h.u_period_after_switch_ns,
+            steady: h.u_period_steady_ns,
+        };
+        (j.after_switch.is_some() || j.steady.is_some()).then_some(j)
+    }
+}
+
 /// One configuration of the benchmark, in one round.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Entry {
@@ -43,6 +99,9 @@ pub struct Entry {
     /// From the scheduled tick [ns].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub loop_latency_co_ns: Option<Q4>,
+    /// The period between successive u arrivals.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub u_period_ns: Option<Jitter>,
     /// Actual − scheduled tick (the floors: the wake-up latency) [ns].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tick_lateness_ns: Option<Q4>,
@@ -71,6 +130,9 @@ pub struct Entry {
     /// The CPUs the loop's processes (or the floor's threads) ran on.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cpus: Option<Vec<usize>>,
+    /// The window after a mode switch of the `after_switch` figures [s].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub after_switch_window_s: Option<f64>,
 }
 
 /// One line for a process's hygiene.
@@ -140,6 +202,7 @@ impl Entry {
             e.real_time_factor = Some(rt.real_time_factor);
             e.hygiene = Some(hygiene_report_line(&rt.rt));
             e.cpus = Some(cpus_used(&rt.rt));
+            e.after_switch_window_s = Some(rt.after_switch_window_s);
         }
         if let Some(l) = &s.lockstep {
             e.round_trip_ns = Some((&l.round_trip_ns).into());
@@ -147,6 +210,15 @@ impl Entry {
             e.deadline_misses = None;
         }
         e
+    }
+
+    /// The entry of the run in `dir`: its summary and, where the summary
+    /// has them, its u-arrival periods.
+    pub fn of_run(s: &Summary, dir: &Path) -> Entry {
+        Entry {
+            u_period_ns: Jitter::of_run(dir),
+            ..Entry::of_summary(s)
+        }
     }
 
     /// The entry of a timer floor.
@@ -161,5 +233,44 @@ impl Entry {
             cpus: Some(f.hygiene.cpus.clone()),
             ..Entry::default()
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The jitter is read where summary.json has it and is absent where
+    /// it does not (summaries from before the plant recorded it).
+    #[test]
+    fn jitter_is_read_where_the_summary_has_it() {
+        let dir = std::env::temp_dir().join(format!("cosim-bench-jitter-{}", std::process::id()));
+        struct Gone(std::path::PathBuf);
+        impl Drop for Gone {
+            fn drop(&mut self) {
+                let _ = std::fs::remove_dir_all(&self.0);
+            }
+        }
+        let _gone = Gone(dir.clone());
+        std::fs::create_dir_all(&dir).expect("temp folder");
+        let write = |t: &str| std::fs::write(dir.join("summary.json"), t).expect("write");
+        write(r#"{"scenario": "s", "latency": {"loop_latency_ns": {"p50": 1}}}"#);
+        assert_eq!(Jitter::of_run(&dir), None);
+        write(
+            r#"{"latency": {"u_period_steady_ns": {"p50": 1000000, "p99": 1020000, "p90": 1, "stdev": 4000.5},
+                "u_period_after_switch_ns": {"p50": 1000000, "p99": 1100000}}}"#,
+        );
+        let j = Jitter::of_run(&dir).expect("read");
+        assert_eq!(
+            j.steady,
+            Some(PeriodStats {
+                p50: 1_000_000,
+                p99: 1_020_000,
+                stdev: Some(4000.5)
+            })
+        );
+        assert_eq!(j.after_switch.and_then(|a| a.stdev), None);
+        std::fs::remove_file(dir.join("summary.json")).expect("remove");
+        assert_eq!(Jitter::of_run(&dir), None);
     }
 }

@@ -26,7 +26,7 @@ pub mod lockstep_study;
 pub mod report;
 
 pub use configs::Placement;
-pub use entry::{Entry, Q4};
+pub use entry::{Entry, Jitter, PeriodStats, Q4};
 pub use error::BenchError;
 pub use floor::TimerFloor;
 pub use report::{table, targets, write_markdown};
@@ -180,7 +180,7 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, BenchError> {
                     key,
                     Entry {
                         round,
-                        ..Entry::of_summary(&s)
+                        ..Entry::of_run(&s, &dir)
                     },
                 ),
                 Err(e) => eprintln!("cosim bench: {key}: {}", e.line()),

@@ -30,6 +30,15 @@ fn us(v: Option<f64>) -> String {
     v.map_or(String::new(), |v| format!("{:.1}", v / 1000.0))
 }
 
+/// `a / b` of two optional figures, each as [`us`] (empty if both none).
+fn pair_us(a: Option<f64>, b: Option<f64>) -> String {
+    if a.is_none() && b.is_none() {
+        return String::new();
+    }
+    let s = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{:.1}", v / 1000.0));
+    format!("{} / {}", s(a), s(b))
+}
+
 /// Every round's value of `f` for `key`, in round order, `a / b / c`.
 fn per_round(b: &Bench, key: &str, f: impl Fn(&Entry) -> Option<String>) -> String {
     (1..=b.rounds)
@@ -48,7 +57,7 @@ fn floor_miss(b: &Bench, key: &str, e: &Entry) -> Option<f64> {
 /// median over the rounds.
 pub fn table(b: &Bench) -> String {
     let mut t = String::from(
-        "| configuration | rounds | loop p50 | loop p99 | loop p99.9 | loop max | tick p50 | tick p99 | tick max | miss rate | floor of its CPUs | steps/s | hygiene |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
+        "| configuration | rounds | loop p50 | loop p99 | loop p99.9 | loop max | u period sd (switch / steady) | u period p99−p50 (switch / steady) | tick p50 | tick p99 | tick max | miss rate | floor of its CPUs | steps/s | hygiene |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|\n",
     );
     for c in &b.configs {
         let es = b.entries(&c.key);
@@ -60,15 +69,28 @@ pub fn table(b: &Bench) -> String {
         };
         let l = |e: &Entry| e.loop_latency_ns;
         let tk = |e: &Entry| e.tick_lateness_ns;
+        let jit = |sd: bool, after: bool| {
+            med(es, |e| {
+                let j = e.u_period_ns?;
+                let p = if after { j.after_switch } else { j.steady }?;
+                if sd {
+                    p.stdev
+                } else {
+                    Some(p.p99.saturating_sub(p.p50) as f64)
+                }
+            })
+        };
         let floor = med(es, |e| floor_miss(b, &c.key, e));
         t += &format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             c.key,
             es.len(),
             us(q(|x| x.p50, l)),
             us(q(|x| x.p99, l)),
             us(q(|x| x.p999, l)),
             us(q(|x| x.max, l)),
+            pair_us(jit(true, true), jit(true, false)),
+            pair_us(jit(false, true), jit(false, false)),
             us(q(|x| x.p50, tk)),
             us(q(|x| x.p99, tk)),
             us(q(|x| x.max, tk)),
@@ -289,7 +311,7 @@ Real-time loop latency and jitter of the three-process co-simulation under rando
 - Machine: {ncpu} CPUs, {cpu}\n\
 - Load average before / after: {} / {}\n\
 - Raw figures: `bench.json` and every run's `summary.json` and `*.hgrm` in `{}`\n\n\
-Loop latency = x_k published → u_k received by the plant; tick = actual − scheduled wake of the plant's tick (cyclictest: its wake-up latency); µs; each figure the median over the rounds. A miss is a u_k that did not arrive by tick k+1. \
+Loop latency = x_k published → u_k received by the plant; u period = time between successive u arrivals at the plant, its standard deviation and p99 − p50, for steps within {} after a mode switch and for the others; tick = actual − scheduled wake of the plant's tick (cyclictest: its wake-up latency); µs; each figure the median over the rounds. A miss is a u_k that did not arrive by tick k+1. \
 The floor of a CPU set: cyclictest with one thread on each CPU (FIFO 80, aligned start, `-v` for every wake-up), the fraction of periods in which any of the set's threads woke a whole period late or more, counted as the plant counts (a stall of L makes ⌊L/T⌋ periods late; cyclictest itself skips them and counts one); its latency is the later of the set's wake-ups in each period. timer-floor counts alike and agrees with cyclictest on its CPU within noise. \
 Hygiene per process: FIFO prio / OTHER, CPUs, mlock = mlockall, qos = a PM QoS request holding /dev/cpu_dma_latency at 0, slack1 = 1 ns timer slack.\n\n\
 {}\n\
@@ -303,6 +325,11 @@ Hygiene per process: FIFO prio / OTHER, CPUs, mlock = mlockall, qos = a PM QoS r
         load.0,
         load.1,
         cfg.out.display(),
+        b.runs
+            .values()
+            .flatten()
+            .find_map(|e| e.after_switch_window_s)
+            .map_or("the window".to_string(), |w| format!("{} ms", 1e3 * w)),
         table(b),
         layout_table(b, 1000),
         layout_table(b, 10_000),
@@ -383,5 +410,51 @@ mod tests {
         );
         assert_eq!(ratio(Some(0.001), Some(0.0)), Some(f64::INFINITY));
         assert_eq!(ratio(Some(0.0), Some(0.0)), Some(1.0));
+    }
+
+    /// The jitter columns: the u-arrival period's standard deviation and
+    /// p99 − p50, near a switch / steady; empty for a run whose summary
+    /// has none.
+    #[test]
+    fn jitter_columns_show_what_the_summary_has() {
+        use crate::bench::{Jitter, PeriodStats};
+        let mut b = Bench {
+            rounds: 1,
+            seconds: 1.0,
+            ..Bench::default()
+        };
+        for key in ["with", "without"] {
+            b.configs.push(Config {
+                key: key.into(),
+                rate_hz: 1000,
+                flags: String::new(),
+                layout: None,
+            });
+        }
+        let steady = PeriodStats {
+            p50: 1_000_000,
+            p99: 1_020_000,
+            stdev: Some(4_000.0),
+        };
+        b.push(
+            "with",
+            Entry {
+                u_period_ns: Some(Jitter {
+                    after_switch: None,
+                    steady: Some(steady),
+                }),
+                ..entry(1, 0.0, 20_000, &[0])
+            },
+        );
+        b.push("without", entry(1, 0.0, 20_000, &[0]));
+        let t = table(&b);
+        let row = |k: &str| {
+            t.lines()
+                .find(|l| l.starts_with(&format!("| {k} |")))
+                .unwrap_or_default()
+                .to_string()
+        };
+        assert!(row("with").contains("| – / 4.0 | – / 20.0 |"), "{t}");
+        assert!(row("without").contains("| 160.0 |  |  | 20.0 |"), "{t}");
     }
 }
