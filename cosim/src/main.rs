@@ -394,6 +394,10 @@ fn bench(a: &BenchArgs) -> Result<u8> {
     let b = cosim::bench::run(&cfg)?;
     let after = load();
     say(&cosim::bench::table(&b));
+    for rate in [1000, 10_000] {
+        say(&format!("layout study, {} kHz:", rate / 1000));
+        say(&cosim::bench::report::layout_table(&b, rate));
+    }
     say(&cosim::bench::targets(&b));
     say(&format!(
         "(load average before {before}, after {after}; figures in {})",

@@ -26,6 +26,14 @@ pub struct Q4 {
     pub max: u64,
 }
 
+impl Q4 {
+    /// The figures of `h`, if it holds any value (a run in which no sample
+    /// arrived has none to show, not zeros).
+    pub fn of(h: &HistStats) -> Option<Q4> {
+        (h.count > 0).then(|| h.into())
+    }
+}
+
 impl From<&HistStats> for Q4 {
     fn from(h: &HistStats) -> Self {
         Q4 {
@@ -196,9 +204,9 @@ impl Entry {
             ..Entry::default()
         };
         if let Some(rt) = &s.realtime {
-            e.loop_latency_ns = Some((&rt.latency.loop_latency_ns).into());
-            e.loop_latency_co_ns = Some((&rt.latency.loop_latency_co_ns).into());
-            e.tick_lateness_ns = Some((&rt.latency.tick_lateness_ns).into());
+            e.loop_latency_ns = Q4::of(&rt.latency.loop_latency_ns);
+            e.loop_latency_co_ns = Q4::of(&rt.latency.loop_latency_co_ns);
+            e.tick_lateness_ns = Q4::of(&rt.latency.tick_lateness_ns);
             e.real_time_factor = Some(rt.real_time_factor);
             e.hygiene = Some(hygiene_report_line(&rt.rt));
             e.cpus = Some(cpus_used(&rt.rt));

@@ -53,16 +53,14 @@ pub struct Cyclictest {
 }
 
 /// Run cyclictest at `rate_hz` for `seconds` with one thread on each of
-/// `cpus`; its histogram file goes into `dir`.
+/// `cpus`, its histogram into the file `hist`.
 pub fn run_cyclictest(
     rate_hz: u64,
     seconds: f64,
     cpus: &[usize],
-    dir: &Path,
+    hist: &Path,
 ) -> Result<Cyclictest, BenchError> {
     let period_us = 1_000_000 / rate_hz.max(1);
-    let list = cpu_list(cpus);
-    let hist = dir.join(format!("cyclictest-{rate_hz}hz-cpu{list}.hist"));
     let out = Command::new("cyclictest")
         .args(cyclictest_args(period_us, seconds, cpus))
         .arg(format!("--histfile={}", hist.display()))
@@ -74,11 +72,11 @@ pub fn run_cyclictest(
         ));
     }
     let samples = parse_verbose(&String::from_utf8_lossy(&out.stdout), cpus.len())?;
-    let text = std::fs::read_to_string(&hist).map_err(|source| BenchError::Read {
-        path: hist.clone(),
+    let text = std::fs::read_to_string(hist).map_err(|source| BenchError::Read {
+        path: hist.to_path_buf(),
         source,
     })?;
-    check_against_histogram(&samples, &parse_histogram(&text, cpus.len())?)?;
+    check_against_histogram(&samples, &parse_histogram(&text, cpus.len())?, rate_hz)?;
     Ok(Cyclictest::from_samples(rate_hz, cpus, &samples))
 }
 
@@ -177,9 +175,18 @@ fn parse_histogram(text: &str, threads: usize) -> Result<Histogram, BenchError> 
     Ok(h)
 }
 
-/// The verbose samples must give cyclictest's own histogram: a sample lost
-/// or overwritten in `-v`'s buffer would change the floor unseen.
-fn check_against_histogram(samples: &[Vec<u64>], h: &Histogram) -> Result<(), BenchError> {
+/// The verbose samples must agree with cyclictest's own histogram: every
+/// bucket at most its count there, and none missing but the last few
+/// (cyclictest does not print the samples of its last 10 ms under `-q`
+/// with a histogram). A sample lost in `-v`'s buffer would change the
+/// floor unseen.
+fn check_against_histogram(
+    samples: &[Vec<u64>],
+    h: &Histogram,
+    rate_hz: u64,
+) -> Result<(), BenchError> {
+    // The samples of 100 ms, ten times what the last print can miss.
+    let tail = (rate_hz / 10).max(10);
     for (t, (s, (buckets, overflows))) in samples.iter().zip(h).enumerate() {
         let mut mine = vec![0u64; buckets.len()];
         let mut over = 0u64;
@@ -189,11 +196,12 @@ fn check_against_histogram(samples: &[Vec<u64>], h: &Histogram) -> Result<(), Be
                 None => over += 1,
             }
         }
-        if mine != *buckets || over != *overflows {
+        let theirs = buckets.iter().sum::<u64>() + overflows;
+        let within = mine.iter().zip(buckets).all(|(m, b)| m <= b) && over <= *overflows;
+        if !within || theirs.saturating_sub(s.len() as u64) > tail {
             return Err(BenchError::CyclictestOutput(format!(
-                "thread {t}: the verbose samples do not give cyclictest's histogram ({} samples, {} in the histogram)",
-                s.len(),
-                buckets.iter().sum::<u64>() + overflows
+                "thread {t}: the verbose samples do not agree with cyclictest's histogram ({} samples, {theirs} in the histogram)",
+                s.len()
             )));
         }
     }
@@ -418,12 +426,23 @@ mod tests {
         }
         hist += "# Histogram Overflows: 00001 00000\n";
         let h = parse_histogram(&hist, 2).expect("reads");
-        check_against_histogram(&s, &h).expect("consistent");
+        check_against_histogram(&s, &h, 1000).expect("consistent");
+        // The last samples may be missing from -v, no more.
+        check_against_histogram(&[vec![17], vec![12, 13]], &h, 1000).expect("a short tail");
         let lost = parse_verbose("0:0:17\n0:2:12\n", 1).expect_err("a gap");
         assert!(lost.line().contains("lost samples"));
         let mut other = s.clone();
         other[1][0] = 14;
-        assert!(check_against_histogram(&other, &h).is_err());
+        assert!(check_against_histogram(&other, &h, 1000).is_err());
+        let mut many = String::from("# Histogram\n");
+        for us in 0..HIST_MAX_US {
+            many += &format!("{us:06} {:06}\n", if us == 17 { 500 } else { 0 });
+        }
+        let h1 = parse_histogram(&many, 1).expect("reads");
+        assert!(
+            check_against_histogram(&[vec![17; 300]], &h1, 1000).is_err(),
+            "200 of 500 missing is more than a tail"
+        );
     }
 
     #[test]

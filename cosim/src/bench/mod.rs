@@ -12,8 +12,10 @@
 //! removed once its summary is read, so one run's disk writes do not fall
 //! into the next one's measurement.
 //!
-//! It reads every run's typed `summary.json` ([`Entry`]), writes
-//! `bench.json` ([`Bench`]) and `BENCHMARKS.md` ([`report`]: the table,
+//! It reads every run's typed `summary.json` ([`Entry`]) and the floors'
+//! output, writes `bench.json` ([`Bench`]; with every run's summary and
+//! histograms, and cyclictest's histogram files, in the output folder)
+//! and `BENCHMARKS.md` ([`report`]: the table,
 //! the layout study, each row's hygiene, the targets as ratios to the
 //! floor of the CPUs used). `--lockstep-study` instead times lockstep
 //! configurations side by side ([`lockstep_study`]).
@@ -283,7 +285,12 @@ fn floors(cfg: &BenchConfig, cpus: &[usize], round: usize, b: &mut Bench) {
             floor::cpu_list(cpus)
         );
         settle();
-        let c = match floor::run_cyclictest(rate, cfg.seconds, cpus, &cfg.out) {
+        let hist = cfg.out.join(format!(
+            "cyclictest-{}khz-cpu{}-{round}.hist",
+            rate / 1000,
+            floor::cpu_list(cpus)
+        ));
+        let c = match floor::run_cyclictest(rate, cfg.seconds, cpus, &hist) {
             Ok(c) => c,
             Err(e) => {
                 eprintln!("cosim bench: cyclictest-{}khz: {}", rate / 1000, e.line());

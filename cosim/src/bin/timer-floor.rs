@@ -12,9 +12,11 @@
 //! deadlines a late wake-up passed and counts the stall once; the
 //! benchmark lays cyclictest's samples out on the period grid to count its
 //! missed slots this way (`cosim/src/bench/floor.rs`). Counted alike, the
-//! two agree: run at once on the same CPU (both FIFO 80, 1 kHz, 20 s),
-//! they saw 6 and 6, then 9 and 8 missed slots, where cyclictest's own
-//! count of late wake-ups was 3 and 4.
+//! two agree: run at once on the same CPU (both FIFO 80, 1 kHz, 20 s, a
+//! machine loaded by builds), timer-floor and cyclictest saw 6 and 6, then
+//! 9 and 8 missed slots, where cyclictest's own count of late wake-ups was
+//! 3 and 4; at 10 kHz (10 s) 4,052 and 4,598, then 1,232 and 1,375
+//! (cyclictest's own: 1,836 and 632).
 
 use anyhow::Context;
 use clap::Parser;
