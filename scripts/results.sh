@@ -124,7 +124,8 @@ if step speed; then
     echo "speed run $i: load before $(load)"
     /usr/bin/time -f "%U %S" -o "$OUT/speed-$i.cpu" \
       "$B" mc --scenario example2 --paths 200 --duration 40 --threads 2 --quiet --out "$OUT/speed-$i" >/dev/null
-    rates+=("$(sed -n 's/.*"paths_per_s": \([0-9.e+-]*\).*/\1/p' "$OUT/speed-$i/mc_timing.json")")
+    rates+=("$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1]))["paths_per_s"])' \
+      "$OUT/speed-$i/mc_timing.json")")
     cpu+=("$(awk '{ printf "%.1f", 200 / ($1 + $2) }' "$OUT/speed-$i.cpu")")
   done
   echo "Monte Carlo speed (example2, 200 paths x 40 s, 2 threads), paths/s: ${rates[*]}"

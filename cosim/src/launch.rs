@@ -16,7 +16,8 @@
 //! named by the line of the peer that waited on it (when its peers time
 //! out in a chain, the one whose silent peer did not itself time out). If
 //! the plant died, its crash-safe
-//! record is rendered here. Every process's stderr goes to `DIR/launch.log`;
+//! record is rendered here. Every process's stderr, and how it ended
+//! ("plant-proc: ended with exit 130"), goes to `DIR/launch.log`;
 //! the warnings they share are printed once. On a terminal, a real-time run
 //! shows a status line once a second, read from the plant's record.
 
@@ -584,13 +585,22 @@ impl Running {
                 }
             })
             .collect();
-        // Every stderr line into the run folder, for diagnosis.
+        // Every stderr line into the run folder, for diagnosis, and how
+        // each process ended.
         let _ = std::fs::create_dir_all(&self.out);
         if let Ok(mut f) = std::fs::File::create(self.out.join("launch.log")) {
             for p in &procs {
                 for l in &p.stderr {
                     let _ = writeln!(f, "{}: {l}", p.role.process_name());
                 }
+            }
+            for p in &procs {
+                let how = match (p.code, p.signal) {
+                    (Some(c), _) => format!("exit {c}"),
+                    (None, Some(sig)) => format!("signal {sig}"),
+                    (None, None) => "unknown".to_string(),
+                };
+                let _ = writeln!(f, "{}: ended with {how}", p.role.process_name());
             }
         }
         if self.generated_domain {

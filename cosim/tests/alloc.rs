@@ -1,7 +1,8 @@
 //! Zero allocations in our own per-step code after warm-up: the three
 //! models composed (plant, controller, actuator, noise, switching), the
 //! latency histograms and the trace statistics, under a counting global
-//! allocator.
+//! allocator. A canary allocation inside each measured window proves that
+//! the window counts: exactly one allocation is seen, the canary's.
 
 use cosim::{Next, Simulation};
 use shared_types::record::hist::LatencyHist;
@@ -15,13 +16,12 @@ static ALLOC: CountingAlloc = CountingAlloc;
 #[test]
 fn counting_allocator_counts_and_attributes() {
     let before = AllocSnapshot::now();
-    let v: Vec<u64> = Vec::with_capacity(16);
+    let v = std::hint::black_box(Box::new(1u8));
     drop(v);
-    let w = ipc_scope(|| Box::new(5u64));
+    let w = ipc_scope(|| std::hint::black_box(Box::new(5u64)));
     drop(w);
     let d = AllocSnapshot::since(before);
-    assert!(d.ours >= 1, "{d:?}");
-    assert!(d.ipc >= 1, "{d:?}");
+    assert_eq!((d.ours, d.ipc), (1, 1), "{d:?}");
 }
 
 #[test]
@@ -45,6 +45,8 @@ fn model_loop_allocates_nothing_after_warm_up() {
             }
         }
         let before = AllocSnapshot::now();
+        // The canary: the one allocation the window must count.
+        drop(std::hint::black_box(Box::new(1u8)));
         let mut rows = 0u64;
         loop {
             let t0 = mono_ns();
@@ -60,6 +62,9 @@ fn model_loop_allocates_nothing_after_warm_up() {
         }
         let d = AllocSnapshot::since(before);
         assert!(rows > 10_000, "{name}: {rows}");
-        assert_eq!(d.ours, 0, "{name}: allocations in the loop: {d:?}");
+        assert_eq!(
+            d.ours, 1,
+            "{name}: the canary and no allocation in the loop: {d:?}"
+        );
     }
 }

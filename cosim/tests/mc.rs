@@ -48,12 +48,12 @@ fn results_do_not_depend_on_thread_count() {
     assert_figure(d1.path(), "mc");
     // `cosim plot` on a Monte Carlo folder redraws the figure.
     std::fs::remove_file(d1.path().join("mc.png")).expect("rm");
-    let st = Command::new(env!("CARGO_BIN_EXE_cosim"))
+    let o = Command::new(env!("CARGO_BIN_EXE_cosim"))
         .arg("plot")
         .arg(d1.path())
-        .status()
+        .output()
         .expect("run cosim plot");
-    assert!(st.success());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_figure(d1.path(), "mc");
     // The run-folder plotter names a Monte Carlo folder instead of drawing it.
     let e = cosim::plot::plot_dir(d1.path()).expect_err("not a run folder");
@@ -99,9 +99,13 @@ fn path_i_equals_cosim_sim_with_seed_s_plus_i() {
             "--out",
         ])
         .arg(&mc_dir)
-        .status()
+        .output()
         .expect("run cosim mc");
-    assert!(st.success());
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
     let paths = std::fs::read_to_string(mc_dir.join("mc_paths.csv")).expect("paths");
     let rows: Vec<Vec<String>> = paths
         .lines()
@@ -126,9 +130,13 @@ fn path_i_equals_cosim_sim_with_seed_s_plus_i() {
                 "--out",
             ])
             .arg(&sim_dir)
-            .status()
+            .output()
             .expect("run cosim sim");
-        assert!(st.success());
+        assert!(
+            st.status.success(),
+            "{}",
+            String::from_utf8_lossy(&st.stderr)
+        );
         let hash = mc::hash_trace_csv(&sim_dir.join("trace.csv")).expect("hash");
         assert_eq!(row[6], format!("{hash:016x}"), "trace hash of path {i}");
         let s = std::fs::read_to_string(sim_dir.join("summary.json")).expect("summary");

@@ -11,6 +11,9 @@ use std::hash::{DefaultHasher, Hash, Hasher};
 use std::path::PathBuf;
 use std::process::Command;
 
+mod common;
+use common::TempDir;
+
 fn scenario_with(name: &str, seed: u64, duration: f64, noise: Option<f64>) -> Valid {
     cosim::load_scenario(
         name,
@@ -123,8 +126,9 @@ fn noise_path_does_not_depend_on_switching() {
 #[test]
 fn trace_csv_reads_back_to_the_same_bits() {
     let s = scenario("example1", 4, 0.3);
-    let dir = std::env::temp_dir().join(format!("cosim-bits-{}", std::process::id()));
-    run_in_process(&s, &WorldConfig::default(), &dir).expect("run");
+    let tmp = TempDir::new("bits");
+    let dir = tmp.path();
+    run_in_process(&s, &WorldConfig::default(), dir).expect("run");
     let back = read_trace(&dir.join("trace.csv")).expect("reads");
     let (want, _) = rows(&s);
     assert_eq!(back.n, 3);
@@ -136,13 +140,13 @@ fn trace_csv_reads_back_to_the_same_bits() {
         hb.add(b, 3);
         assert_eq!(ha.finish(), hb.finish(), "row {}", a.k);
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn trace_files_are_identical_and_follow_the_contract() {
     let s = scenario("example2", 3, 1.0);
-    let dir = std::env::temp_dir().join(format!("cosim-ref-{}", std::process::id()));
+    let tmp = TempDir::new("ref");
+    let dir = tmp.path();
     let (a, b) = (dir.join("a"), dir.join("b"));
     run_in_process(&s, &WorldConfig::default(), &a).expect("run a");
     run_in_process(&s, &WorldConfig::default(), &b).expect("run b");
@@ -178,14 +182,14 @@ fn trace_files_are_identical_and_follow_the_contract() {
     assert_eq!(summary["steps"], 1000);
     assert_eq!(summary["diverged"], false);
     assert!(summary["diverged_at"].is_null());
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn divergence_stops_the_run_and_keeps_the_trace() {
     let s = scenario("diverge", 1, 2.0);
-    let dir = std::env::temp_dir().join(format!("cosim-div-{}", std::process::id()));
-    let out = run_in_process(&s, &WorldConfig::default(), &dir).expect("runs");
+    let tmp = TempDir::new("div");
+    let dir = tmp.path();
+    let out = run_in_process(&s, &WorldConfig::default(), dir).expect("runs");
     let d = out.divergence.expect("diverges");
     // The `diverge` scenario's v leaves its bound first, at step 24.
     assert_eq!((d.signal, d.k), (Signal::V, 24), "{d}");
@@ -201,7 +205,6 @@ fn divergence_stops_the_run_and_keeps_the_trace() {
             assert!(v.is_finite(), "{line}");
         }
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 fn cosim_bin() -> PathBuf {
@@ -210,8 +213,8 @@ fn cosim_bin() -> PathBuf {
 
 #[test]
 fn cli_bad_input_is_one_line_and_nonzero() {
-    let dir = std::env::temp_dir().join(format!("cosim-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("tmp");
+    let tmp = TempDir::new("cli");
+    let dir = tmp.path();
     let bad = dir.join("bad.toml");
     let text = shared_types::scenario::BUILTIN
         .iter()
@@ -252,20 +255,19 @@ fn cli_bad_input_is_one_line_and_nonzero() {
         assert!(err.contains(needle), "{args:?}: {err}");
         assert!(!err.contains("panicked"), "{err}");
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn cli_divergence_exits_3_with_a_message() {
-    let dir = std::env::temp_dir().join(format!("cosim-cli-div-{}", std::process::id()));
+    let tmp = TempDir::new("cli-div");
+    let dir = tmp.path();
     let out = Command::new(cosim_bin())
         .args(["sim", "--scenario", "diverge", "--out"])
-        .arg(&dir)
+        .arg(dir)
         .output()
         .expect("runs");
     assert_eq!(out.status.code(), Some(3));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("diverged at t ="), "{err}");
     assert!(dir.join("trace.csv").exists() && dir.join("summary.json").exists());
-    let _ = std::fs::remove_dir_all(&dir);
 }

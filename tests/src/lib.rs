@@ -9,11 +9,17 @@
 //!   signals, mismatch, domains, real time).
 //!
 //! The process binaries belong to other packages, so `env!("CARGO_BIN_EXE_…")`
-//! is not available here: [`bins`] derives the target folder from the test
-//! executable and builds the three (and `cosim`) once per test binary (a
-//! no-op when `cargo test --workspace` already built them;
-//! `COSIM_TEST_NO_BUILD=1` skips it). Nothing here asserts on wall-clock
-//! speed: time bounds are deadlines that only catch hangs.
+//! is not available here: [`bins`] finds the three (and `cosim`) in the
+//! target folder of the test executable, where `cargo test --workspace`
+//! (or `cargo build --workspace`) put them, and refuses, in one line, a
+//! missing one or one older than a source file it was built from. Nothing
+//! here builds them. Nothing here asserts on wall-clock speed: time bounds
+//! are deadlines that only catch hangs.
+//!
+//! Everything a test makes is removed when the test ends, passed or
+//! failed: [`Scratch`] folders, the run folders and iceoryx2 domains of a
+//! [`Spec`], the processes of [`Started`] (killed if still running).
+//! `COSIM_TEST_KEEP=1` keeps the folders and says where they are.
 //!
 //! Two tools are built on the harness: [`campaign`], the seeded fault
 //! campaign (`scripts/faults.sh`; its short version is in the fault
@@ -27,6 +33,7 @@ pub mod soak;
 use cosim::launch::{Bins, LaunchOutcome, LaunchSpec, Running};
 use plant_proc::node::outcome::Outcome;
 use plant_proc::node::PlantConfig;
+use shared_types::record::log::LogView;
 use shared_types::record::Summary;
 use shared_types::runtime::hygiene::Applied;
 use shared_types::runtime::process::{settle_wait, Context};
@@ -35,8 +42,7 @@ use shared_types::runtime::transport::mem::{Mem, MemDomain};
 use shared_types::runtime::NodeError;
 use shared_types::services::Role;
 use std::path::{Path, PathBuf};
-use std::process::Command;
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
 /// The flags of the three processes, parsed as `cosim launch` parses them.
@@ -53,48 +59,51 @@ pub fn profile_dir() -> PathBuf {
     }
 }
 
-/// The three executables (and `cosim`), built once per test executable.
+/// The three executables (and `cosim`) of this build, found once per
+/// test executable; a missing or stale one is a one-line panic saying how
+/// to build it.
 pub fn bins() -> &'static Bins {
-    static BINS: OnceLock<Bins> = OnceLock::new();
-    BINS.get_or_init(|| {
+    static BINS: OnceLock<Result<Bins, String>> = OnceLock::new();
+    let found = BINS.get_or_init(|| {
         let dir = profile_dir();
-        let release = dir.file_name().is_some_and(|n| n == "release");
-        if std::env::var_os("COSIM_TEST_NO_BUILD").is_none() {
-            let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-            let root = Path::new(env!("CARGO_MANIFEST_DIR"))
-                .parent()
-                .expect("workspace root")
-                .to_path_buf();
-            let mut cmd = Command::new(cargo);
-            cmd.current_dir(&root).args([
-                "build",
-                "--quiet",
-                "-p",
-                "plant-proc",
-                "-p",
-                "ctrl-proc",
-                "-p",
-                "hysteresis-proc",
-                "-p",
-                "cosim",
-            ]);
-            if release {
-                cmd.arg("--release");
-            }
-            if let Some(target) = dir.parent() {
-                cmd.env("CARGO_TARGET_DIR", target);
-            }
-            let st = cmd
-                .status()
-                .expect("cannot run cargo to build the processes");
-            assert!(st.success(), "building the three processes failed: {st}");
-        }
         let b = Bins::in_dir(&dir);
-        for p in [&b.plant, &b.ctrl, &b.act] {
-            assert!(p.exists(), "missing {}", p.display());
+        for p in [&b.plant, &b.ctrl, &b.act, &dir.join("cosim")] {
+            fresh(p)?;
         }
-        b
-    })
+        Ok(b)
+    });
+    found.as_ref().unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// Whether executable `exe` exists and is not older than any file cargo
+/// built it from (its dep-info, `exe.d`); if not, one line saying so.
+fn fresh(exe: &Path) -> Result<(), String> {
+    let build = "build them with `cargo build --release --workspace` (or run `cargo test --workspace --release`)";
+    let mtime = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified());
+    let built = mtime(exe).map_err(|e| format!("missing {} ({e}): {build}", exe.display()))?;
+    let deps = std::fs::read_to_string(exe.with_extension("d")).unwrap_or_default();
+    // `target: dep dep ...`, a space inside a path escaped as `\ `.
+    let list = deps.split_once(": ").map_or("", |(_, l)| l);
+    let mut path = String::new();
+    let mut chars = list.chars().chain(std::iter::once('\n')).peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '\\' if chars.peek() == Some(&' ') => path.push(' '),
+            ' ' | '\n' => {
+                let src = Path::new(&path);
+                if !path.is_empty() && mtime(src).is_ok_and(|t| t > built) {
+                    return Err(format!(
+                        "{} is older than {}: {build}",
+                        exe.display(),
+                        src.display()
+                    ));
+                }
+                path.clear();
+            }
+            c => path.push(c),
+        }
+    }
+    Ok(())
 }
 
 /// The `cosim` executable next to the processes.
@@ -127,13 +136,53 @@ pub fn unique_domain(tag: &str) -> String {
     )
 }
 
-/// A fresh scratch folder under the system temp dir.
-pub fn scratch(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir()
-        .join("cosim-tests")
-        .join(unique_domain(tag));
-    std::fs::create_dir_all(&d).expect("scratch dir");
-    d
+/// Whether `COSIM_TEST_KEEP` asks to keep the folders of the tests.
+fn keep() -> bool {
+    std::env::var_os("COSIM_TEST_KEEP").is_some_and(|v| !v.is_empty() && v != "0")
+}
+
+/// `cosim-tests/` under the system temp dir: the parent of every
+/// [`Scratch`] folder.
+fn scratch_root() -> PathBuf {
+    std::env::temp_dir().join("cosim-tests")
+}
+
+/// A fresh, empty folder under the system temp dir, removed with all it
+/// holds when dropped, also when the test panics (`COSIM_TEST_KEEP=1`
+/// keeps it and prints where).
+#[derive(Debug)]
+pub struct Scratch(PathBuf);
+
+impl Scratch {
+    /// A new folder whose name holds `tag`.
+    pub fn new(tag: &str) -> Scratch {
+        let d = scratch_root().join(unique_domain(tag));
+        std::fs::create_dir_all(&d)
+            .unwrap_or_else(|e| panic!("cannot create {}: {e}", d.display()));
+        Scratch(d)
+    }
+
+    /// The folder.
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+
+    /// `path/p`.
+    pub fn join(&self, p: impl AsRef<Path>) -> PathBuf {
+        self.0.join(p)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if keep() {
+            eprintln!("kept {}", self.0.display());
+            return;
+        }
+        let _ = std::fs::remove_dir_all(&self.0);
+        // The common parent, once no test uses it.
+        let _ = std::fs::remove_dir(scratch_root());
+    }
 }
 
 /// Flags as owned strings.
@@ -141,7 +190,9 @@ pub fn flags(a: &[&str]) -> Vec<String> {
     a.iter().map(|s| s.to_string()).collect()
 }
 
-/// A run of the three processes under the supervisor.
+/// A run of the three processes under the supervisor. Its folder (if it
+/// made one) and its domain's iceoryx2 files are removed when the last
+/// clone is dropped.
 #[derive(Debug, Clone)]
 pub struct Spec {
     /// Flags for all three (scenario, mode, ...), as a user writes them.
@@ -150,16 +201,53 @@ pub struct Spec {
     pub out: PathBuf,
     /// The domain.
     pub domain: String,
+    _owned: Arc<Owned>,
+}
+
+/// What a [`Spec`] removes when it goes: its scratch folder and its domain.
+#[derive(Debug)]
+struct Owned {
+    _scratch: Option<Scratch>,
+    domain: String,
+}
+
+impl Drop for Owned {
+    fn drop(&mut self) {
+        cosim::launch::cleanup_domain(&self.domain);
+    }
 }
 
 impl Spec {
     /// `args` in a fresh domain and run folder.
     pub fn new(tag: &str, args: &[&str]) -> Spec {
+        let s = Scratch::new(tag);
+        let mut spec = Spec::at(flags(args), s.join("run"), unique_domain(tag));
+        spec._owned = Arc::new(Owned {
+            _scratch: Some(s),
+            domain: spec.domain.clone(),
+        });
+        spec
+    }
+
+    /// `args` with run folder `out` (not removed after) in `domain`
+    /// (cleaned after).
+    pub fn at(args: Vec<String>, out: PathBuf, domain: String) -> Spec {
         Spec {
-            args: flags(args),
-            out: scratch(tag).join("run"),
-            domain: unique_domain(tag),
+            args,
+            out,
+            _owned: Arc::new(Owned {
+                _scratch: None,
+                domain: domain.clone(),
+            }),
+            domain,
         }
+    }
+
+    /// The same flags and run folder in the domain of `other` (which
+    /// cleans it).
+    pub fn in_domain_of(mut self, other: &Spec) -> Spec {
+        self.domain = other.domain.clone();
+        self
     }
 
     /// The parsed flags (domain and run folder added).
@@ -185,10 +273,12 @@ impl Spec {
         self.try_flags().map(Flags::into_spec)
     }
 
-    /// Start the three.
-    pub fn start(&self) -> Running {
-        self.start_with(bins())
-            .unwrap_or_else(|e| panic!("cannot launch: {e}"))
+    /// Start the three (killed if the test ends before they do).
+    pub fn start(&self) -> Started {
+        Started(Some(
+            self.start_with(bins())
+                .unwrap_or_else(|e| panic!("cannot launch: {e}")),
+        ))
     }
 
     /// Start the three executables of `bins`; any failure is one line.
@@ -210,11 +300,34 @@ impl Spec {
     pub fn summary(&self) -> Summary {
         summary(&self.out)
     }
+}
 
-    /// Remove the scratch folder (a failing test keeps it for inspection).
-    pub fn done(&self) {
-        if let Some(dir) = self.out.parent() {
-            let _ = std::fs::remove_dir_all(dir);
+/// The three processes of a [`Spec`] while they run; dropped before they
+/// ended (a test that failed), they are killed and reaped.
+#[derive(Debug)]
+pub struct Started(Option<Running>);
+
+impl Started {
+    /// Wait for the three to end, as the supervisor does.
+    pub fn wait(mut self) -> LaunchOutcome {
+        self.0.take().expect("running until waited for").wait()
+    }
+}
+
+impl std::ops::Deref for Started {
+    type Target = Running;
+    fn deref(&self) -> &Running {
+        self.0.as_ref().expect("running until waited for")
+    }
+}
+
+impl Drop for Started {
+    fn drop(&mut self) {
+        if let Some(r) = self.0.take() {
+            for role in Role::ALL {
+                r.signal(role, libc::SIGKILL);
+            }
+            let _ = r.wait();
         }
     }
 }
@@ -249,7 +362,8 @@ pub fn summary(dir: &Path) -> Summary {
 
 /// The in-process trace of `args` (scenario flags, --latency, --actuation).
 pub fn reference(args: &[&str]) -> Vec<u8> {
-    reference_in(args, &scratch("ref")).unwrap_or_else(|e| panic!("{e}"))
+    let dir = Scratch::new("ref");
+    reference_in(args, &dir.join("out")).unwrap_or_else(|e| panic!("{e}"))
 }
 
 /// [`reference`] run in folder `out` (removed after); any failure (a bad
@@ -348,17 +462,14 @@ pub struct MemRun {
     pub act: (StageReport, Result<(), NodeError>),
     /// The run folder.
     pub out: PathBuf,
+    /// Its parent, removed with the run.
+    _dir: Scratch,
 }
 
 impl MemRun {
     /// The trace.
     pub fn trace(&self) -> Vec<u8> {
         trace(&self.out)
-    }
-
-    /// Remove the run folder.
-    pub fn done(&self) {
-        let _ = std::fs::remove_dir_all(&self.out);
     }
 }
 
@@ -374,17 +485,77 @@ fn context(role: Role, f: &Flags) -> Context {
 /// Run the three nodes as threads over the in-memory transport with the
 /// flags `args` (as a user writes them; no hygiene is applied).
 pub fn mem_run(tag: &str, args: &[&str]) -> MemRun {
-    let out = scratch(tag).join("mem");
-    let f = Spec {
-        args: flags(args),
-        out: out.clone(),
-        domain: unique_domain(tag),
+    mem_run_stalled(tag, args, None)
+}
+
+/// A stall of the controller: on sample `at` it waits until the plant has
+/// committed `steps` more steps (progress, not time), then steps on.
+#[derive(Debug, Clone, Copy)]
+pub struct Stall {
+    /// The sample the controller stalls on.
+    pub at: u64,
+    /// Steps the plant commits meanwhile.
+    pub steps: u64,
+}
+
+/// A stage that stalls as [`Stall`] says, reading the plant's progress from
+/// its record in `out`.
+struct Stalled<S> {
+    inner: S,
+    stall: Stall,
+    out: PathBuf,
+}
+
+impl<S: stage::Stage> stage::Stage for Stalled<S> {
+    type In = S::In;
+    type Out = S::Out;
+    type Step = S::Step;
+    const ROLE: Role = S::ROLE;
+    const UPSTREAM: Role = S::UPSTREAM;
+    const INPUT: &'static shared_types::services::Link = S::INPUT;
+    const OUTPUT: &'static shared_types::services::Link = S::OUTPUT;
+    const IN_NAME: &'static str = S::IN_NAME;
+    const SKIP: u32 = S::SKIP;
+    const PASS: u32 = S::PASS;
+
+    fn step(&mut self, input: &Self::In) -> Self::Step {
+        use shared_types::wire::HasHeader;
+        if input.header().k == self.stall.at {
+            let committed = || LogView::open(&self.out).map_or(0, |v| v.committed());
+            let until = committed() + self.stall.steps;
+            let start = std::time::Instant::now();
+            // Bounded, so that a plant that stopped cannot hang the test.
+            while committed() < until && start.elapsed() < Duration::from_secs(60) {
+                std::thread::sleep(Duration::from_micros(200));
+            }
+        }
+        self.inner.step(input)
     }
-    .flags();
+
+    fn fill(step: &Self::Step, out: &mut Self::Out) {
+        S::fill(step, out)
+    }
+
+    fn hop(st: &mut shared_types::wire::Stamps) -> (&mut u64, &mut u64, &mut u64) {
+        S::hop(st)
+    }
+
+    fn prev(h: &mut shared_types::wire::Header) -> &mut u64 {
+        S::prev(h)
+    }
+}
+
+/// [`mem_run`] with the controller stalled as `stall` says (a forced
+/// miss whatever the speed of the machine).
+pub fn mem_run_stalled(tag: &str, args: &[&str], stall: Option<Stall>) -> MemRun {
+    let dir = Scratch::new(tag);
+    let out = dir.join("mem");
+    let f = Spec::at(flags(args), out.clone(), unique_domain(tag)).flags();
     let domain = MemDomain::new();
     let peer = |role: Role| {
         let f = f.clone();
         let domain = domain.clone();
+        let out = out.clone();
         std::thread::spawn(move || -> (StageReport, Result<(), NodeError>) {
             let ctx = context(role, &f);
             let s = match f.common.scenario.load() {
@@ -406,7 +577,11 @@ pub fn mem_run(tag: &str, args: &[&str]) -> MemRun {
             match role {
                 Role::Ctrl => {
                     let ctrl = ctrl_proc::Controller::from_scenario(&s);
-                    stage::run(tr, &cfg, ctrl_proc::node::CtrlStage { ctrl, n: s.order() })
+                    let inner = ctrl_proc::node::CtrlStage { ctrl, n: s.order() };
+                    match stall {
+                        Some(stall) => stage::run(tr, &cfg, Stalled { inner, stall, out }),
+                        None => stage::run(tr, &cfg, inner),
+                    }
                 }
                 _ => {
                     let act = hysteresis_proc::BoucWen::from_scenario(&s);
@@ -429,6 +604,7 @@ pub fn mem_run(tag: &str, args: &[&str]) -> MemRun {
         ctrl,
         act,
         out,
+        _dir: dir,
     }
 }
 

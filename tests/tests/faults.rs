@@ -9,13 +9,14 @@
 //! The short fault campaign (a trial of each signal in each mode, random
 //! victim and step) closes the file.
 
-use cosim::launch::{cleanup_domain, LaunchOutcome};
-use cosim_tests::campaign::{self, CampaignConfig, Fault, Trial};
+use cosim::launch::{cleanup_domain, LaunchOutcome, ProcEnd};
+use cosim_tests::campaign::{self, CampaignConfig, Fault, Replay, Trial};
 use cosim_tests::{
-    assert_prefix, bins, flags, reference, rows, scratch, summary, unique_domain, wait_for_steps,
-    Spec,
+    assert_prefix, bins, flags, reference, rows, summary, unique_domain, wait_for_steps, Scratch,
+    Spec, Started,
 };
 use shared_types::record::summary::EndedBy;
+use shared_types::runtime::signals::process_alive;
 use shared_types::runtime::Mode;
 use shared_types::services::Role;
 use std::process::{Command, Stdio};
@@ -24,6 +25,9 @@ use std::time::{Duration, Instant};
 /// Peer timeout of the fault tests [s].
 const TIMEOUT: &str = "2";
 const TIMEOUT_S: f64 = 2.0;
+/// The plant's grace in real time of the fault tests [s].
+const GRACE: &str = "0.5";
+const GRACE_S: f64 = 0.5;
 
 fn long(mode: &str, seed: &str) -> Vec<&'static str> {
     let mode: &'static str = if mode == "lockstep" {
@@ -44,7 +48,7 @@ fn long(mode: &str, seed: &str) -> Vec<&'static str> {
         "--timeout",
         TIMEOUT,
         "--grace",
-        "0.5",
+        GRACE,
     ]
 }
 
@@ -56,6 +60,46 @@ fn one_line_naming(o: &LaunchOutcome, who: Role) -> String {
     assert!(!f.contains('\n'), "one line: {f}");
     assert!(f.starts_with(who.process_name()), "names {who}: {f}");
     f
+}
+
+/// The last line of `p`'s stderr that is not a warning or a note: its error.
+fn last_error(p: &ProcEnd) -> &str {
+    p.stderr
+        .iter()
+        .rev()
+        .find(|l| !l.contains(": warning: ") && !l.contains(": note: "))
+        .map_or("", String::as_str)
+}
+
+/// The lines of `err` that are not warnings or notes.
+fn errors(err: &str) -> Vec<&str> {
+    err.lines()
+        .filter(|l| !l.contains(": warning: ") && !l.contains(": note: "))
+        .collect()
+}
+
+/// Wait for the outcome of `r`, resuming `stopped` (SIGCONT) once every
+/// other process has ended, as a user would after the fault was named.
+fn wait_resuming(r: Started, stopped: Role) -> LaunchOutcome {
+    let victim = r.pid(stopped);
+    let others: Vec<u32> = Role::ALL
+        .iter()
+        .filter(|role| **role != stopped)
+        .map(|role| r.pid(*role))
+        .collect();
+    let supervisor = std::thread::spawn(move || r.wait());
+    let mut resumed = false;
+    while !supervisor.is_finished() {
+        if !resumed && others.iter().all(|p| !process_alive(*p)) {
+            // SAFETY: kill(2) on a stopped child of ours, not yet reaped.
+            unsafe {
+                libc::kill(victim as i32, libc::SIGCONT);
+            }
+            resumed = true;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    supervisor.join().expect("the supervisor's wait")
 }
 
 /// Every row of `trace` is whole and their count is the committed steps.
@@ -90,35 +134,51 @@ fn replay_of(spec: &Spec, seed: &str) -> Vec<u8> {
     ])
 }
 
-fn kill_mid_run(mode: &str, victim: Role, sig: i32, seed: &str) {
+/// SIGKILL `victim` mid-run. Each survivor must notice the death by
+/// itself: it ends with a code of its own (not the 130 of the supervisor's
+/// SIGTERM, sent to whoever is left the timeout + 1 s after it reaped the
+/// victim), naming the victim in its last line, within the timeout + 1 s
+/// of the kill.
+fn kill_mid_run(mode: &str, victim: Role, seed: &str) {
     let spec = Spec::new("kill", &long(mode, seed));
     let r = spec.start();
     wait_for_steps(&r, 1500, Duration::from_secs(60));
-    r.signal(victim, sig);
-    let at = Instant::now();
+    r.signal(victim, libc::SIGKILL);
+    let killed_at = r.since_start();
     let o = r.wait();
-    let took = at.elapsed();
     let line = one_line_naming(&o, victim);
-    if sig == libc::SIGKILL {
-        assert!(
-            line.contains("killed by signal 9 (SIGKILL) at step"),
-            "{line}"
-        );
-        assert_eq!(o.exit, 128 + 9);
-        assert!(
-            took < Duration::from_secs_f64(TIMEOUT_S + 1.5),
-            "survivors end within the timeout + 1 s (took {took:?})"
-        );
-    }
+    assert!(
+        line.contains("killed by signal 9 (SIGKILL) at step"),
+        "{line}"
+    );
     assert!(line.contains(&spec.out.display().to_string()), "{line}");
-    for p in &o.procs {
-        if p.role != victim {
-            assert!(p.code.is_some_and(|c| c != 0), "{} exits non-zero", p.role);
-            assert!(
-                p.after <= o.procs.iter().map(|q| q.after).max().unwrap_or_default(),
-                "ends"
-            );
-        }
+    assert_eq!(o.exit, 128 + 9);
+    assert_eq!(o.proc(victim).signal, Some(libc::SIGKILL), "{victim}");
+    for p in o.procs.iter().filter(|p| p.role != victim) {
+        let said = last_error(p);
+        let noticed = p.after.saturating_sub(killed_at);
+        eprintln!(
+            "{mode}: {victim} killed; {} noticed in {} ms: {said}",
+            p.role,
+            noticed.as_millis()
+        );
+        assert!(
+            p.code.is_some_and(|c| c != 0 && c != 130),
+            "{mode}, {victim} killed: {} ended with code {:?}, signal {:?}: {said}",
+            p.role,
+            p.code,
+            p.signal
+        );
+        assert!(
+            said.contains(victim.process_name()),
+            "{mode}: {} names the dead {victim}: {said}",
+            p.role
+        );
+        assert!(
+            noticed <= Duration::from_secs_f64(TIMEOUT_S + 1.0),
+            "{mode}, {victim} killed: {} noticed after {noticed:?}, past the timeout + 1 s",
+            p.role
+        );
     }
     let t = whole_rows(&spec);
     assert!(rows(&t) >= 1500);
@@ -133,47 +193,53 @@ fn kill_mid_run(mode: &str, victim: Role, sig: i32, seed: &str) {
         );
         assert_prefix(&t, &replay_of(&spec, seed));
     }
-    spec.done();
 }
 
 #[test]
 fn sigkill_of_each_process_in_lockstep() {
     for (victim, seed) in [(Role::Ctrl, "3"), (Role::Actuator, "4"), (Role::Plant, "5")] {
-        kill_mid_run("lockstep", victim, libc::SIGKILL, seed);
+        kill_mid_run("lockstep", victim, seed);
     }
 }
 
 #[test]
 fn sigkill_of_each_process_in_real_time() {
     for (victim, seed) in [(Role::Ctrl, "6"), (Role::Actuator, "7"), (Role::Plant, "8")] {
-        kill_mid_run("realtime", victim, libc::SIGKILL, seed);
+        kill_mid_run("realtime", victim, seed);
     }
 }
 
+/// The actuator stopped (SIGSTOP) mid-run: the plant, which hears nothing
+/// from it, names it in its own line, at the grace in real time and at the
+/// timeout in lockstep, timed from the stop to the plant's end (its line is
+/// its last act).
 #[test]
 fn a_stopped_peer_is_named_at_the_grace_in_real_time_and_at_the_timeout_in_lockstep() {
-    for (mode, bound) in [("realtime", 0.5), ("lockstep", TIMEOUT_S)] {
+    for (mode, bound) in [("realtime", GRACE_S), ("lockstep", TIMEOUT_S)] {
         let spec = Spec::new("stop", &long(mode, "9"));
         let r = spec.start();
         wait_for_steps(&r, 1500, Duration::from_secs(60));
         r.signal(Role::Actuator, libc::SIGSTOP);
-        let at = Instant::now();
-        let o = r.wait();
-        assert!(
-            at.elapsed() < Duration::from_secs_f64(bound + TIMEOUT_S + 3.5),
-            "{mode}: {:?}",
-            at.elapsed()
-        );
+        let stopped_at = r.since_start();
+        let o = wait_resuming(r, Role::Actuator);
         let plant = o.proc(Role::Plant);
-        let said = plant.stderr.join("\n");
+        let said = last_error(plant);
+        assert_eq!(plant.code, Some(1), "{mode}: {said}");
         assert!(
-            said.contains("hysteresis-proc")
+            said.starts_with("plant-proc: ")
+                && said.contains("hysteresis-proc")
                 && (said.contains("within") || said.contains("no ActuatorSample")),
             "{mode}: the plant names the silent actuator: {said}"
         );
+        let noticed = plant.after.saturating_sub(stopped_at);
+        eprintln!("{mode}: the plant named the stopped actuator after {noticed:?}");
+        assert!(
+            noticed >= Duration::from_secs_f64(bound - 0.1)
+                && noticed <= Duration::from_secs_f64(bound + 1.0),
+            "{mode}: named {noticed:?} after the stop, expected {bound} s (−0.1 s, +1 s)"
+        );
         assert_ne!(o.exit, 0);
         whole_rows(&spec);
-        spec.done();
     }
 }
 
@@ -187,14 +253,10 @@ fn a_run_after_all_three_were_killed_starts_cleanly() {
     }
     let _ = r.wait();
     // The same domain again, no cleanup call in between.
-    let mut again = Spec::new("again", &["--mode", "lockstep", "--duration", "1"]);
-    again.domain = spec.domain.clone();
+    let again = Spec::new("again", &["--mode", "lockstep", "--duration", "1"]).in_domain_of(&spec);
     let o = again.launch_spec().start(bins()).expect("starts").wait();
     assert_eq!(o.exit, 0, "{:?}", o.fault);
     assert_eq!(rows(&again.trace()), 1000);
-    cleanup_domain(&spec.domain);
-    spec.done();
-    again.done();
 }
 
 #[test]
@@ -212,7 +274,85 @@ fn ctrl_c_stops_all_three_cleanly() {
     assert_eq!(summary(&spec.out).ended_by, EndedBy::Interrupted);
     let t = whole_rows(&spec);
     assert_prefix(&t, &reference_rows("11", rows(&t)));
-    spec.done();
+}
+
+/// Ctrl-C to `cosim launch` itself: it forwards SIGINT to the three, each
+/// stops as interrupted (on the signal, or on the interrupted END of a
+/// peer that saw it first) with 130, the supervisor exits 130 and names no
+/// fault.
+#[test]
+fn ctrl_c_to_the_supervisor_stops_all_three_cleanly() {
+    use shared_types::record::log::LogView;
+    let dir = Scratch::new("sup-ctrl-c");
+    let out = dir.join("run");
+    let mut child = Command::new(cosim_tests::cosim_bin())
+        .arg("launch")
+        .args(long("lockstep", "13"))
+        .arg("--no-status")
+        .arg("--out")
+        .arg(&out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("runs cosim launch");
+    let start = Instant::now();
+    while LogView::open(&out).map_or(0, |v| v.committed()) < 500 {
+        if let Ok(Some(st)) = child.try_wait() {
+            panic!("cosim launch ended before step 500: {st}");
+        }
+        if start.elapsed() > Duration::from_secs(60) {
+            let _ = child.kill();
+            panic!("no progress in 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // SAFETY: kill(2) on our own child, not yet reaped.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGINT);
+    }
+    let at = Instant::now();
+    while child.try_wait().ok().flatten().is_none() {
+        if at.elapsed() > Duration::from_secs(30) {
+            let _ = child.kill();
+            panic!("cosim launch did not end 30 s after Ctrl-C");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let o = child.wait_with_output().expect("cosim launch's output");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert_eq!(
+        errors(&err),
+        ["cosim launch: interrupted"],
+        "no fault line: {err}"
+    );
+    let log = std::fs::read_to_string(out.join("launch.log")).expect("launch.log");
+    for role in Role::ALL {
+        let me = role.process_name();
+        assert!(
+            log.lines()
+                .any(|l| l == format!("{me}: ended with exit 130")),
+            "{me} at 130: {log}"
+        );
+        let said: Vec<&str> = log
+            .lines()
+            .filter(|l| l.starts_with(&format!("{me}: {me}: ")))
+            .filter(|l| !l.contains(": warning: ") && !l.contains(": note: "))
+            .collect();
+        assert!(
+            said.len() == 1
+                && (said[0].contains("interrupted by signal 2")
+                    || said[0].contains(" (interrupted)")),
+            "{me} stops as interrupted: {log}"
+        );
+    }
+    let s = summary(&out);
+    assert_eq!(s.ended_by, EndedBy::Interrupted);
+    let t = cosim_tests::trace(&out);
+    assert_eq!(s.steps as usize, rows(&t));
+    assert!(rows(&t) >= 500);
+    assert_prefix(&t, &reference_rows("13", rows(&t)));
 }
 
 /// Start the given processes by hand (no supervisor) with per-role flags.
@@ -285,7 +425,8 @@ fn peer_args(a: &[String]) -> Vec<String> {
 #[test]
 fn a_missing_peer_is_named_within_the_timeout() {
     let d = unique_domain("missing");
-    let out = scratch("missing").join("run");
+    let dir = Scratch::new("missing");
+    let out = dir.join("run");
     let a = base(&d, &out);
     // The clock starts once the executables are built (`bins` may run cargo).
     bins();
@@ -308,10 +449,26 @@ fn a_missing_peer_is_named_within_the_timeout() {
     cleanup_domain(&d);
 }
 
+/// Panics unless every process of `r` exited 1 with one line (warnings
+/// aside) that starts with its name and holds every one of `needles`.
+fn refused_in_one_line(r: &[(Role, Option<i32>, String)], needles: &[&str]) {
+    for (role, code, err) in r {
+        assert_eq!(*code, Some(1), "{role}: {err}");
+        let lines = errors(err);
+        assert_eq!(lines.len(), 1, "{role}: one line: {err}");
+        let line = lines[0];
+        assert!(line.starts_with(&format!("{role}: ")), "{line}");
+        for needle in needles {
+            assert!(line.contains(needle), "{role}: no `{needle}` in: {line}");
+        }
+        assert!(!line.contains("panicked"), "{line}");
+    }
+}
+
 fn mismatch(ctrl_extra: &[&str], needle: &str) {
     let d = unique_domain("mismatch");
-    let out = scratch("mismatch").join("run");
-    let a = base(&d, &out);
+    let dir = Scratch::new("mismatch");
+    let a = base(&d, &dir.join("run"));
     let mut c = peer_args(&a);
     c.extend(flags(ctrl_extra));
     let r = by_hand(
@@ -322,14 +479,7 @@ fn mismatch(ctrl_extra: &[&str], needle: &str) {
         ],
         Duration::from_secs(30),
     );
-    for (role, code, err) in &r {
-        assert!(code.is_some_and(|c| c != 0), "{role}: {err}");
-        let line = err
-            .lines()
-            .find(|l| l.contains(needle))
-            .unwrap_or_else(|| panic!("{role}: no `{needle}` in: {err}"));
-        assert!(line.starts_with(role.process_name()), "{line}");
-    }
+    refused_in_one_line(&r, &[needle]);
     cleanup_domain(&d);
 }
 
@@ -343,13 +493,58 @@ fn a_protocol_version_mismatch_is_refused() {
     mismatch(&["--protocol", "1"], "protocol mismatch");
 }
 
+/// A foreign process holds the controller's data service of the domain
+/// with a payload of another size or type name (`foreign-peer`): each of
+/// the three refuses to open it, exit 1, in one line naming the service
+/// and the domain.
+#[test]
+fn a_foreign_payload_on_a_service_is_refused_in_one_line() {
+    use std::io::BufRead;
+    for payload in ["size", "name"] {
+        let d = unique_domain("foreign");
+        let dir = Scratch::new("foreign");
+        let mut foreign = Command::new(env!("CARGO_BIN_EXE_foreign-peer"))
+            .args(["--domain", &d, "--payload", payload])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("runs foreign-peer");
+        let mut ready = String::new();
+        let stdout = foreign.stdout.take().expect("piped");
+        let _ = std::io::BufReader::new(stdout).read_line(&mut ready);
+        assert_eq!(ready.trim(), "ready", "{:?}", foreign.wait_with_output());
+        let a = base(&d, &dir.join("run"));
+        let r = by_hand(
+            &[
+                (Role::Ctrl, peer_args(&a)),
+                (Role::Actuator, peer_args(&a)),
+                (Role::Plant, a.clone()),
+            ],
+            Duration::from_secs(30),
+        );
+        for (role, _, err) in &r {
+            eprintln!("{payload}: {role}: {}", err.trim());
+        }
+        let domain = format!("domain `{d}`");
+        refused_in_one_line(
+            &r,
+            &["cannot open", shared_types::services::CONTROL, &domain],
+        );
+        drop(foreign.stdin.take());
+        let st = foreign.wait().expect("foreign-peer ends");
+        assert!(st.success(), "{st}");
+        cleanup_domain(&d);
+    }
+}
+
 #[test]
 fn an_unusable_run_folder_fails_before_tick_0_with_one_line() {
-    let spec = Spec {
-        args: flags(&["--mode", "realtime", "--duration", "5"]),
-        out: std::path::PathBuf::from("/proc/no-such-place/run"),
-        domain: unique_domain("no-out"),
-    };
+    let spec = Spec::at(
+        flags(&["--mode", "realtime", "--duration", "5"]),
+        std::path::PathBuf::from("/proc/no-such-place/run"),
+        unique_domain("no-out"),
+    );
     bins();
     let at = Instant::now();
     let o = spec.run();
@@ -372,12 +567,13 @@ fn an_unusable_run_folder_fails_before_tick_0_with_one_line() {
 
 #[test]
 fn a_full_disk_while_rendering_says_so_and_keeps_the_log() {
-    let dir = scratch("full");
+    let scratch = Scratch::new("full");
+    let dir = scratch.path();
     // trace.csv goes to /dev/full: every write fails with ENOSPC.
     std::os::unix::fs::symlink("/dev/full", dir.join("trace.csv")).expect("symlink");
     let out = Command::new(cosim_tests::cosim_bin())
         .args(["sim", "--duration", "2", "--out"])
-        .arg(&dir)
+        .arg(dir)
         .output()
         .expect("runs");
     let err = String::from_utf8_lossy(&out.stderr);
@@ -390,15 +586,14 @@ fn a_full_disk_while_rendering_says_so_and_keeps_the_log() {
     assert!(dir.join("record.bin").exists(), "the binary log is kept");
     // Rendered again elsewhere, it gives the run.
     std::fs::remove_file(dir.join("trace.csv")).expect("rm");
-    let rec = cosim::launch::recover(&dir).expect("recovers");
+    let rec = cosim::launch::recover(dir).expect("recovers");
     assert_eq!(rec.committed, 2000);
-    assert_eq!(rows(&cosim_tests::trace(&dir)), 2000);
-    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(rows(&cosim_tests::trace(dir)), 2000);
 }
 
 #[test]
 fn bad_input_is_one_line_and_non_zero() {
-    let dir = scratch("bad-input");
+    let dir = Scratch::new("bad-input");
     let out = dir.join("out").display().to_string();
     let cases: [(&[&str], &str); 6] = [
         (&["--scenario", "no-such-scenario"], "cannot read scenario"),
@@ -432,36 +627,41 @@ fn bad_input_is_one_line_and_non_zero() {
         assert_eq!(r[0].1, Some(2), "{role} {a:?}: {}", r[0].2);
         assert!(!r[0].2.contains("panicked"));
     }
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The fault campaign's short version (`scripts/faults.sh` runs the long
 /// one): one trial of `fault` in each mode, victim and step drawn from
 /// `seed`, with a short timeout and grace so that a stop is over in about
-/// a second. On failure the table names the trials and keeps their folders.
+/// a second. Every trial passes, and the real-time one was compared with
+/// its replay (a record it could not replay proves nothing). On failure the
+/// table names the trials.
 fn short_campaign(fault: Fault, seed: u64) {
     let mut results = Vec::new();
-    let mut dirs = Vec::new();
+    let dir = Scratch::new("campaign");
     for mode in [Mode::Lockstep, Mode::Realtime] {
-        let mut cfg = short_config(seed);
+        let mut cfg = short_config(seed, &dir);
         cfg.modes = vec![mode];
         cfg.faults = vec![fault];
         results.extend(campaign::run(bins(), &cfg, |_| {}).unwrap_or_else(|e| panic!("{e}")));
-        dirs.push(cfg.out);
     }
     assert!(
         results.iter().all(|r| r.passed()),
         "campaign seed {seed}:\n{}",
         campaign::table(&results)
     );
-    for d in dirs {
-        let _ = std::fs::remove_dir_all(d);
+    for r in results.iter().filter(|r| r.trial.mode == Mode::Realtime) {
+        assert_eq!(r.replay, Replay::Compared, "{}", r.line());
     }
 }
 
-/// One trial with a short timeout and grace, signals at steps 300..=800.
-fn short_config(seed: u64) -> CampaignConfig {
-    let mut cfg = CampaignConfig::new(1, seed, scratch("campaign"));
+/// One trial with a short timeout and grace, signals at steps 300..=800,
+/// in a folder of `dir`.
+fn short_config(seed: u64, dir: &Scratch) -> CampaignConfig {
+    let mut cfg = CampaignConfig::new(
+        1,
+        seed,
+        dir.join(format!("seed-{seed}-{}", unique_domain(""))),
+    );
     cfg.steps = (300, 800);
     cfg.timeout_s = 1.0;
     cfg.grace_s = 0.3;
@@ -473,7 +673,8 @@ fn a_sigterm_to_a_peer_blocked_in_real_time_is_an_interrupt_named_once() {
     // In real time ctrl-proc sleeps on its event between samples: the
     // signal wakes that wait, which must end as an interrupt (exit 130
     // everywhere, the summary's Interrupted), not as a failed wait.
-    let cfg = short_config(1);
+    let dir = Scratch::new("campaign-term");
+    let cfg = short_config(1, &dir);
     let t = Trial {
         index: 0,
         mode: Mode::Realtime,
@@ -484,7 +685,7 @@ fn a_sigterm_to_a_peer_blocked_in_real_time_is_an_interrupt_named_once() {
     };
     let r = campaign::run_trial(bins(), &t, &cfg);
     assert!(r.passed(), "{}", r.line());
-    let _ = std::fs::remove_dir_all(&cfg.out);
+    assert_eq!(r.replay, Replay::Compared, "{}", r.line());
 }
 
 #[test]

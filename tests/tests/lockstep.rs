@@ -4,7 +4,7 @@
 //! supervisor's exit codes through `cosim launch`.
 
 use cosim_tests::{
-    assert_ok, assert_same_trace, cosim_bin, reference, rows, scratch, summary, Spec,
+    assert_ok, assert_same_trace, cosim_bin, reference, rows, summary, Scratch, Spec,
 };
 use shared_types::record::divergence::Signal;
 use shared_types::record::summary::EndedBy;
@@ -81,7 +81,6 @@ fn three_processes_equal_the_in_process_run_over_iceoryx2_and_unix_sockets() {
             s.process.as_ref().map(|p| p.transport.as_str()),
             Some(transport)
         );
-        spec.done();
     }
 }
 
@@ -110,8 +109,6 @@ fn concurrent_runs_in_different_domains_both_match() {
         &reference(&b.args[..6].iter().map(String::as_str).collect::<Vec<_>>()),
         "b",
     );
-    a.done();
-    b.done();
 }
 
 #[test]
@@ -125,12 +122,11 @@ fn a_divergence_on_v_is_named_with_its_step() {
     assert_eq!(s.ended_by, EndedBy::Diverged);
     assert_eq!(s.diverged_signal, Some(Signal::V));
     assert_eq!(s.steps, 24, "v leaves its bound at step 24");
-    spec.done();
 }
 
 #[test]
 fn a_divergence_on_x_is_named_with_its_step() {
-    let dir = scratch("div-x");
+    let dir = Scratch::new("div-x");
     let path = dir.join("diverge-x.toml");
     std::fs::write(&path, DIVERGE_X).expect("write scenario");
     let p = path.display().to_string();
@@ -144,8 +140,6 @@ fn a_divergence_on_x_is_named_with_its_step() {
     assert_eq!(s.diverged_signal, Some(Signal::X(0)));
     // x1 = 1.001^k passes 100 at k = 4608.
     assert_eq!(s.steps, 4608);
-    let _ = std::fs::remove_dir_all(&dir);
-    spec.done();
 }
 
 /// `cosim launch ARGS` (a fresh domain), its exit code and stderr.
@@ -164,7 +158,7 @@ fn cosim_launch(args: &[&str]) -> (Option<i32>, String) {
 
 #[test]
 fn the_supervisor_exit_codes() {
-    let dir = scratch("launch-codes");
+    let dir = Scratch::new("launch-codes");
     let o = dir.join("ok").display().to_string();
     let (code, err) = cosim_launch(&[
         "--mode",
@@ -191,13 +185,12 @@ fn the_supervisor_exit_codes() {
     let (code, err) = cosim_launch(&["--wait", "bogus"]);
     assert_eq!(code, Some(2), "{err}");
     assert!(!err.contains("panicked"));
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn each_launch_gets_a_domain_of_its_own() {
     // Two launches at once without --domain: they never see each other.
-    let dir = scratch("launch-domains");
+    let dir = Scratch::new("launch-domains");
     let run = |name: &str| {
         let out = dir.join(name).display().to_string();
         std::thread::spawn(move || {
@@ -221,5 +214,4 @@ fn each_launch_gets_a_domain_of_its_own() {
         std::fs::read(dir.join("a/trace.csv")).expect("a"),
         std::fs::read(dir.join("b/trace.csv")).expect("b")
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -3,9 +3,10 @@
 //! equals the in-process run byte for byte (and today's bytes, pinned by
 //! hash), whatever the wait strategy and whatever the latency model;
 //! zero latency on arrival is ideal actuation; a real-time run with misses
-//! and skips equals its replay, in-process and over the ring.
+//! and skips (forced by stalling the controller) equals its replay,
+//! in-process and over the ring.
 
-use cosim_tests::{assert_same_trace, mem_run, reference, rows, summary};
+use cosim_tests::{assert_same_trace, mem_run, mem_run_stalled, reference, rows, summary, Stall};
 use shared_types::record::summary::EndedBy;
 
 /// FNV-1a over the bytes of a file: a stable fingerprint of today's traces.
@@ -74,7 +75,6 @@ fn lockstep_over_memory_equals_the_in_process_run_and_todays_bytes() {
             s.process.as_ref().map(|p| p.transport.as_str()),
             Some("memory")
         );
-        r.done();
     }
 }
 
@@ -94,7 +94,6 @@ fn every_wait_strategy_gives_the_same_trace_and_says_so() {
             wait.parse(),
             "{wait}: {used}"
         );
-        r.done();
     }
 }
 
@@ -161,22 +160,29 @@ fn a_latency_model_gives_the_same_bytes_in_process_and_over_the_ring() {
             // Every sample lands 2.5 steps late: every step misses.
             assert_eq!(s.timing.deadline_misses, s.steps);
         }
-        r.done();
     }
 }
 
 #[test]
 fn a_realtime_run_with_misses_equals_its_replay() {
-    // 20 kHz of wall time for example2's 1 ms steps: the threads cannot
-    // keep up, so there are misses, late samples and skips.
+    // The controller stalls on sample 300 while the plant ticks 30 more
+    // steps (2 kHz of wall time): those steps miss, its late sample arrives
+    // after them and the samples it lost meanwhile are skipped.
     let base = ["--scenario", "example2", "--seed", "6", "--duration", "1"];
     let mut a = base.to_vec();
-    a.extend(["--mode", "realtime", "--rate-scale", "20", "--grace", "5"]);
-    let rt = mem_run("mem-rt", &a);
+    a.extend(["--mode", "realtime", "--rate-scale", "2", "--grace", "5"]);
+    let stall = Stall { at: 300, steps: 30 };
+    let rt = mem_run_stalled("mem-rt", &a, Some(stall));
     let s = summary(&rt.out);
     assert!(
-        s.timing.deadline_misses > 0,
-        "no misses forced: {:?}",
+        s.timing.deadline_misses >= stall.steps,
+        "the stall forces {} misses: {:?}",
+        stall.steps,
+        s.timing
+    );
+    assert!(
+        s.timing.late_samples > 0 && s.timing.never_arrived > 0,
+        "{:?}",
         s.timing
     );
     assert_eq!(s.timing.unknown_fate, 0, "{:?}", s.timing);
@@ -199,6 +205,4 @@ fn a_realtime_run_with_misses_equals_its_replay() {
     ]);
     let ls = mem_run("mem-replay", &a);
     assert_same_trace(&ls.trace(), &got, "lockstep replay");
-    ls.done();
-    rt.done();
 }

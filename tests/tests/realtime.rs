@@ -1,13 +1,21 @@
 //! Real time with the three processes: every run equals its replay, byte
 //! for byte, whatever misses, late arrivals and skips it had (forced here
-//! by a rate the machine cannot keep); the replay runs in lockstep under
-//! the supervisor and in-process. The plant's loop allocates nothing after
-//! warm-up with the hygiene on, and each hygiene item can be turned off
-//! and is reported as it is in force. No assertion depends on how fast the
-//! machine is.
+//! by stopping the controller while the plant ticks on); the replay runs in
+//! lockstep under the supervisor and in-process. A run's histograms hold
+//! the counts its summary gives, and `cosim sweep --measured` reads the
+//! run folder. The plant's loop allocates nothing after warm-up with the
+//! hygiene on, and each hygiene item can be turned off and is reported as
+//! it is in force. No assertion depends on how fast the machine is.
 
-use cosim_tests::{assert_ok, assert_same_trace, reference, rows, summary, trace, Spec};
+use cosim_tests::{
+    assert_ok, assert_same_trace, cosim_bin, reference, rows, summary, trace, wait_for_steps,
+    Scratch, Spec,
+};
+use shared_types::record::hist::Hgrm;
 use shared_types::record::summary::EndedBy;
+use shared_types::services::Role;
+use std::process::Command;
+use std::time::Duration;
 
 /// A real-time run of example2 at `rate` × real time (1000·rate Hz).
 fn rt(tag: &str, seed: &str, duration: &str, rate: &str, transport: &str) -> Spec {
@@ -52,7 +60,84 @@ fn check_replay(spec: &Spec, seed: &str, duration: &str) {
     let ls = Spec::new("replay", &a);
     assert_ok(&ls.run());
     assert_same_trace(&ls.trace(), &got, "lockstep replay");
-    ls.done();
+}
+
+/// Every `.hgrm` of run folder `dir` read back: its count is the one its
+/// summary gives (read through the summary's type), one file for each of
+/// the summary's histograms.
+fn check_histograms(dir: &std::path::Path) {
+    let s = summary(dir);
+    let rt = s.realtime.as_ref().expect("real-time stats");
+    let latency = serde_json::to_value(&rt.latency).expect("the histograms as JSON");
+    let mut seen = 0;
+    for e in std::fs::read_dir(dir).expect("run folder").flatten() {
+        let path = e.path();
+        if path.extension().is_none_or(|x| x != "hgrm") {
+            continue;
+        }
+        let name = path
+            .file_stem()
+            .and_then(|s| s.to_str())
+            .expect("a name")
+            .to_string();
+        let h = Hgrm::read(&path).unwrap_or_else(|e| panic!("{e}"));
+        let want = latency[format!("{name}_ns")]["count"]
+            .as_u64()
+            .unwrap_or_else(|| panic!("{name}.hgrm: no such histogram in summary.json"));
+        assert_eq!(h.count, want, "{name}.hgrm count vs summary.json");
+        assert_eq!(
+            h.rows.last().map_or(0, |r| r.total),
+            want,
+            "{name}.hgrm: the last row's total count"
+        );
+        seen += 1;
+    }
+    let names = latency.as_object().map_or(0, |o| o.len());
+    assert_eq!(seen, names, "one .hgrm per histogram of the summary");
+}
+
+/// `cosim sweep --measured DIR` marks what the run folder measured.
+fn check_sweep_reads(dir: &std::path::Path) {
+    let out = Scratch::new("rt-sweep");
+    let o = Command::new(cosim_bin())
+        .args([
+            "sweep",
+            "--scenario",
+            "example2",
+            "--paths",
+            "2",
+            "--duration",
+            "0.05",
+            "--latency",
+            "none",
+            "--quiet",
+            "--measured",
+        ])
+        .arg(dir)
+        .arg("--out")
+        .arg(out.path())
+        .output()
+        .expect("runs cosim sweep");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let j = cosim::sweep::read_sweep_json(out.path()).expect("typed sweep.json");
+    let s = summary(dir);
+    let rt = s.realtime.as_ref().expect("real-time stats");
+    assert_eq!(j.measured.len(), 1);
+    let m = &j.measured[0];
+    assert_eq!(m.run, dir.display().to_string());
+    assert_eq!((m.scenario.as_str(), m.steps), ("example2", s.steps));
+    assert_eq!((m.period_ns, m.rate_hz), (1_000_000, 1000.0));
+    assert_eq!(m.rate_label(), "1 kHz");
+    let l = &rt.latency.loop_latency_ns;
+    assert_eq!(
+        (m.loop_latency_p50_ns, m.loop_latency_p99_ns),
+        (l.p50, l.p99)
+    );
+    assert_eq!(
+        (m.deadline_misses, m.miss_rate),
+        (s.timing.deadline_misses, s.timing.miss_rate)
+    );
 }
 
 #[test]
@@ -76,22 +161,39 @@ fn a_real_time_run_equals_its_replay() {
             "{name}.hgrm"
         );
     }
+    check_histograms(&spec.out);
+    check_sweep_reads(&spec.out);
     check_replay(&spec, "11", "3");
-    spec.done();
 }
 
 #[test]
 fn a_real_time_run_with_forced_misses_equals_its_replay() {
     for transport in ["iceoryx2", "uds"] {
-        // 50 kHz of wall time: far beyond what the ring can do here.
-        let spec = rt("rt-miss", "12", "2", "50", transport);
-        let o = spec.run();
-        assert!(matches!(o.exit, 0 | 3), "{transport}: {:?}", o.fault);
+        // The controller is stopped at step 300 while the plant ticks 30
+        // more steps (progress, not time): those steps miss on any
+        // machine, the late samples arrive after them and the samples the
+        // controller lost meanwhile are skipped.
+        let spec = rt("rt-miss", "12", "1", "1", transport);
+        let r = spec.start();
+        wait_for_steps(&r, 300, Duration::from_secs(60));
+        r.signal(Role::Ctrl, libc::SIGSTOP);
+        let stopped = r.committed();
+        wait_for_steps(&r, stopped + 30, Duration::from_secs(60));
+        r.signal(Role::Ctrl, libc::SIGCONT);
+        let o = r.wait();
+        assert_ok(&o);
         let s = spec.summary();
-        assert!(s.timing.deadline_misses > 0, "{transport}: {:?}", s.timing);
-        assert!(s.timing.late_samples + s.timing.never_arrived > 0);
-        check_replay(&spec, "12", "2");
-        spec.done();
+        assert!(
+            s.timing.deadline_misses >= 30,
+            "{transport}: {:?}",
+            s.timing
+        );
+        assert!(
+            s.timing.late_samples > 0 && s.timing.never_arrived > 0,
+            "{transport}: {:?}",
+            s.timing
+        );
+        check_replay(&spec, "12", "1");
     }
 }
 
@@ -121,7 +223,6 @@ fn the_plant_loop_allocates_nothing_after_warm_up_with_the_hygiene_on() {
             .unwrap_or(0);
         assert!(ipc > 0, "{line}");
     }
-    spec.done();
 }
 
 #[test]
@@ -155,31 +256,50 @@ fn each_hygiene_item_can_be_turned_off_and_is_reported() {
         assert_eq!(h.timer_slack_ns, 50_000, "{who}: the kernel default");
         assert!(h.cpus.len() > 1 || shared_types::runtime::hygiene::online_cpus().len() == 1);
     }
-    spec.done();
 }
 
 #[test]
 fn the_hygiene_that_cannot_be_had_is_warned_once_and_the_run_goes_on() {
-    // A PM QoS device that cannot be opened: every process warns, the
+    // A PM QoS device that cannot be opened (given to `cosim launch`
+    // alone, and through it to the three): every process warns, the
     // supervisor says it once, and the run completes.
-    let mut spec = rt("rt-warn", "16", "1", "0.5", "iceoryx2");
-    spec.args
-        .extend(["--no-fifo", "--no-pin"].map(String::from));
-    std::env::set_var("COSIM_PM_QOS_DEVICE", "/nonexistent/cpu_dma_latency");
-    let o = spec.run();
-    std::env::remove_var("COSIM_PM_QOS_DEVICE");
-    assert_ok(&o);
-    let qos: Vec<&String> = o.warnings.iter().filter(|w| w.contains("PM QoS")).collect();
-    assert_eq!(qos.len(), 1, "{:?}", o.warnings);
+    let dir = Scratch::new("rt-warn");
+    let out = dir.join("run");
+    let o = Command::new(cosim_bin())
+        .env("COSIM_PM_QOS_DEVICE", "/nonexistent/cpu_dma_latency")
+        .args([
+            "launch",
+            "--scenario",
+            "example2",
+            "--seed",
+            "16",
+            "--duration",
+            "1",
+            "--rate-scale",
+            "0.5",
+            "--grace",
+            "5",
+            "--no-fifo",
+            "--no-pin",
+            "--no-status",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("runs cosim launch");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let qos: Vec<&str> = err.lines().filter(|w| w.contains("PM QoS")).collect();
+    assert_eq!(qos.len(), 1, "{err}");
     assert!(
-        qos[0].contains("plant-proc, ctrl-proc, hysteresis-proc"),
+        qos[0].starts_with("cosim launch: warning: ")
+            && qos[0].contains("plant-proc, ctrl-proc, hysteresis-proc"),
         "{}",
         qos[0]
     );
-    let rt = summary(&spec.out).realtime.expect("stats");
+    let rt = summary(&out).realtime.expect("stats");
     assert!(!rt.rt.plant.pm_qos);
-    assert_eq!(rows(&trace(&spec.out)), 1000);
-    spec.done();
+    assert_eq!(rows(&trace(&out)), 1000);
 }
 
 #[test]
@@ -190,16 +310,15 @@ fn a_non_root_user_gets_warnings_not_failures() {
         eprintln!("skipped: needs root and setpriv to run as another user");
         return;
     }
-    let dir = std::env::temp_dir().join(format!("cosim-nobody-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).expect("dir");
+    let scratch = Scratch::new("nobody");
+    let dir = scratch.path();
     let _ = std::process::Command::new("chmod")
         .args(["777"])
-        .arg(&dir)
+        .arg(dir)
         .status();
     let out = std::process::Command::new("/usr/bin/setpriv")
         .args(["--reuid=65534", "--regid=65534", "--clear-groups", "--"])
-        .arg(cosim_tests::cosim_bin())
+        .arg(cosim_bin())
         .args([
             "launch",
             "--duration",
@@ -210,7 +329,7 @@ fn a_non_root_user_gets_warnings_not_failures() {
             "--out",
         ])
         .arg(dir.join("run"))
-        .current_dir(&dir)
+        .current_dir(dir)
         .output()
         .expect("setpriv runs");
     let err = String::from_utf8_lossy(&out.stderr);
@@ -220,5 +339,4 @@ fn a_non_root_user_gets_warnings_not_failures() {
         assert_eq!(n, 1, "`{what}` warned once: {err}");
     }
     assert_eq!(rows(&trace(&dir.join("run"))), 1000);
-    let _ = std::fs::remove_dir_all(&dir);
 }

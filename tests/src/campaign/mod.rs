@@ -333,11 +333,7 @@ pub fn detection_bound(t: &Trial, cfg: &CampaignConfig) -> (Duration, Duration) 
 /// Run trial `t` with the executables of `bins`.
 pub fn run_trial(bins: &Bins, t: &Trial, cfg: &CampaignConfig) -> TrialResult {
     let dir = cfg.out.join(format!("trial-{:03}", t.index));
-    let spec = Spec {
-        args: run_args(t, cfg),
-        out: dir.join("run"),
-        domain: unique_domain("faults"),
-    };
+    let spec = Spec::at(run_args(t, cfg), dir.join("run"), unique_domain("faults"));
     let mut r = TrialResult {
         trial: *t,
         committed_at: 0,

@@ -12,17 +12,21 @@
 //! naming the target and printing the input. A failing input is counted
 //! and the run goes on (the first is shrunk and shown). `COSIM_FUZZ_CASES`
 //! sets the inputs per target (a few hundred by default, so that `cargo
-//! test` runs this file in seconds), `COSIM_FUZZ_MAX_SECS` a time limit
-//! per target, `COSIM_FUZZ_THREADS` its workers (default 1);
-//! `scripts/fuzz.sh` runs a million of each, on every CPU.
+//! test` runs this file in seconds; at least one), `COSIM_FUZZ_MAX_SECS` a
+//! time limit per target, `COSIM_FUZZ_THREADS` its workers (default 1),
+//! `COSIM_FUZZ_SEED` the seed of the generators (default
+//! [`DEFAULT_SEED`]: the same inputs on every run; each target and worker
+//! draws from its own stream of it; printed with the result);
+//! `scripts/fuzz.sh` runs a million of each, on every CPU. Every case
+//! works in a folder of its own, removed after it.
 
 mod gen;
 mod material;
 mod targets;
 
 use proptest::strategy::{Strategy, ValueTree};
-use proptest::test_runner::{Config, TestRunner};
-use std::path::PathBuf;
+use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
@@ -32,6 +36,37 @@ fn cases(default: u32) -> u32 {
         .ok()
         .and_then(|v| v.trim().parse().ok())
         .unwrap_or(default)
+}
+
+/// The seed of the generators when `COSIM_FUZZ_SEED` is not set.
+const DEFAULT_SEED: u64 = 0x00c0_51e7;
+
+/// The seed of the generators: `COSIM_FUZZ_SEED`, else [`DEFAULT_SEED`].
+fn seed() -> u64 {
+    match std::env::var("COSIM_FUZZ_SEED") {
+        Ok(v) => v
+            .trim()
+            .parse()
+            .unwrap_or_else(|_| panic!("COSIM_FUZZ_SEED `{v}`: expected a whole number")),
+        Err(_) => DEFAULT_SEED,
+    }
+}
+
+/// The generator stream of worker `worker` of target `name` under `seed`:
+/// 32 bytes of splitmix64 over the three.
+fn rng(seed: u64, name: &str, worker: usize) -> TestRng {
+    let mut x = name.bytes().fold(seed ^ 0x9e37_79b9_7f4a_7c15, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    }) ^ (worker as u64).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    let mut bytes = [0u8; 32];
+    for chunk in bytes.chunks_mut(8) {
+        x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = x;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        chunk.copy_from_slice(&(z ^ (z >> 31)).to_le_bytes());
+    }
+    TestRng::from_seed(RngAlgorithm::ChaCha, &bytes)
 }
 
 /// The time limit of a target, `COSIM_FUZZ_MAX_SECS` [s]: it stops
@@ -114,18 +149,14 @@ fn threads() -> usize {
         .unwrap_or(1)
 }
 
-std::thread_local! {
-    /// Index of this fuzz worker (its own case folder).
-    static WORKER: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
-}
-
 /// Run target `name`: `cases(default)` inputs of the generator `strategy`
 /// through `test` (which panics on a failure), each under the hang watch,
 /// for at most [`max_secs`], on [`threads`] workers (each with its own
-/// generator, seeded at random). A failing input is counted and the run
+/// generator stream of [`seed`]). A failing input is counted and the run
 /// goes on; the first one is shrunk the way proptest shrinks. Prints the
-/// inputs, the time, the rate and the failures (the line `scripts/fuzz.sh`
-/// reads), then panics if any failed.
+/// inputs, the time, the rate, the failures and the seed (the line
+/// `scripts/fuzz.sh` reads), then panics if any failed, or if no input ran
+/// (or fewer than asked without a time limit).
 fn fuzz<S>(
     name: &'static str,
     default: u32,
@@ -137,6 +168,11 @@ fn fuzz<S>(
 {
     use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
     let n = cases(default);
+    assert!(
+        n >= 1,
+        "fuzz {name}: COSIM_FUZZ_CASES=0 runs nothing; ask for at least one"
+    );
+    let seed = seed();
     let workers = threads();
     let budget = max_secs();
     let start = Instant::now();
@@ -145,12 +181,14 @@ fn fuzz<S>(
     let failures = AtomicU64::new(0);
     let first: Mutex<Option<(String, String)>> = Mutex::new(None);
     let work = |index: usize| {
-        WORKER.with(|w| w.set(index));
         let strategy = strategy();
-        let mut runner = TestRunner::new(Config {
-            failure_persistence: None,
-            ..Config::default()
-        });
+        let mut runner = TestRunner::new_with_rng(
+            Config {
+                failure_persistence: None,
+                ..Config::default()
+            },
+            rng(seed, name, index),
+        );
         let fails = |v: &S::Value| -> Option<String> {
             let _w = Watch::start(name, format!("{v:?}"));
             std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| test(v)))
@@ -199,16 +237,21 @@ fn fuzz<S>(
     let secs = start.elapsed().as_secs_f64();
     let done = done.into_inner();
     let failures = failures.into_inner();
-    let _ = std::fs::remove_dir_all(case_root().join(name));
+    remove_case_root(name);
     println!(
-        "fuzz-result {name} inputs={done} of={n} secs={secs:.1} rate={:.0} failures={failures} threads={workers}",
+        "fuzz-result {name} inputs={done} of={n} secs={secs:.1} rate={:.0} failures={failures} threads={workers} seed={seed}",
         f64::from(done) / secs.max(1e-9)
     );
     if let Some((input, msg)) = first.into_inner().ok().flatten() {
         panic!(
-            "fuzz {name}: {failures} of {done} inputs failed; the first, shrunk: {input}\n{msg}"
+            "fuzz {name} (seed {seed}): {failures} of {done} inputs failed; the first, shrunk: {input}\n{msg}"
         );
     }
+    assert!(done >= 1, "fuzz {name}: no input ran");
+    assert!(
+        budget.is_some() || done == n,
+        "fuzz {name}: {done} of {n} inputs ran"
+    );
 }
 
 /// Shrink the failing input of `tree` (failing with `msg`) as proptest
@@ -256,15 +299,47 @@ fn case_root() -> PathBuf {
         .clone()
 }
 
-/// An empty folder for one case of `target` (the same one every case of
-/// a worker).
-fn case_dir(target: &str) -> PathBuf {
+/// Remove the (empty) folder of `target`, and the temp folder of this
+/// process once no target uses it.
+fn remove_case_root(target: &str) {
+    let _ = std::fs::remove_dir(case_root().join(target));
+    let _ = std::fs::remove_dir(case_root());
+}
+
+/// The folder of one case, removed with what it holds when dropped (also
+/// when the case panicked).
+#[derive(Debug)]
+pub struct CaseDir(PathBuf);
+
+impl std::ops::Deref for CaseDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for CaseDir {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for CaseDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// An empty folder for one case of `target`, of its own: no other case,
+/// worker or test shares it.
+fn case_dir(target: &str) -> CaseDir {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static N: AtomicU64 = AtomicU64::new(0);
     let d = case_root()
         .join(target)
-        .join(format!("case-{}", WORKER.with(|w| w.get())));
-    let _ = std::fs::remove_dir_all(&d);
+        .join(format!("case-{}", N.fetch_add(1, Ordering::Relaxed)));
     std::fs::create_dir_all(&d).expect("case folder");
-    d
+    CaseDir(d)
 }
 
 #[test]
@@ -343,6 +418,7 @@ fn figures() {
 #[test]
 fn plot_folder_with_a_huge_step() {
     use targets::latency::{File, Json};
+    let _done = RemoveRoot("plot_folders");
     targets::plot::run(&targets::plot::Input::Run {
         trace: Some(File::Cells(
             vec![],
@@ -353,4 +429,13 @@ fn plot_folder_with_a_huge_step() {
         hgrms: vec![],
         draw: None,
     });
+}
+
+/// Runs [`remove_case_root`] when dropped (a test outside [`fuzz`]).
+struct RemoveRoot(&'static str);
+
+impl Drop for RemoveRoot {
+    fn drop(&mut self) {
+        remove_case_root(self.0);
+    }
 }

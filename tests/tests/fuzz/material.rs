@@ -60,11 +60,38 @@ pub fn base_valid() -> &'static Valid {
 /// The latency model of the recorded run: late, lost and in-time samples.
 pub const BASE_LATENCY: &str = "uniform:300us:2500us,loss:0.2";
 
-fn material_dir(what: &str) -> PathBuf {
-    let d = super::case_root().join("material").join(what);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("material folder");
-    d
+/// A folder to make material `what` in, removed (with the folders above
+/// it, once empty) when dropped: the material is kept as bytes.
+struct MaterialDir(PathBuf);
+
+impl MaterialDir {
+    fn new(what: &str) -> MaterialDir {
+        let d = super::case_root().join("material").join(what);
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).expect("material folder");
+        MaterialDir(d)
+    }
+}
+
+impl std::ops::Deref for MaterialDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for MaterialDir {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for MaterialDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+        let _ = std::fs::remove_dir(super::case_root().join("material"));
+        let _ = std::fs::remove_dir(super::case_root());
+    }
 }
 
 fn read(p: &Path) -> String {
@@ -91,7 +118,7 @@ pub struct RunFiles {
 pub fn run_files() -> &'static RunFiles {
     static F: OnceLock<RunFiles> = OnceLock::new();
     F.get_or_init(|| {
-        let dir = material_dir("run");
+        let dir = MaterialDir::new("run");
         let cfg = WorldConfig {
             actuation: Actuation::Arrival,
             latency: BASE_LATENCY.parse().expect("latency"),
@@ -128,7 +155,7 @@ pub fn run_files() -> &'static RunFiles {
 /// `record.bin` of a run of `v`: finished (and kept), or stopped after
 /// `stop_after` steps without finishing (as a killed writer leaves it).
 fn log_of(v: &Valid, cfg: &WorldConfig, mode: RunMode, stop_after: Option<u64>) -> Vec<u8> {
-    let dir = material_dir(&format!("log-{}-{mode}-{stop_after:?}", v.name));
+    let dir = MaterialDir::new(&format!("log-{}-{mode}-{stop_after:?}", v.name));
     let mut sim = Simulation::with_config(v, cfg).expect("material simulation");
     let meta = LogMeta {
         n: v.order(),
@@ -163,6 +190,12 @@ fn log_of(v: &Valid, cfg: &WorldConfig, mode: RunMode, stop_after: Option<u64>) 
     std::fs::read(dir.join("record.bin")).expect("material record.bin")
 }
 
+/// The scenario of the order-3 log: `example1`, 6 steps.
+fn order3_valid() -> &'static Valid {
+    static V: OnceLock<Valid> = OnceLock::new();
+    V.get_or_init(|| short("example1", 0.0006))
+}
+
 /// Binary logs: finished with latency, unfinished, a real-time one of order 3.
 pub fn logs() -> &'static [Vec<u8>] {
     static L: OnceLock<Vec<Vec<u8>>> = OnceLock::new();
@@ -172,13 +205,20 @@ pub fn logs() -> &'static [Vec<u8>] {
             latency: BASE_LATENCY.parse().expect("latency"),
         };
         let plain = WorldConfig::default();
-        let three = short("example1", 0.0006);
         vec![
             log_of(base_valid(), &lat, RunMode::InProcess, None),
             log_of(base_valid(), &plain, RunMode::Lockstep, Some(9)),
-            log_of(&three, &lat, RunMode::Realtime, None),
+            log_of(order3_valid(), &lat, RunMode::Realtime, None),
         ]
     })
+}
+
+/// The scenario log `i` of [`logs`] was recorded with.
+pub fn log_scenario(i: usize) -> &'static Valid {
+    match i {
+        2 => order3_valid(),
+        _ => base_valid(),
+    }
 }
 
 /// A Monte Carlo folder's files, as text.
@@ -194,7 +234,7 @@ pub struct McFiles {
 pub fn mc_files() -> &'static McFiles {
     static F: OnceLock<McFiles> = OnceLock::new();
     F.get_or_init(|| {
-        let dir = material_dir("mc");
+        let dir = MaterialDir::new("mc");
         let cfg = cosim::mc::McConfig {
             scenario: short("example2", 0.05),
             world: WorldConfig::default(),

@@ -130,10 +130,11 @@ pub fn input() -> impl Strategy<Value = Input> {
 /// Parse, build the model, run a few steps.
 pub fn run(input: &Input) {
     let files = material::run_files();
+    let dir = crate::case_dir("latency_specs");
     let text = match &input.spec {
         Spec::Text(t) => t.clone(),
         Spec::Hgrm(f, loss) => {
-            let p = crate::case_dir("latency_specs").join("loop_latency.hgrm");
+            let p = dir.join("loop_latency.hgrm");
             std::fs::write(&p, f.bytes(&files.hgrm, ' ')).expect("write hgrm");
             match loss {
                 Some(l) => format!("hgrm:{},loss:{l}", p.display()),
@@ -141,7 +142,7 @@ pub fn run(input: &Input) {
             }
         }
         Spec::Replay(summary, timing) => {
-            let d = crate::case_dir("latency_specs");
+            let d = &dir;
             if let Some(s) = summary {
                 std::fs::write(d.join("summary.json"), s.bytes(&files.summary))
                     .expect("write summary");

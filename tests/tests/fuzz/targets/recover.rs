@@ -3,7 +3,10 @@
 //! words overwritten (committed rows beyond the file, capacities and
 //! orders that overflow, NaN bit patterns, presence words at their
 //! extremes), truncated, extended or random. A refusal is one line; a
-//! recovered folder must be readable by `cosim plot` and by the replay.
+//! recovered folder must be readable by `cosim plot` and by the replay
+//! (`--latency replay:DIR` with the scenario the record was made of: a
+//! refusal is one line, and the recovered folder of an unedited record
+//! replays to its own trace, byte for byte).
 
 use crate::gen::{self, BinEdit};
 use crate::material;
@@ -30,11 +33,9 @@ pub fn input() -> impl Strategy<Value = Input> {
 /// Write record.bin, recover, and read back what recovery wrote.
 pub fn run(input: &Input) {
     let dir = crate::case_dir("recover_folders");
+    let logs = material::logs();
     let bytes = match input {
-        Input::Edited(i, edits) => {
-            let logs = material::logs();
-            gen::bin_edited(&logs[*i % logs.len()], edits)
-        }
+        Input::Edited(i, edits) => gen::bin_edited(&logs[*i % logs.len()], edits),
         Input::Bytes(b) => b.clone(),
     };
     std::fs::write(dir.join("record.bin"), bytes).expect("write record.bin");
@@ -52,5 +53,42 @@ pub fn run(input: &Input) {
         .unwrap_or_else(|e| panic!("recovered summary.json does not read back: {e}"));
     if let Err(e) = cosim::plot::run_figures(&dir) {
         panic!("cosim plot refuses a recovered folder: {e:#}");
+    }
+    if let Input::Edited(i, edits) = input {
+        replay(
+            &dir,
+            material::log_scenario(*i % logs.len()),
+            edits.is_empty(),
+        );
+    }
+}
+
+/// Replay the recovered folder `dir` with scenario `v`: a refusal is one
+/// line; the folder of an unedited record (`exact`) replays, to its trace.
+fn replay(dir: &std::path::Path, v: &shared_types::Valid, exact: bool) {
+    let spec = format!("replay:{}", dir.display());
+    let cfg = plant_proc::WorldConfig {
+        actuation: shared_types::latency::Actuation::Arrival,
+        latency: spec.parse().unwrap_or_else(|e| panic!("{spec}: {e}")),
+    };
+    let out = crate::case_dir("recover_folders");
+    match cosim::run_in_process(v, &cfg, &out) {
+        Err(e) => {
+            assert!(
+                !exact,
+                "the replay refuses the recovered folder of an unedited record: {e:#}"
+            );
+            crate::one_line("the replay of a recovered folder", &format!("{e:#}"));
+        }
+        Ok(_) if exact => {
+            let read = |p: &std::path::Path| {
+                std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+            };
+            assert!(
+                read(&out.join("trace.csv")) == read(&dir.join("trace.csv")),
+                "the replay of an unedited record differs from its recovered trace"
+            );
+        }
+        Ok(_) => {}
     }
 }

@@ -157,11 +157,12 @@ fn scenario(m: usize, dt: f64) -> Scenario {
 /// Parse, validate, step the signal.
 pub fn run(input: &Input) {
     let mut s = scenario(input.modes, input.dt);
+    let dir = crate::case_dir("switching_specs");
     match &input.signal {
         Signal::Flag(text, file) => {
             let spec = match file {
                 Some(bytes) => {
-                    let p = crate::case_dir("switching_specs").join("schedule.txt");
+                    let p = dir.join("schedule.txt");
                     std::fs::write(&p, bytes).expect("write schedule");
                     format!("schedule:{}", p.display())
                 }
