@@ -125,7 +125,7 @@ fn a_real_time_run_with_the_python_paper_controller_equals_its_replay() {
     // that the Python loop stepped on exactly the samples it said it did.
     let replay = format!("replay:{}", run.out.display());
     let mut r = base.to_vec();
-    r.extend(["--latency", &replay, "--actuation", "arrival"]);
+    r.extend(["--latency", &replay]);
     assert_same_trace(
         &reference(&r),
         &got,

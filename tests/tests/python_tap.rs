@@ -81,7 +81,6 @@ fn a_tap_changes_nothing_in_lockstep_whether_it_reads_or_not() {
         } else {
             assert_eq!(seen, [0, 0, 0]);
         }
-        spec.done();
     }
 }
 
@@ -101,11 +100,10 @@ fn a_real_time_run_with_a_tap_equals_its_replay() {
     assert!(seen.iter().all(|c| *c > 0), "the tap saw {seen:?}");
     let replay = format!("replay:{}", spec.out.display());
     let mut r = base.to_vec();
-    r.extend(["--latency", &replay, "--actuation", "arrival"]);
+    r.extend(["--latency", &replay]);
     assert_same_trace(
         &reference(&r),
         &got,
         "in-process replay of a run with a tap",
     );
-    spec.done();
 }

@@ -16,7 +16,8 @@
 //! named by the line of the peer that waited on it (when its peers time
 //! out in a chain, the one whose silent peer did not itself time out). If
 //! the plant died, its crash-safe
-//! record is rendered here. Every process's stderr goes to `DIR/launch.log`;
+//! record is rendered here. Every process's stderr, and how it ended
+//! ("plant-proc: ended with exit 130"), goes to `DIR/launch.log`;
 //! the warnings they share are printed once. On a terminal, a real-time run
 //! shows a status line once a second, read from the plant's record.
 //!

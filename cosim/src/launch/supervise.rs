@@ -386,7 +386,8 @@ impl Running {
 
 /// Every stderr line into `out/launch.log`, for diagnosis: each once, with
 /// its process's name once (the processes prefix their own lines; a line
-/// without it, such as a panic, gets it here).
+/// without it, such as a panic, gets it here); then how each process ended
+/// (`plant-proc: ended with exit 130`).
 fn write_log(out: &Path, procs: &[ProcEnd]) {
     let _ = std::fs::create_dir_all(out);
     if let Ok(f) = std::fs::File::create(out.join("launch.log")) {
@@ -395,6 +396,14 @@ fn write_log(out: &Path, procs: &[ProcEnd]) {
             for l in &p.stderr {
                 let _ = writeln!(f, "{}", fault::with_name(l, p.role));
             }
+        }
+        for p in procs {
+            let how = match (p.code, p.signal) {
+                (Some(c), _) => format!("exit {c}"),
+                (None, Some(sig)) => format!("signal {sig}"),
+                (None, None) => "unknown".to_string(),
+            };
+            let _ = writeln!(f, "{}: ended with {how}", p.role.process_name());
         }
         let _ = f.flush();
     }

@@ -11,7 +11,7 @@
 
 #![allow(dead_code)]
 
-use cosim_tests::{bins, profile_dir, scratch, unique_domain, Flags};
+use cosim_tests::{bins, profile_dir, unique_domain, Flags, Scratch};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::OnceLock;
@@ -91,8 +91,9 @@ pub fn python() -> Option<&'static Path> {
 pub struct Run {
     /// The run folder (the plant's `--out`).
     pub out: PathBuf,
-    dir: PathBuf,
     children: Vec<(&'static str, Child)>,
+    /// Removed after the children are gone (declared last: dropped last).
+    _dir: Scratch,
 }
 
 impl Drop for Run {
@@ -101,7 +102,6 @@ impl Drop for Run {
             let _ = c.kill();
             let _ = c.wait();
         }
-        let _ = std::fs::remove_dir_all(&self.dir);
     }
 }
 
@@ -156,7 +156,7 @@ impl Run {
         act_only: &[&str],
         plant_only: &[&str],
     ) -> Run {
-        let dir = scratch(tag);
+        let dir = Scratch::new(tag);
         let out = dir.join("run");
         let domain = unique_domain(tag);
         let b = bins();
@@ -188,7 +188,7 @@ impl Run {
         quiet(&mut cl);
         let mut run = Run {
             out,
-            dir,
+            _dir: dir,
             children: Vec::new(),
         };
         for (name, cmd) in [
