@@ -17,6 +17,7 @@
 //! kept if it arrived before the end of the last committed step.
 
 pub mod divergence;
+mod error;
 pub mod float;
 pub mod hist;
 pub mod log;
@@ -26,7 +27,8 @@ pub mod timing;
 pub mod trace;
 
 pub use divergence::{Divergence, Signal};
-pub use log::{LogMeta, RecordError, Recorder};
+pub use error::RecordError;
+pub use log::{LogMeta, Recorder};
 pub use rows::RowAssembler;
 pub use summary::{RunMode, Summary, TraceStats};
 pub use trace::{ActuatorRecord, ControlRecord, StepRecord};
