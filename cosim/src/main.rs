@@ -163,6 +163,9 @@ struct SimArgs {
     /// Also draw the figures of the run into the output folder (as `cosim plot`).
     #[arg(long)]
     plot: bool,
+    /// Replace an earlier run's files in the output folder (refused otherwise).
+    #[arg(long)]
+    force: bool,
 }
 
 #[derive(Args, Debug)]
@@ -212,6 +215,7 @@ fn sim(a: &SimArgs) -> Result<u8> {
         actuation: a.actuation.parse().map_err(anyhow::Error::msg)?,
         latency: a.latency.parse().map_err(anyhow::Error::msg)?,
     };
+    shared_types::record::folder::claim(&out, a.force)?;
     let outcome = cosim::run_in_process(&s, &cfg, &out)?;
     say(&outcome.summary.human());
     say(&format!(

@@ -276,7 +276,11 @@ pub fn run_in_process(s: &Valid, cfg: &WorldConfig, out: &Path) -> anyhow::Resul
             Err(d) => break Some(d),
         }
         if let Some(e) = rec.error() {
-            return Err(e.clone().into());
+            // The disk was checked to hold the rendering of what was
+            // committed: trace.csv keeps it.
+            let e = e.clone();
+            rec.finish()?;
+            return Err(e.into());
         }
     };
     let rendered = rec.finish()?;

@@ -63,6 +63,8 @@ pub struct PlantConfig {
     pub domain: String,
     /// Keep `record.bin` after rendering.
     pub keep_log: bool,
+    /// Replace an earlier run's files in `out` (refused otherwise).
+    pub force: bool,
 }
 
 impl PlantConfig {
@@ -132,6 +134,7 @@ impl PlantConfig {
             hygiene: ctx.hygiene.report.clone(),
             domain: c.domain.clone(),
             keep_log: p.keep_log,
+            force: p.force,
             scenario: s,
         })
     }
@@ -183,6 +186,7 @@ fn run_opened<Tr: Transport>(
     // The record first: a run folder that cannot hold it fails at once.
     let world =
         World::new(&cfg.scenario, &cfg.world).map_err(|e| NodeError::Input(e.to_string()))?;
+    shared_types::record::folder::claim(&cfg.out, cfg.force)?;
     let mut rec = Recorder::create(&cfg.out, &cfg.log_meta(world.steps()))?;
     rec.keep_log(cfg.keep_log);
     match tr {

@@ -1,6 +1,6 @@
-//! Why a run's record could not be created, grown, read or rendered: one
-//! error type for everything under `record`, each variant one line naming
-//! the file and the reason.
+//! Why a run's record could not be created, grown, read or rendered, or
+//! its folder used: one error type for everything under `record`, each
+//! variant one line naming the file or folder and the reason.
 
 /// Why the record could not be created, grown, read or rendered.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -22,6 +22,23 @@ pub enum RecordError {
         path: String,
         /// What is wrong.
         reason: String,
+    },
+    /// The run folder cannot be used: it is a file, or cannot be read or
+    /// cleared.
+    #[error("cannot use {dir} as a run folder: {reason}")]
+    Folder {
+        /// The folder.
+        dir: String,
+        /// Why not.
+        reason: String,
+    },
+    /// The run folder holds an earlier run's files (and no `--force`).
+    #[error("{dir} holds an earlier run ({files}); use --force to replace it")]
+    EarlierRun {
+        /// The folder.
+        dir: String,
+        /// Some of the files, by name.
+        files: String,
     },
     /// Writing the CSV files failed; the log is kept.
     #[error("cannot write {path}: {reason} (the binary log {log} is kept; `cosim recover` renders it again)")]

@@ -19,6 +19,7 @@
 pub mod divergence;
 mod error;
 pub mod float;
+pub mod folder;
 pub mod hist;
 pub mod log;
 pub mod rows;

@@ -312,6 +312,9 @@ pub struct PlantArgs {
     /// Keep the binary record (record.bin) after rendering the CSV files.
     #[arg(long)]
     pub keep_log: bool,
+    /// Replace an earlier run's files in the run folder (refused otherwise).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// The flags of the controller and the actuator only.
@@ -350,6 +353,9 @@ impl PlantArgs {
         }
         if self.keep_log {
             a.push("--keep-log".into());
+        }
+        if self.force {
+            a.push("--force".into());
         }
         a
     }

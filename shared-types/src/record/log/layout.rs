@@ -111,7 +111,7 @@ impl Header {
 pub struct LogMeta {
     /// Plant order n.
     pub n: usize,
-    /// Planned steps K.
+    /// Planned steps K, or [`LogMeta::UNTIL_STOPPED`].
     pub steps: u64,
     /// dt [s].
     pub dt: f64,
@@ -129,6 +129,12 @@ pub struct LogMeta {
     pub rate_scale: f64,
     /// Wall period of a step [ns] (0 outside real time).
     pub period_ns: u64,
+}
+
+impl LogMeta {
+    /// `steps` of a run without a planned length: it goes until it is
+    /// stopped, and its record holds up to [`MAX_LOG_BYTES`].
+    pub const UNTIL_STOPPED: u64 = u64::MAX;
 }
 
 /// Words W of one slot for plant order n.

@@ -1,6 +1,6 @@
-//! The crash-safe record: `record.bin`, a memory-mapped, pre-allocated
-//! binary log with one fixed-size slot per step, and a committed-step
-//! counter advanced after each whole step.
+//! The crash-safe record: `record.bin`, a memory-mapped binary log with
+//! one fixed-size slot per step, allocated as the run goes, and a
+//! committed-step counter advanced after each whole step.
 //!
 //! Data path: the step loop writes record events ([`Sink`](super::Sink))
 //! straight into the mapped pages through the [`Recorder`] (`writer.rs`) —
@@ -9,8 +9,12 @@
 //! writer loses at most the slot being written (the pages belong to the
 //! kernel's page cache, not to the process). A grower thread (`grower.rs`)
 //! keeps the file allocated (`fallocate`) and pre-faulted well ahead of
-//! the loop; a disk that cannot hold the next chunk stops the run with the
-//! path and the reason, and the first chunks are allocated before tick 0.
+//! the loop, and drops the pages behind it from the process, so that
+//! neither the disk the record takes nor the memory it keeps resident is
+//! fixed by the run's planned length (a run may have none:
+//! [`LogMeta::UNTIL_STOPPED`]). A disk that cannot hold the next chunk and
+//! the rendering of the rows so far stops the run with the path, the
+//! reason and the step, and the first chunks are allocated before tick 0.
 //! At the end (or after a crash, by `cosim recover` and the supervisor) a
 //! [`LogView`] (`reader.rs`) reads the slots back and [`render`]
 //! (`render.rs`) writes `trace.csv` and `timing.csv` from them;
@@ -24,6 +28,8 @@ mod layout;
 mod mapping;
 mod reader;
 mod render;
+#[cfg(test)]
+mod tests;
 mod writer;
 
 pub use layout::{LogMeta, LOG_FILE, MAX_LOG_BYTES};

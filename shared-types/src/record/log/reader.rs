@@ -3,7 +3,9 @@
 //! status), and [`LogInfo`], what its header says.
 //!
 //! Data path: [`LogView::open`] maps the file read-only and checks the
-//! header (magic, version, order, size); a writer's own renderer shares
+//! header (magic, version, order, size; the file holds the slots that
+//! were allocated, a crashed run's as it left them); a writer's own
+//! renderer and its grower share
 //! the writer's mapping ([`LogView::from_mapping`]). [`LogView::row`]
 //! loads slot j's words (atomic loads, so a concurrent writer is read
 //! soundly) into a trace row and a timing row, keeping only the samples
@@ -18,7 +20,7 @@ use crate::record::trace::{ActuatorRecord, ControlRecord, StepRecord};
 use crate::scenario::MAX_ORDER;
 use std::fs::File;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 /// A read view of a log: of a finished run, a crashed one, or one being
@@ -99,23 +101,13 @@ impl LogView {
             return Err(bad(format!("order {n} / slot width {}", h.slot_words)));
         }
         let slot_bytes = (slot_words(n) * 8) as u64;
-        let capacity = h.capacity;
-        let need = (HEADER_BYTES as u64).saturating_add(capacity.saturating_mul(slot_bytes));
-        if need > len || h.dt_ns == 0 {
-            return Err(bad(format!(
-                "{len} bytes cannot hold {capacity} slots of {slot_bytes} bytes"
-            )));
+        if h.dt_ns == 0 {
+            return Err(bad("dt of 0 ns".into()));
         }
-        let m = Arc::new(Mapping {
-            map,
-            file,
-            path,
-            slot_bytes,
-            capacity,
-            chunk: 0,
-            stop: AtomicBool::new(true),
-            grow_error: std::sync::Mutex::new(None),
-        });
+        // The file holds the slots allocated when it was opened (a live
+        // writer grows it later; a crashed one left it so).
+        let capacity = h.capacity.min((len - HEADER_BYTES as u64) / slot_bytes);
+        let m = Arc::new(Mapping::new(map, file, path, slot_bytes, capacity, 0));
         Ok(LogView {
             m,
             n,
@@ -144,7 +136,7 @@ impl LogView {
         }
     }
 
-    /// Steps committed (clamped to the capacity).
+    /// Steps committed (clamped to the slots this view maps).
     pub fn committed(&self) -> u64 {
         self.m
             .header()
@@ -239,6 +231,22 @@ impl LogView {
             crate::record::trace::push_row(&mut b, &self.row(j, dt, end_ns).0, self.n);
         }
         b
+    }
+
+    /// Bytes of `trace.csv` and `timing.csv` for rows [from, to), with
+    /// every arrival kept.
+    pub(super) fn rendered_len(&self, from: u64, to: u64) -> usize {
+        let dt = f64::from_bits(self.m.header().dt_bits);
+        let mut b = Vec::with_capacity(4096);
+        let mut len = 0;
+        for j in from..to {
+            let (row, timing) = self.row(j, dt, u64::MAX);
+            crate::record::trace::push_row(&mut b, &row, self.n);
+            crate::record::timing::push_row(&mut b, &timing);
+            len += b.len();
+            b.clear();
+        }
+        len
     }
 
     /// Write `dir/trace.csv` and `dir/timing.csv` from the committed steps.

@@ -6,10 +6,13 @@
 //! [`Renderer`] writes each trace row, adds it to the [`TraceStats`],
 //! writes its timing row and counts its fate ([`TimingCounts`]): all at
 //! once at the end, or, following a writer, rows far enough behind the
-//! committed steps that no sample can still arrive for them. The result
+//! committed steps that no sample can still arrive for them; the pages of
+//! the rows rendered leave the process as it goes. The result
 //! is a [`Rendered`], from which [`Rendered::summary`] builds the
 //! `summary.json`.
 
+use super::layout::LogMeta;
+use super::mapping::NOT_FOLLOWED;
 use super::reader::{LogInfo, LogView};
 use super::RecordError;
 use crate::record::summary::{RunFacts, Summary, TimingSummary, TraceStats};
@@ -18,12 +21,19 @@ use crate::record::trace::RowWriter;
 use crate::record::Divergence;
 use std::fs::File;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
 
 /// Slot indices of the first missed steps listed in the summary.
 pub const MISSED_LIST: usize = 10_000;
 
 /// Rows left at the end from which the formatting runs on two threads.
 const PARALLEL_TAIL: u64 = 20_000;
+
+/// Rows formatted by each of the two threads at a time.
+const HALF_BLOCK: u64 = 32_768;
+
+/// Rows between two drops of the rendered pages.
+const RELEASE_EVERY: u64 = 4096;
 
 /// Renders a log into `trace.csv` and `timing.csv`, row by row: all at
 /// once at the end, or (following a writer) rows far enough behind the
@@ -37,6 +47,8 @@ pub(crate) struct Renderer {
     stats: TraceStats,
     counts: TimingCounts,
     next: u64,
+    /// Rows whose pages this renderer has dropped.
+    released: u64,
     tb: Vec<u8>,
 }
 
@@ -66,10 +78,18 @@ impl Renderer {
         use std::io::Write;
         writeln!(timing, "{}", crate::record::timing::HEADER).map_err(|e| rerr(&timing_path, e))?;
         let info = view.info();
+        // z1 statistics cover the second half of the planned run; of a run
+        // without a planned length, the second half of what it committed
+        // so far.
+        let steps = match info.meta.steps {
+            LogMeta::UNTIL_STOPPED => info.committed,
+            k => k,
+        };
         Ok(Renderer {
-            stats: TraceStats::new(info.meta.steps as f64 * info.meta.dt),
+            stats: TraceStats::new(steps as f64 * info.meta.dt),
             counts: TimingCounts::default(),
             next: 0,
+            released: 0,
             tb: Vec::with_capacity((1 << 20) + 256),
             trace,
             timing,
@@ -144,8 +164,24 @@ impl Renderer {
                 None => {}
             }
             self.next += 1;
+            if self.next.is_multiple_of(RELEASE_EVERY) {
+                self.done_upto(self.next);
+            }
         }
         Ok(())
+    }
+
+    /// Rows before `j` are rendered: say so to the grower, and drop their
+    /// pages.
+    fn done_upto(&mut self, j: u64) {
+        let m = &self.view.m;
+        if m.rendered.load(Ordering::Relaxed) != NOT_FOLLOWED {
+            m.rendered.store(j, Ordering::Release);
+        }
+        // Its own range: pages the writer's side dropped fault back in
+        // when they are read.
+        m.release(self.released, j);
+        self.released = j;
     }
 
     /// Render the rest of the committed steps and close both files.
@@ -155,23 +191,29 @@ impl Renderer {
         let end_ns = info.committed.saturating_mul(info.meta.dt_ns);
         let left = info.committed.saturating_sub(self.next);
         if left >= PARALLEL_TAIL {
-            // The formatting of a long rest on both CPUs; the accounting
-            // (sums in row order) stays on this thread.
-            let (from, mid, to) = (self.next, self.next + left / 2, info.committed);
-            let view = &self.view;
-            let (a, b) = std::thread::scope(|sc| {
-                let h = sc.spawn(|| view.format_rows(from, mid, end_ns));
-                let b = view.format_rows(mid, to, end_ns);
-                (h.join(), b)
-            });
-            let a = a.unwrap_or_else(|_| view.format_rows(from, mid, end_ns));
+            // The formatting of a long rest on both CPUs, a block at a
+            // time (so the memory it takes does not grow with the rest);
+            // the accounting (sums in row order) stays on this thread.
             let tp = self.trace_path.clone();
-            for buf in [a, b] {
-                if let Err(e) = self.trace.write_raw(&buf) {
-                    return Err(self.err(&tp, e));
+            while self.next < info.committed {
+                let from = self.next;
+                let to = (from + 2 * HALF_BLOCK).min(info.committed);
+                let mid = from + (to - from) / 2;
+                let view = &self.view;
+                let (a, b) = std::thread::scope(|sc| {
+                    let h = sc.spawn(|| view.format_rows(from, mid, end_ns));
+                    let b = view.format_rows(mid, to, end_ns);
+                    (h.join(), b)
+                });
+                let a = a.unwrap_or_else(|_| view.format_rows(from, mid, end_ns));
+                for buf in [a, b] {
+                    if let Err(e) = self.trace.write_raw(&buf) {
+                        return Err(self.err(&tp, e));
+                    }
                 }
+                self.account(to, end_ns)?;
+                self.done_upto(to);
             }
-            self.account(to, end_ns)?;
         }
         self.advance(info.committed, end_ns)?;
         let tp = self.trace_path.clone();

@@ -1,14 +1,19 @@
 //! The writer of `record.bin`: [`Recorder`], the one [`Sink`] every run
 //! writes its record through.
 //!
-//! Data path: [`Recorder::create`] makes the file, maps it, fills the
-//! header and allocates the first chunks before tick 0, then starts the
-//! grower thread; each record event stores its words into the slot
-//! (a sample's presence word last, with release ordering), and
-//! [`Sink::step`] advances the committed counter after the step's words.
-//! [`Recorder::finish`] stops the grower, marks the log finished and
-//! renders it ([`super::render`]); [`Recorder::follow`] renders on a
-//! thread of its own while the run goes.
+//! Data path: [`Recorder::create`] makes the file (the header only), maps
+//! the whole capacity (the planned steps, or what [`MAX_LOG_BYTES`] holds
+//! for a run until stopped), fills the header and allocates the first
+//! chunks before tick 0, then starts the grower thread; each record event
+//! stores its words into the slot (a sample's presence word last, with
+//! release ordering), and [`Sink::step`] advances the committed counter
+//! after the step's words. A slot past what is allocated (the grower fell
+//! behind) is allocated here, on a cold path; one that cannot be stops
+//! the record ([`Recorder::error`]). [`Recorder::finish`] stops the
+//! grower, marks the log finished and renders it ([`super::render`]);
+//! [`Recorder::follow`] renders on a thread of its own while the run goes.
+//! A test-only hook (`tear`, compiled into this crate's unit tests alone)
+//! stops the writer between two words of a slot.
 
 use super::grower::grow;
 use super::layout::{flag, Header, LogMeta, Slot, HEADER_BYTES, LOG_FILE, MAX_LOG_BYTES};
@@ -57,8 +62,9 @@ impl std::fmt::Debug for Recorder {
 unsafe impl Send for Recorder {}
 
 impl Recorder {
-    /// Create `dir/record.bin` (and `dir`), sized for `meta.steps` steps,
-    /// with its first chunks allocated; starts the grower thread.
+    /// Create `dir/record.bin` (and `dir`), for `meta.steps` steps (or,
+    /// with [`LogMeta::UNTIL_STOPPED`], as many as [`MAX_LOG_BYTES`]
+    /// holds), with its first chunks allocated; starts the grower thread.
     pub fn create(dir: &Path, meta: &LogMeta) -> Result<Recorder, RecordError> {
         let path = dir.join(LOG_FILE);
         let err = |what: &'static str, e: &dyn std::fmt::Display| RecordError::Log {
@@ -66,24 +72,38 @@ impl Recorder {
             path: crate::text::path(&path),
             reason: e.to_string(),
         };
+        // `--out` naming a file is the folder's fault, not the record's.
+        let not_folder = dir.ancestors().find(|a| a.exists()).filter(|a| !a.is_dir());
+        if let Some(a) = not_folder {
+            return Err(RecordError::Folder {
+                dir: crate::text::path(dir),
+                reason: if a == dir {
+                    "it is a file".into()
+                } else {
+                    format!("{} is a file", crate::text::path(a))
+                },
+            });
+        }
         std::fs::create_dir_all(dir).map_err(|e| err("create", &e))?;
         let n = meta.n.clamp(1, MAX_ORDER);
         let words = super::layout::slot_words(n);
         let slot_bytes = (words * 8) as u64;
-        let capacity = meta.steps.max(1);
-        let len = (HEADER_BYTES as u64)
-            .checked_add(capacity.saturating_mul(slot_bytes))
-            .filter(|l| *l <= MAX_LOG_BYTES)
-            .ok_or_else(|| {
-                err(
-                    "create",
-                    &format!(
-                        "a run of {} steps needs more than the largest supported record ({} GiB)",
-                        meta.steps,
-                        MAX_LOG_BYTES >> 30
-                    ),
-                )
-            })?;
+        let most = (MAX_LOG_BYTES - HEADER_BYTES as u64) / slot_bytes;
+        let capacity = if meta.steps == LogMeta::UNTIL_STOPPED {
+            most
+        } else if meta.steps <= most {
+            meta.steps.max(1)
+        } else {
+            return Err(err(
+                "create",
+                &format!(
+                    "a run of {} steps needs more than the largest supported record ({} GiB)",
+                    meta.steps,
+                    MAX_LOG_BYTES >> 30
+                ),
+            ));
+        };
+        let len = HEADER_BYTES as u64 + capacity * slot_bytes;
         let file = std::fs::OpenOptions::new()
             .read(true)
             .write(true)
@@ -91,23 +111,26 @@ impl Recorder {
             .truncate(true)
             .open(&path)
             .map_err(|e| err("create", &e))?;
-        file.set_len(len).map_err(|e| err("create", &e))?;
+        // The header now; the slots as they are allocated. The mapping
+        // spans them all, the file only what is allocated.
+        file.set_len(HEADER_BYTES as u64)
+            .map_err(|e| err("create", &e))?;
         let map = memmap2::MmapOptions::new()
             .len(len as usize)
             .map_raw(&file)
             .map_err(|e| err("map", &e))?;
         // One MiB or 4096 slots per chunk, whichever is more.
         let chunk = ((1u64 << 20) / slot_bytes).max(4096);
-        let m = Arc::new(Mapping {
+        let m = Arc::new(Mapping::new(
             map,
             file,
-            path: path.clone(),
+            path.clone(),
             slot_bytes,
             capacity,
             chunk,
-            stop: AtomicBool::new(false),
-            grow_error: std::sync::Mutex::new(None),
-        });
+        ));
+        m.row_bytes
+            .store(super::grower::first_row_bytes(n), Ordering::Relaxed);
         {
             // SAFETY: the header area is ours alone until the log is returned.
             let h = unsafe { &mut *(m.map.as_mut_ptr() as *mut Header) };
@@ -177,7 +200,16 @@ impl Recorder {
     #[cold]
     fn grow_now(&mut self, j: u64) -> Option<()> {
         if self.failed.is_some() || j >= self.m.capacity {
-            self.fail_grow(j, "beyond the planned steps".into());
+            let reason = if self.m.header().steps == LogMeta::UNTIL_STOPPED {
+                format!(
+                    "it reached the largest supported record ({} GiB, {} steps)",
+                    MAX_LOG_BYTES >> 30,
+                    self.m.capacity
+                )
+            } else {
+                "beyond the planned steps".into()
+            };
+            self.fail_grow(j, reason);
             return None;
         }
         let from = self.allocated;
@@ -186,6 +218,8 @@ impl Recorder {
             self.fail_grow(j, e);
             return None;
         }
+        // The grower fell behind: what it would have dropped, too.
+        self.m.release_behind(j);
         self.allocated = to;
         Some(())
     }
@@ -240,6 +274,9 @@ impl Recorder {
     pub fn follow(&mut self, lag: u64) -> Result<(), RecordError> {
         let view = LogView::from_mapping(Arc::clone(&self.m))?;
         let mut renderer = Renderer::new(view, &self.dir)?;
+        // From now on the grower keeps the unrendered rows mapped and
+        // counts them in the disk the rendering needs.
+        self.m.rendered.store(0, Ordering::Release);
         let stop = Arc::new(AtomicBool::new(false));
         let m = Arc::clone(&self.m);
         let s = Arc::clone(&stop);
@@ -273,6 +310,19 @@ impl Recorder {
     }
 }
 
+#[cfg(test)]
+impl Recorder {
+    /// The mapping (tests: to drop pages at once, to find a slot).
+    pub(super) fn mapping(&self) -> &Arc<Mapping> {
+        &self.m
+    }
+
+    /// The address of slot j (tests: to arm [`tear`]).
+    pub(super) fn slot_ptr(&self, j: u64) -> *mut u64 {
+        self.base.wrapping_add(j as usize * self.words)
+    }
+}
+
 impl Drop for Recorder {
     fn drop(&mut self) {
         self.m.stop.store(true, Ordering::Release);
@@ -286,6 +336,8 @@ impl Drop for Recorder {
 fn put(p: *mut u64, i: usize, v: u64) {
     // SAFETY: callers pass a slot pointer and i < slot_words.
     unsafe { p.add(i).write(v) }
+    #[cfg(test)]
+    tear::after_put(p, i);
 }
 
 #[inline]
@@ -348,5 +400,34 @@ impl Sink for Recorder {
         }
         put(p, s.dw(), dw.to_bits());
         self.m.header().committed.store(k + 1, Ordering::Release);
+    }
+}
+
+/// A test-only stop between the words of one slot (the crash tests of
+/// `super::tests`); not compiled into the product.
+#[cfg(test)]
+pub(super) mod tear {
+    use std::cell::Cell;
+
+    /// The word's address and what to do there.
+    type Armed = Option<(usize, fn())>;
+
+    thread_local! {
+        static AT: Cell<Armed> = const { Cell::new(None) };
+    }
+
+    /// Call `then` right after word `i` of the slot at `slot` is written
+    /// (by this thread).
+    pub(in super::super) fn arm(slot: *mut u64, i: usize, then: fn()) {
+        AT.set(Some((slot.wrapping_add(i) as usize, then)));
+    }
+
+    pub(super) fn after_put(p: *mut u64, i: usize) {
+        if let Some((at, then)) = AT.get() {
+            if p.wrapping_add(i) as usize == at {
+                AT.set(None);
+                then();
+            }
+        }
     }
 }

@@ -1,0 +1,101 @@
+//! A run owns its folder: `cosim sim` into a folder holding an earlier
+//! run (with its figures) is refused in one line; with `--force` exactly
+//! the earlier run's files go (the figures `cosim plot` drew among them)
+//! and everything else stays; `--out` naming a file is blamed on the
+//! folder.
+
+mod common;
+
+use common::TempDir;
+use std::path::Path;
+use std::process::Command;
+
+/// `cosim ARGS…`: (exit code, stderr).
+fn cosim(args: &[&str]) -> (Option<i32>, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_cosim"))
+        .args(args)
+        .output()
+        .expect("run cosim");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .expect("read")
+        .map(|e| e.expect("entry").file_name().into_string().expect("utf-8"))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_run_owns_its_folder() {
+    let tmp = TempDir::new("run-folder");
+    let dir = tmp.path().join("run");
+    let sim = |duration: &str, extra: &[&str]| {
+        let mut a = vec!["sim", "--duration", duration, "--out", s(&dir)];
+        a.extend_from_slice(extra);
+        cosim(&a)
+    };
+    let (code, err) = sim("0.05", &["--plot"]);
+    assert_eq!(code, Some(0), "{err}");
+    let figures: Vec<String> = names(&dir)
+        .into_iter()
+        .filter(|n| n.ends_with(".png") || n.ends_with(".svg"))
+        .collect();
+    assert!(figures.len() >= 10, "{figures:?}");
+    for f in ["launch.log", "notes.txt"] {
+        std::fs::write(dir.join(f), b"kept\n").expect("write");
+    }
+
+    let (code, err) = sim("0.02", &[]);
+    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains(&format!("{} holds an earlier run (", dir.display()))
+            && err.contains("use --force to replace it"),
+        "{err}"
+    );
+    assert!(dir.join(&figures[0]).exists(), "nothing removed");
+
+    let (code, err) = sim("0.02", &["--force"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(
+        names(&dir),
+        [
+            "launch.log",
+            "notes.txt",
+            "summary.json",
+            "timing.csv",
+            "trace.csv"
+        ],
+        "the earlier run's files, figures among them, are gone; others stay"
+    );
+    let trace = std::fs::read_to_string(dir.join("trace.csv")).expect("trace");
+    assert_eq!(trace.lines().count(), 1 + 20, "the new run's 20 rows");
+
+    let file = tmp.path().join("afile");
+    std::fs::write(&file, b"x").expect("write");
+    for force in [false, true] {
+        let mut a = vec!["sim", "--duration", "0.02", "--out", s(&file)];
+        if force {
+            a.push("--force");
+        }
+        let (code, err) = cosim(&a);
+        assert_eq!(code, Some(1), "{err}");
+        assert_eq!(
+            err.trim(),
+            format!(
+                "cosim: cannot use {} as a run folder: it is a file",
+                file.display()
+            )
+        );
+    }
+}

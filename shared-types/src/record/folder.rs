@@ -1,0 +1,286 @@
+//! A run owns its folder: before a run writes into `DIR`, [`claim`] makes
+//! sure that no earlier run's files are left there to be mistaken for its
+//! own (a shorter run beside the figures of a longer one).
+//!
+//! Data path: `cosim sim` and `plant-proc` call [`claim`] with their
+//! `--force` flag before the record is created; it lists the files of
+//! `DIR` that a run or `cosim plot` writes ([`is_run_file`]), refuses them
+//! without `--force` and removes exactly those with it. Anything else in
+//! the folder (the supervisor's `launch.log`, the user's own files, links,
+//! sub-folders) is left alone.
+
+use super::RecordError;
+use std::path::Path;
+
+/// The files of a run folder that a run writes, by exact name.
+const RUN_FILES: [&str; 4] = [
+    super::log::LOG_FILE,
+    "trace.csv",
+    "timing.csv",
+    "summary.json",
+];
+
+/// The figures `cosim plot` draws into a run folder (`cosim/src/plot/run.rs`),
+/// each as `NAME.svg` and `NAME.png`; `x<i>`, `theta<i>` and `hgrm_<stem>`
+/// are families.
+const FIGURES: [&str; 7] = ["y_yd", "z1", "iota", "sigma", "v", "u", "hysteresis"];
+
+/// Whether a file named `name` in a run folder is one that a run (or
+/// `cosim plot` on it) writes: `record.bin`, `trace.csv`, `timing.csv`,
+/// `summary.json`, the histograms `*.hgrm`, and the run figures as
+/// `.svg`/`.png`.
+pub fn is_run_file(name: &str) -> bool {
+    if RUN_FILES.contains(&name) {
+        return true;
+    }
+    if let Some(stem) = name.strip_suffix(".hgrm") {
+        return !stem.is_empty();
+    }
+    let Some(stem) = name
+        .strip_suffix(".svg")
+        .or_else(|| name.strip_suffix(".png"))
+    else {
+        return false;
+    };
+    let numbered = |prefix: &str| {
+        stem.strip_prefix(prefix)
+            .is_some_and(|i| !i.is_empty() && i.bytes().all(|b| b.is_ascii_digit()))
+    };
+    FIGURES.contains(&stem)
+        || stem == "latency"
+        || numbered("x")
+        || numbered("theta")
+        || stem.strip_prefix("hgrm_").is_some_and(|s| !s.is_empty())
+}
+
+/// Make `dir` this run's folder: a new or empty folder (or one holding
+/// only other files) is fine; one holding an earlier run's files
+/// ([`is_run_file`], regular files only) is refused, unless `force`, in
+/// which case exactly those files are removed. A `dir` that is a file is
+/// refused.
+pub fn claim(dir: &Path, force: bool) -> Result<(), RecordError> {
+    let shown = crate::text::path(dir);
+    let folder = |reason: String| RecordError::Folder {
+        dir: shown.clone(),
+        reason,
+    };
+    let entries = match std::fs::read_dir(dir) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(_) if dir.exists() && !dir.is_dir() => return Err(folder("it is a file".into())),
+        Err(e) => return Err(folder(e.to_string())),
+    };
+    let mut found = Vec::new();
+    for e in entries {
+        let e = e.map_err(|e| folder(e.to_string()))?;
+        let Ok(name) = e.file_name().into_string() else {
+            continue;
+        };
+        // A link or a folder of that name was put there by someone else.
+        if is_run_file(&name) && e.file_type().is_ok_and(|t| t.is_file()) {
+            found.push(name);
+        }
+    }
+    if found.is_empty() {
+        return Ok(());
+    }
+    found.sort();
+    if !force {
+        return Err(RecordError::EarlierRun {
+            dir: shown,
+            files: list(&found),
+        });
+    }
+    for name in &found {
+        std::fs::remove_file(dir.join(name)).map_err(|e| {
+            folder(format!(
+                "cannot remove {}: {e}",
+                crate::text::path(&dir.join(name))
+            ))
+        })?;
+    }
+    Ok(())
+}
+
+/// "a, b, c" for a few names, "a, b, c, … (12 files)" for more.
+fn list(names: &[String]) -> String {
+    const SHOWN: usize = 4;
+    let mut s = names[..names.len().min(SHOWN)].join(", ");
+    if names.len() > SHOWN {
+        s.push_str(&format!(", … ({} files)", names.len()));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::PathBuf;
+
+    /// A scratch folder removed on drop (also when a test fails).
+    struct Scratch(PathBuf);
+
+    impl Scratch {
+        fn new(tag: &str) -> Scratch {
+            let d = std::env::temp_dir()
+                .join(format!("shared-types-folder-{tag}-{}", std::process::id()));
+            let _ = std::fs::remove_dir_all(&d);
+            std::fs::create_dir_all(&d).expect("scratch");
+            Scratch(d)
+        }
+    }
+
+    impl Drop for Scratch {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+
+    fn touch(dir: &Path, name: &str) {
+        std::fs::write(dir.join(name), b"x").expect("write");
+    }
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .expect("read")
+            .map(|e| e.expect("entry").file_name().into_string().expect("utf-8"))
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn the_run_files_are_known_by_name() {
+        for f in [
+            "record.bin",
+            "trace.csv",
+            "timing.csv",
+            "summary.json",
+            "loop_latency.hgrm",
+            "loop_latency_co.hgrm",
+            "y_yd.svg",
+            "y_yd.png",
+            "z1.png",
+            "x1.svg",
+            "x12.png",
+            "theta3.svg",
+            "iota.png",
+            "sigma.svg",
+            "v.png",
+            "u.svg",
+            "hysteresis.png",
+            "latency.svg",
+            "hgrm_loop_latency.png",
+        ] {
+            assert!(is_run_file(f), "{f}");
+        }
+        for f in [
+            "launch.log",
+            "notes.txt",
+            "x.png",
+            "xa.png",
+            "theta.svg",
+            "hgrm_.png",
+            ".hgrm",
+            "my_plot.png",
+            "trace.csv.bak",
+            "y_yd.pdf",
+            "soak.csv",
+            "mc.json",
+        ] {
+            assert!(!is_run_file(f), "{f}");
+        }
+    }
+
+    #[test]
+    fn a_new_or_empty_folder_is_claimed() {
+        let s = Scratch::new("new");
+        claim(&s.0.join("not-yet"), false).expect("a new folder");
+        assert!(!s.0.join("not-yet").exists(), "claim creates nothing");
+        claim(&s.0, false).expect("an empty folder");
+        touch(&s.0, "launch.log");
+        touch(&s.0, "notes.txt");
+        claim(&s.0, false).expect("only other files");
+        assert_eq!(names(&s.0), ["launch.log", "notes.txt"]);
+    }
+
+    #[test]
+    fn an_earlier_run_is_refused_without_force_in_one_line() {
+        let s = Scratch::new("refuse");
+        for f in ["trace.csv", "summary.json", "x1.png", "launch.log"] {
+            touch(&s.0, f);
+        }
+        let e = claim(&s.0, false).expect_err("refused").to_string();
+        assert_eq!(
+            e,
+            format!(
+                "{} holds an earlier run (summary.json, trace.csv, x1.png); use --force to replace it",
+                s.0.display()
+            )
+        );
+        assert_eq!(e.lines().count(), 1);
+        assert_eq!(
+            names(&s.0),
+            ["launch.log", "summary.json", "trace.csv", "x1.png"],
+            "nothing removed"
+        );
+    }
+
+    #[test]
+    fn many_files_are_listed_in_short() {
+        let s = Scratch::new("many");
+        for i in 1..=6 {
+            touch(&s.0, &format!("x{i}.png"));
+        }
+        let e = claim(&s.0, false).expect_err("refused").to_string();
+        assert!(
+            e.contains("(x1.png, x2.png, x3.png, x4.png, … (6 files))"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn force_removes_exactly_the_run_files() {
+        let s = Scratch::new("force");
+        let run = [
+            "record.bin",
+            "trace.csv",
+            "timing.csv",
+            "summary.json",
+            "loop_latency.hgrm",
+            "y_yd.svg",
+            "y_yd.png",
+            "theta2.png",
+            "hgrm_tick_lateness.svg",
+            "latency.png",
+        ];
+        let other = ["launch.log", "notes.txt", "my_plot.png", "soak.csv"];
+        for f in run.iter().chain(&other) {
+            touch(&s.0, f);
+        }
+        // A folder and a link named like run files belong to someone else.
+        std::fs::create_dir(s.0.join("z1.png")).expect("mkdir");
+        std::os::unix::fs::symlink("/dev/null", s.0.join("u.svg")).expect("symlink");
+        claim(&s.0, true).expect("replaced");
+        let mut left: Vec<&str> = other.to_vec();
+        left.extend(["u.svg", "z1.png"]);
+        left.sort();
+        assert_eq!(names(&s.0), left);
+        claim(&s.0, false).expect("now the folder is free");
+    }
+
+    #[test]
+    fn a_file_is_not_a_run_folder() {
+        let s = Scratch::new("file");
+        let f = s.0.join("afile");
+        touch(&s.0, "afile");
+        for force in [false, true] {
+            let e = claim(&f, force).expect_err("refused").to_string();
+            assert_eq!(
+                e,
+                format!("cannot use {} as a run folder: it is a file", f.display())
+            );
+        }
+        assert!(f.is_file(), "the file is left alone");
+    }
+}
