@@ -227,7 +227,12 @@ pub fn run_in_process(s: &Valid, cfg: &WorldConfig, out: &Path) -> anyhow::Resul
             Ok(true) => {}
             Ok(false) => break None,
             Err(Stop::Diverged(d)) => break Some(d),
-            Err(Stop::Failed(e)) => return Err(e.into()),
+            Err(Stop::Failed(e)) => {
+                // A full disk was checked to leave room for the rendering
+                // of what was committed: trace.csv keeps it.
+                rec.finish()?;
+                return Err(e.into());
+            }
         }
     };
     let rendered = rec.finish()?;

@@ -17,7 +17,9 @@
 //! kept if it arrived before the end of the last committed step.
 
 pub mod divergence;
+mod error;
 pub mod float;
+pub mod folder;
 pub mod hist;
 pub mod log;
 pub mod rows;
@@ -26,7 +28,8 @@ pub mod timing;
 pub mod trace;
 
 pub use divergence::{Divergence, Signal};
-pub use log::{LogMeta, RecordError, Recorder};
+pub use error::RecordError;
+pub use log::{LogMeta, Recorder};
 pub use rows::RowAssembler;
 pub use summary::{RunMode, Summary, TraceStats};
 pub use trace::{ActuatorRecord, ControlRecord, StepRecord};
