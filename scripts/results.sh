@@ -48,12 +48,12 @@ load() { cut -d' ' -f1-3 /proc/loadavg; }
 # on most seeds, so the noise-0.1 variant is the one shown in full).
 if step sim; then
   for sc in example2 example1-noise0.1 example1; do
-    "$B" sim --scenario "$sc" --seed "$SEED" --out "$OUT/$sc" --force --plot || [ $? -eq 3 ]   # 3 = diverged
+    "$B" sim --scenario "$sc" --seed "$SEED" --out "$OUT/$sc" --plot || [ $? -eq 3 ]   # 3 = diverged
     rm -rf "${FIG:?}/$sc" && mkdir -p "$FIG/$sc"
     cp "$OUT/$sc"/*.png "$OUT/$sc/summary.json" "$FIG/$sc/"
   done
   for sc in example2 example1-noise0.1; do
-    "$B" sim --scenario "$sc" --seed "$SEED" --noise-scale 0 --out "$OUT/$sc-noise0" --force
+    "$B" sim --scenario "$sc" --seed "$SEED" --noise-scale 0 --out "$OUT/$sc-noise0"
     cp "$OUT/$sc-noise0/summary.json" "$FIG/$sc/summary-noise0.json"
   done
 fi
@@ -74,7 +74,7 @@ if step rt; then
     read -r name scale secs <<<"$run"
     echo "real time $name: load before $(load)"
     "$B" launch --mode realtime --scenario example2 --rate-scale "$scale" --duration "$secs" \
-      --no-status --out "$OUT/rt-$name" --force || [ $? -eq 3 ]
+      --no-status --out "$OUT/rt-$name" || [ $? -eq 3 ]
     rm -rf "${FIG:?}/rt-$name" && mkdir -p "$FIG/rt-$name"
     cp "$OUT/rt-$name/summary.json" "$FIG/rt-$name/"
     echo "real time $name: load after $(load)"
@@ -83,7 +83,7 @@ if step rt; then
     name=rt-example1-noise0.1-seed$seed
     echo "real time $name: load before $(load)"
     "$B" launch --mode realtime --scenario example1-noise0.1 --seed "$seed" --duration 5 \
-      --no-status --out "$OUT/$name" --force || [ $? -eq 3 ]
+      --no-status --out "$OUT/$name" || [ $? -eq 3 ]
     rm -rf "${FIG:?}/$name" && mkdir -p "$FIG/$name"
     cp "$OUT/$name/summary.json" "$FIG/$name/"
   done

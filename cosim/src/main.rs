@@ -168,9 +168,6 @@ struct SimArgs {
     /// Also draw the figures of the run into the output folder (as `cosim plot`).
     #[arg(long)]
     plot: bool,
-    /// Replace an earlier run's files in the output folder (refused otherwise).
-    #[arg(long)]
-    force: bool,
 }
 
 #[derive(Args, Debug)]
@@ -227,7 +224,10 @@ fn sim(a: &SimArgs) -> Result<u8> {
         actuation: actuation(a.actuation.as_deref())?,
         latency: a.latency.parse().map_err(anyhow::Error::msg)?,
     };
-    shared_types::record::folder::claim(&out, a.force)?;
+    let gone = shared_types::record::folder::claim(&out, cfg.latency.replayed())?;
+    if let Some(note) = shared_types::record::folder::replaced_note(&out, &gone) {
+        say(&note);
+    }
     let outcome = cosim::run_in_process(&s, &cfg, &out)?;
     say(&outcome.summary.human());
     say(&format!(

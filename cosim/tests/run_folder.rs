@@ -1,8 +1,8 @@
-//! A run owns its folder: `cosim sim` into a folder holding an earlier
-//! run (with its figures) is refused in one line; with `--force` exactly
-//! the earlier run's files go (the figures `cosim plot` drew among them)
-//! and everything else stays; `--out` naming a file is blamed on the
-//! folder.
+//! A run owns its folder: `cosim sim` into a folder holding an earlier run
+//! (with its figures) removes exactly the earlier run's files (the figures
+//! `cosim plot` drew among them), says so in one line and leaves
+//! everything else; a replay into the folder it replays is refused; `--out`
+//! naming a file is blamed on the folder.
 
 mod common;
 
@@ -10,14 +10,15 @@ use common::TempDir;
 use std::path::Path;
 use std::process::Command;
 
-/// `cosim ARGS…`: (exit code, stderr).
-fn cosim(args: &[&str]) -> (Option<i32>, String) {
+/// `cosim ARGS…`: (exit code, stdout, stderr).
+fn cosim(args: &[&str]) -> (Option<i32>, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_cosim"))
         .args(args)
         .output()
         .expect("run cosim");
     (
         out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
 }
@@ -44,8 +45,9 @@ fn a_run_owns_its_folder() {
         a.extend_from_slice(extra);
         cosim(&a)
     };
-    let (code, err) = sim("0.05", &["--plot"]);
+    let (code, out, err) = sim("0.05", &["--plot"]);
     assert_eq!(code, Some(0), "{err}");
+    assert!(!out.contains("replaced"), "{out}");
     let figures: Vec<String> = names(&dir)
         .into_iter()
         .filter(|n| n.ends_with(".png") || n.ends_with(".svg"))
@@ -55,23 +57,20 @@ fn a_run_owns_its_folder() {
         std::fs::write(dir.join(f), b"kept\n").expect("write");
     }
 
-    let (code, err) = sim("0.02", &[]);
-    assert_eq!(code, Some(1), "{err}");
-    assert_eq!(err.trim().lines().count(), 1, "{err}");
-    assert!(
-        err.contains(&format!("{} holds an earlier run (", dir.display()))
-            && err.contains("use --force to replace it"),
-        "{err}"
-    );
-    assert!(dir.join(&figures[0]).exists(), "nothing removed");
-
-    let (code, err) = sim("0.02", &["--force"]);
+    let (code, out, err) = sim("0.02", &[]);
     assert_eq!(code, Some(0), "{err}");
+    let notes: Vec<&str> = out.lines().filter(|l| l.contains("replaced")).collect();
+    assert_eq!(notes.len(), 1, "{out}");
+    assert!(
+        notes[0].starts_with(&format!("replaced the earlier run in {} (", dir.display())),
+        "{out}"
+    );
     assert_eq!(
         names(&dir),
         [
             "launch.log",
             "notes.txt",
+            "scenario.toml",
             "summary.json",
             "timing.csv",
             "trace.csv"
@@ -81,21 +80,27 @@ fn a_run_owns_its_folder() {
     let trace = std::fs::read_to_string(dir.join("trace.csv")).expect("trace");
     assert_eq!(trace.lines().count(), 1 + 20, "the new run's 20 rows");
 
+    let replay = format!("replay:{}", dir.display());
+    let (code, _, err) = cosim(&["sim", "--latency", &replay, "--out", s(&dir)]);
+    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(
+        err.trim(),
+        format!(
+            "cosim: {} is the run being replayed; give the replay a folder of its own (--out)",
+            dir.display()
+        )
+    );
+    assert!(dir.join("trace.csv").exists(), "nothing removed");
+
     let file = tmp.path().join("afile");
     std::fs::write(&file, b"x").expect("write");
-    for force in [false, true] {
-        let mut a = vec!["sim", "--duration", "0.02", "--out", s(&file)];
-        if force {
-            a.push("--force");
-        }
-        let (code, err) = cosim(&a);
-        assert_eq!(code, Some(1), "{err}");
-        assert_eq!(
-            err.trim(),
-            format!(
-                "cosim: cannot use {} as a run folder: it is a file",
-                file.display()
-            )
-        );
-    }
+    let (code, _, err) = cosim(&["sim", "--duration", "0.02", "--out", s(&file)]);
+    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(
+        err.trim(),
+        format!(
+            "cosim: cannot use {} as a run folder: it is a file",
+            file.display()
+        )
+    );
 }

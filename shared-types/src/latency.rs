@@ -89,6 +89,14 @@ impl Default for LatencySpec {
 }
 
 impl LatencySpec {
+    /// The run folder a replay reads, if this is one.
+    pub fn replayed(&self) -> Option<&std::path::Path> {
+        match &self.delay {
+            Delay::Replay(p) => Some(p),
+            _ => None,
+        }
+    }
+
     /// Whether this is zero latency without loss.
     pub fn is_none(&self) -> bool {
         self.delay == Delay::None && self.loss == 0.0

@@ -255,7 +255,7 @@ pub fn launch_with(
 ) -> Result<Summary, BenchError> {
     let mut v = args.to_vec();
     v.extend(["--domain".into(), crate::launch::unique_domain()]);
-    v.extend(["--force".into(), "--out".into(), out.display().to_string()]);
+    v.extend(["--out".into(), out.display().to_string()]);
     let mut spec = ProcessFlags::from_args(&v)?.into_spec();
     spec.pin = place.pin.clone();
     spec.prio = place.prio;

@@ -225,7 +225,7 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, BenchError> {
     settle();
     let st = Command::new(cfg.bin_dir.join("cosim"))
         .args(["sim", WORKLOAD[0], WORKLOAD[1], WORKLOAD[2], WORKLOAD[3]])
-        .args(["--duration", "200", "--force", "--out"])
+        .args(["--duration", "200", "--out"])
         .arg(&dir)
         .stdout(std::process::Stdio::null())
         .status();

@@ -64,8 +64,6 @@ pub struct PlantConfig {
     pub domain: String,
     /// Keep `record.bin` after rendering.
     pub keep_log: bool,
-    /// Replace an earlier run's files in `out` (refused otherwise).
-    pub force: bool,
 }
 
 impl PlantConfig {
@@ -136,7 +134,6 @@ impl PlantConfig {
             hygiene: ctx.hygiene.report.clone(),
             domain: c.domain.clone(),
             keep_log: p.keep_log,
-            force: p.force,
             scenario: s,
         })
     }
@@ -169,7 +166,10 @@ fn run_opened<Tr: Transport>(
     // The record first: a run folder that cannot hold it fails at once.
     let world =
         World::new(&cfg.scenario, &cfg.world).map_err(|e| NodeError::Input(e.to_string()))?;
-    shared_types::record::folder::claim(&cfg.out, cfg.force)?;
+    let gone = shared_types::record::folder::claim(&cfg.out, cfg.world.latency.replayed())?;
+    if let Some(note) = shared_types::record::folder::replaced_note(&cfg.out, &gone) {
+        eprintln!("plant-proc: {note}");
+    }
     let mut rec = Recorder::create(&cfg.out, &cfg.log_meta(world.steps()))?;
     rec.keep_log(cfg.keep_log);
     cfg.scenario

@@ -32,13 +32,11 @@ pub enum RecordError {
         /// Why not.
         reason: String,
     },
-    /// The run folder holds an earlier run's files (and no `--force`).
-    #[error("{dir} holds an earlier run ({files}); use --force to replace it")]
-    EarlierRun {
+    /// The run folder is the folder of the run being replayed.
+    #[error("{dir} is the run being replayed; give the replay a folder of its own (--out)")]
+    ReplaysItself {
         /// The folder.
         dir: String,
-        /// Some of the files, by name.
-        files: String,
     },
     /// Writing the CSV files failed; the log is kept.
     #[error("cannot write {path}: {reason} (the binary log {log} is kept; `cosim recover` renders it again)")]

@@ -2,12 +2,13 @@
 //! sure that no earlier run's files are left there to be mistaken for its
 //! own (a shorter run beside the figures of a longer one).
 //!
-//! Data path: `cosim sim` and `plant-proc` call [`claim`] with their
-//! `--force` flag before the record is created; it lists the files of
-//! `DIR` that a run or `cosim plot` writes ([`is_run_file`]), refuses them
-//! without `--force` and removes exactly those with it. Anything else in
-//! the folder (the supervisor's `launch.log`, the user's own files, links,
-//! sub-folders) is left alone.
+//! Data path: `cosim sim` and `plant-proc` call [`claim`] before the
+//! record is created; it removes the files of `DIR` that a run or
+//! `cosim plot` writes ([`is_run_file`]) and the caller prints one line
+//! naming them ([`replaced_note`]). Anything else in the folder (the
+//! supervisor's `launch.log`, the user's own files, links, sub-folders) is
+//! left alone. The folder of the run being replayed is refused: the
+//! replay reads it.
 
 use super::RecordError;
 use std::path::Path;
@@ -54,12 +55,13 @@ pub fn is_run_file(name: &str) -> bool {
         || stem.strip_prefix("hgrm_").is_some_and(|s| !s.is_empty())
 }
 
-/// Make `dir` this run's folder: a new or empty folder (or one holding
-/// only other files) is fine; one holding an earlier run's files
-/// ([`is_run_file`], regular files only) is refused, unless `force`, in
-/// which case exactly those files are removed. A `dir` that is a file is
-/// refused.
-pub fn claim(dir: &Path, force: bool) -> Result<(), RecordError> {
+/// Make `dir` this run's folder: the files an earlier run wrote there
+/// ([`is_run_file`], regular files only) are removed, so that nothing of
+/// it is left beside this run's files; their names are returned, for the
+/// caller's one-line note. Anything else stays. Refused: a `dir` that is a
+/// file, and the folder of the run being replayed (`replayed`), which the
+/// replay reads.
+pub fn claim(dir: &Path, replayed: Option<&Path>) -> Result<Vec<String>, RecordError> {
     let shown = crate::text::path(dir);
     let folder = |reason: String| RecordError::Folder {
         dir: shown.clone(),
@@ -67,10 +69,19 @@ pub fn claim(dir: &Path, force: bool) -> Result<(), RecordError> {
     };
     let entries = match std::fs::read_dir(dir) {
         Ok(e) => e,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
         Err(_) if dir.exists() && !dir.is_dir() => return Err(folder("it is a file".into())),
         Err(e) => return Err(folder(e.to_string())),
     };
+    if let Some(r) = replayed {
+        let same = match (dir.canonicalize(), r.canonicalize()) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => false,
+        };
+        if same {
+            return Err(RecordError::ReplaysItself { dir: shown });
+        }
+    }
     let mut found = Vec::new();
     for e in entries {
         let e = e.map_err(|e| folder(e.to_string()))?;
@@ -82,16 +93,7 @@ pub fn claim(dir: &Path, force: bool) -> Result<(), RecordError> {
             found.push(name);
         }
     }
-    if found.is_empty() {
-        return Ok(());
-    }
     found.sort();
-    if !force {
-        return Err(RecordError::EarlierRun {
-            dir: shown,
-            files: list(&found),
-        });
-    }
     for name in &found {
         std::fs::remove_file(dir.join(name)).map_err(|e| {
             folder(format!(
@@ -100,7 +102,18 @@ pub fn claim(dir: &Path, force: bool) -> Result<(), RecordError> {
             ))
         })?;
     }
-    Ok(())
+    Ok(found)
+}
+
+/// The one-line note of what [`claim`] replaced, `None` if nothing.
+pub fn replaced_note(dir: &Path, removed: &[String]) -> Option<String> {
+    (!removed.is_empty()).then(|| {
+        format!(
+            "replaced the earlier run in {} ({})",
+            crate::text::path(dir),
+            list(removed)
+        )
+    })
 }
 
 /// "a, b, c" for a few names, "a, b, c, … (12 files)" for more.
@@ -196,35 +209,34 @@ mod tests {
     #[test]
     fn a_new_or_empty_folder_is_claimed() {
         let s = Scratch::new("new");
-        claim(&s.0.join("not-yet"), false).expect("a new folder");
+        assert!(claim(&s.0.join("not-yet"), None)
+            .expect("a new folder")
+            .is_empty());
         assert!(!s.0.join("not-yet").exists(), "claim creates nothing");
-        claim(&s.0, false).expect("an empty folder");
+        assert!(claim(&s.0, None).expect("an empty folder").is_empty());
         touch(&s.0, "launch.log");
         touch(&s.0, "notes.txt");
-        claim(&s.0, false).expect("only other files");
+        assert!(claim(&s.0, None).expect("only other files").is_empty());
         assert_eq!(names(&s.0), ["launch.log", "notes.txt"]);
     }
 
     #[test]
-    fn an_earlier_run_is_refused_without_force_in_one_line() {
-        let s = Scratch::new("refuse");
+    fn an_earlier_run_is_replaced_and_named_in_one_line() {
+        let s = Scratch::new("replace");
         for f in ["trace.csv", "summary.json", "x1.png", "launch.log"] {
             touch(&s.0, f);
         }
-        let e = claim(&s.0, false).expect_err("refused").to_string();
+        let gone = claim(&s.0, None).expect("replaced");
+        assert_eq!(gone, ["summary.json", "trace.csv", "x1.png"]);
         assert_eq!(
-            e,
+            replaced_note(&s.0, &gone).expect("a note"),
             format!(
-                "{} holds an earlier run (summary.json, trace.csv, x1.png); use --force to replace it",
+                "replaced the earlier run in {} (summary.json, trace.csv, x1.png)",
                 s.0.display()
             )
         );
-        assert_eq!(e.lines().count(), 1);
-        assert_eq!(
-            names(&s.0),
-            ["launch.log", "summary.json", "trace.csv", "x1.png"],
-            "nothing removed"
-        );
+        assert_eq!(names(&s.0), ["launch.log"]);
+        assert_eq!(replaced_note(&s.0, &[]), None);
     }
 
     #[test]
@@ -233,21 +245,23 @@ mod tests {
         for i in 1..=6 {
             touch(&s.0, &format!("x{i}.png"));
         }
-        let e = claim(&s.0, false).expect_err("refused").to_string();
+        let gone = claim(&s.0, None).expect("replaced");
+        let note = replaced_note(&s.0, &gone).expect("a note");
         assert!(
-            e.contains("(x1.png, x2.png, x3.png, x4.png, … (6 files))"),
-            "{e}"
+            note.contains("(x1.png, x2.png, x3.png, x4.png, … (6 files))"),
+            "{note}"
         );
     }
 
     #[test]
-    fn force_removes_exactly_the_run_files() {
-        let s = Scratch::new("force");
+    fn exactly_the_run_files_are_removed() {
+        let s = Scratch::new("exact");
         let run = [
             "record.bin",
             "trace.csv",
             "timing.csv",
             "summary.json",
+            "scenario.toml",
             "loop_latency.hgrm",
             "y_yd.svg",
             "y_yd.png",
@@ -262,12 +276,32 @@ mod tests {
         // A folder and a link named like run files belong to someone else.
         std::fs::create_dir(s.0.join("z1.png")).expect("mkdir");
         std::os::unix::fs::symlink("/dev/null", s.0.join("u.svg")).expect("symlink");
-        claim(&s.0, true).expect("replaced");
+        assert_eq!(claim(&s.0, None).expect("replaced").len(), run.len());
         let mut left: Vec<&str> = other.to_vec();
         left.extend(["u.svg", "z1.png"]);
         left.sort();
         assert_eq!(names(&s.0), left);
-        claim(&s.0, false).expect("now the folder is free");
+        assert!(claim(&s.0, None)
+            .expect("now the folder is free")
+            .is_empty());
+    }
+
+    #[test]
+    fn the_replayed_run_is_not_replaced() {
+        let s = Scratch::new("self");
+        touch(&s.0, "record.bin");
+        let e = claim(&s.0, Some(&s.0.join(".")))
+            .expect_err("refused")
+            .to_string();
+        assert_eq!(
+            e,
+            format!(
+                "{} is the run being replayed; give the replay a folder of its own (--out)",
+                s.0.display()
+            )
+        );
+        assert_eq!(names(&s.0), ["record.bin"], "nothing removed");
+        claim(&s.0, Some(&s.0.join("other"))).expect("another run replayed");
     }
 
     #[test]
@@ -275,13 +309,11 @@ mod tests {
         let s = Scratch::new("file");
         let f = s.0.join("afile");
         touch(&s.0, "afile");
-        for force in [false, true] {
-            let e = claim(&f, force).expect_err("refused").to_string();
-            assert_eq!(
-                e,
-                format!("cannot use {} as a run folder: it is a file", f.display())
-            );
-        }
+        let e = claim(&f, None).expect_err("refused").to_string();
+        assert_eq!(
+            e,
+            format!("cannot use {} as a run folder: it is a file", f.display())
+        );
         assert!(f.is_file(), "the file is left alone");
     }
 }

@@ -343,9 +343,6 @@ pub struct PlantArgs {
     /// Keep the binary record (record.bin) after rendering the CSV files.
     #[arg(long)]
     pub keep_log: bool,
-    /// Replace an earlier run's files in the run folder (refused otherwise).
-    #[arg(long)]
-    pub force: bool,
 }
 
 /// The flags of the controller and the actuator only.
@@ -384,9 +381,6 @@ impl PlantArgs {
         }
         if self.keep_log {
             a.push("--keep-log".into());
-        }
-        if self.force {
-            a.push("--force".into());
         }
         a
     }
