@@ -198,7 +198,7 @@ fn a_real_time_run_with_forced_misses_equals_its_replay() {
 }
 
 #[test]
-fn the_plant_loop_allocates_nothing_after_warm_up_with_the_hygiene_on() {
+fn the_plant_loop_allocates_nothing_after_warm_up_in_the_default_layout() {
     let spec = rt("rt-alloc", "14", "2", "1", "iceoryx2");
     let o = spec.run();
     assert_ok(&o);
@@ -222,6 +222,25 @@ fn the_plant_loop_allocates_nothing_after_warm_up_with_the_hygiene_on() {
             .and_then(|n| n.trim().parse().ok())
             .unwrap_or(0);
         assert!(ipc > 0, "{line}");
+    }
+    // The default layout (docs/BENCHMARKS.md, the layout study): all three
+    // on one CPU, the quietest, at SCHED_FIFO priorities rising along the
+    // ring, where the kernel grants FIFO.
+    let online = shared_types::runtime::hygiene::online_cpus();
+    let h = &rt.rt;
+    if online.len() > 1 {
+        assert_eq!(h.plant.cpus.len(), 1, "{h:?}");
+        assert!(online.contains(&h.plant.cpus[0]), "{h:?}");
+        assert!(
+            h.ctrl.cpus == h.plant.cpus && h.act.cpus == h.plant.cpus,
+            "{h:?}"
+        );
+    }
+    if h.plant.policy == "SCHED_FIFO" {
+        use shared_types::runtime::args::defaults::RING_PRIO;
+        let got = [h.plant.priority, h.ctrl.priority, h.act.priority];
+        assert_eq!(got, RING_PRIO, "{h:?}");
+        assert!(RING_PRIO[0] < RING_PRIO[1] && RING_PRIO[1] < RING_PRIO[2]);
     }
 }
 

@@ -12,8 +12,18 @@ use shared_types::record::Summary;
 use std::path::Path;
 
 /// The ring layout's priorities: plant < controller < actuator, so each
-/// hop's receiver preempts its sender at once on their one CPU.
-pub const RING_PRIO: [i32; 3] = [70, 75, 80];
+/// hop's receiver preempts its sender at once on their one CPU (the
+/// default layout's).
+pub use shared_types::runtime::args::defaults::RING_PRIO;
+
+/// The split layout (the defaults before 2026-12-18): equal FIFO 80, the
+/// plant alone on CPU 0, the peers on CPU 1.
+fn split(prio: [i32; 3]) -> Placement {
+    Placement {
+        pin: Some([vec![0], vec![1], vec![1]]),
+        prio: Some(prio),
+    }
+}
 
 /// Where the supervisor puts the three and at which priorities (None:
 /// the mode's defaults).
@@ -49,6 +59,14 @@ impl Placement {
         Placement {
             pin: Some([vec![p], vec![c], vec![a]]),
             prio: None,
+        }
+    }
+
+    /// The same CPUs, all three at SCHED_FIFO `prio`.
+    pub fn equal(self, prio: i32) -> Self {
+        Placement {
+            prio: Some([prio; 3]),
+            ..self
         }
     }
 
@@ -116,19 +134,17 @@ pub fn realtime_runs(cpus: &[usize]) -> Vec<RtRun> {
     let polling = ["--no-fifo", "--spin-us", "100000", "--wait", "yield"];
     let polling_10k = [&polling[..], &["--rate-scale", "10"]].concat();
     let polling_10k_uds = [&polling_10k[..], &["--transport", "uds"]].concat();
-    let prio = |p| Placement {
-        pin: None,
-        prio: Some(p),
-    };
     let d = Placement::default;
+    const DEFAULTS: &str = "defaults: all on the quietest CPU, FIFO 70 < 75 < 80 along the ring";
     let k10 = ["--rate-scale", "10"];
     let mut v = vec![
+        run("iceoryx2-1khz", &[], 1.0, d(), Some(DEFAULTS)),
         run(
-            "iceoryx2-1khz",
+            "iceoryx2-1khz-split",
             &[],
             1.0,
-            d(),
-            Some("defaults: equal FIFO 80, plant alone, peers together"),
+            split([80, 80, 80]),
+            Some("split: equal FIFO 80, plant alone on CPU 0, peers on CPU 1"),
         ),
         run("uds-1khz", &["--transport", "uds"], 1.0, d(), None),
         run(
@@ -142,29 +158,29 @@ pub fn realtime_runs(cpus: &[usize]) -> Vec<RtRun> {
             "iceoryx2-1khz-plant-above",
             &[],
             1.0,
-            prio([81, 80, 80]),
+            split([81, 80, 80]),
             Some("split, plant above"),
         ),
         run(
             "iceoryx2-1khz-plant-below",
             &[],
             1.0,
-            prio([79, 80, 80]),
+            split([79, 80, 80]),
             Some("split, plant below"),
         ),
         run(
             "iceoryx2-1khz-pin-0:0:0",
             &[],
             1.0,
-            Placement::pinned([0, 0, 0]),
+            Placement::pinned([0, 0, 0]).equal(80),
             Some("all on CPU 0, equal FIFO 80"),
         ),
         run(
             "iceoryx2-1khz-pin-0:0:1",
             &[],
             1.0,
-            Placement::pinned([0, 0, 1]),
-            Some("plant and controller on CPU 0"),
+            Placement::pinned([0, 0, 1]).equal(80),
+            Some("plant and controller on CPU 0, equal FIFO 80"),
         ),
     ];
     let [rp, rc, ra] = RING_PRIO;
@@ -179,12 +195,13 @@ pub fn realtime_runs(cpus: &[usize]) -> Vec<RtRun> {
         ));
     }
     v.extend([
+        run("iceoryx2-10khz", &k10, 10.0, d(), Some(DEFAULTS)),
         run(
-            "iceoryx2-10khz",
+            "iceoryx2-10khz-split",
             &k10,
             10.0,
-            d(),
-            Some("defaults: equal FIFO 80, plant alone, peers together"),
+            split([80, 80, 80]),
+            Some("split: equal FIFO 80, plant alone on CPU 0, peers on CPU 1"),
         ),
         run(
             "uds-10khz",
@@ -197,7 +214,7 @@ pub fn realtime_runs(cpus: &[usize]) -> Vec<RtRun> {
             "iceoryx2-10khz-pin-0:0:0",
             &k10,
             10.0,
-            Placement::pinned([0, 0, 0]),
+            Placement::pinned([0, 0, 0]).equal(80),
             Some("all on CPU 0, equal FIFO 80"),
         ),
     ]);

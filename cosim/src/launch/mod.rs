@@ -43,6 +43,7 @@ pub use recover::{recover, recover_dir, Recovered};
 pub use supervise::{catch_signals, LaunchOutcome, ProcEnd, Running};
 
 use shared_types::runtime::args::{CommonArgs, PeerArgs, PlantArgs};
+use shared_types::runtime::mode::Mode;
 use shared_types::runtime::wait::WaitStrategy;
 use shared_types::services::Role;
 use std::path::{Path, PathBuf};
@@ -248,6 +249,11 @@ impl LaunchSpec {
             a.extend(["--wait".into(), w.to_string()]);
         }
         let mut hy = self.common.hygiene.clone();
+        if self.pin.is_none() && hy.cpu.is_none() && !hy.no_pin {
+            // The default layout's one CPU, chosen once here for all three
+            // (each process alone would choose at its own start).
+            hy.cpu = layout_cpus(self.common.mode);
+        }
         if let Some(p) = &self.pin {
             hy.cpu = Some(
                 match role {
@@ -277,6 +283,25 @@ impl LaunchSpec {
         }
         a
     }
+}
+
+/// The CPUs of the default layout in `mode` (the same for every role),
+/// chosen once per supervisor: every launch of this process, and so every
+/// round of a benchmark, uses the same CPU.
+fn layout_cpus(mode: Mode) -> Option<Vec<usize>> {
+    static QUIET: std::sync::OnceLock<Option<Vec<usize>>> = std::sync::OnceLock::new();
+    if mode != Mode::Realtime {
+        return None;
+    }
+    QUIET
+        .get_or_init(|| {
+            shared_types::runtime::args::defaults::cpus(
+                mode,
+                Role::Plant,
+                &shared_types::runtime::hygiene::online_cpus(),
+            )
+        })
+        .clone()
 }
 
 /// `1234567` as `1,234,567`.

@@ -86,25 +86,33 @@ pub mod defaults {
         }
     }
 
+    /// The ring layout's SCHED_FIFO priorities of plant, controller and
+    /// actuator: rising along the ring, so that on their one CPU each
+    /// hop's receiver preempts its sender at once (docs/BENCHMARKS.md, the
+    /// layout study).
+    pub const RING_PRIO: [i32; 3] = [70, 75, 80];
+
     /// SCHED_FIFO priority of `role` in `mode` (None: SCHED_OTHER).
     pub fn fifo(mode: Mode, role: Role) -> Option<i32> {
         match (mode, role) {
             (Mode::Lockstep, _) => None,
-            (Mode::Realtime, Role::Plant) => Some(80),
-            (Mode::Realtime, _) => Some(80),
+            (Mode::Realtime, Role::Plant) => Some(RING_PRIO[0]),
+            (Mode::Realtime, Role::Ctrl) => Some(RING_PRIO[1]),
+            (Mode::Realtime, Role::Actuator) => Some(RING_PRIO[2]),
         }
     }
 
-    /// CPUs of `role` in `mode` on a machine with these CPUs (None: no pinning).
-    pub fn cpus(mode: Mode, role: Role, online: &[usize]) -> Option<Vec<usize>> {
+    /// CPUs of `role` in `mode` on a machine with these CPUs (None: no
+    /// pinning): in real time all three on one CPU, the one of `online`
+    /// that has served the fewest device interrupts
+    /// ([`crate::runtime::hygiene::quietest_cpu`]); the others are left to
+    /// the supervisor and the system. On a machine with one CPU, none.
+    pub fn cpus(mode: Mode, _role: Role, online: &[usize]) -> Option<Vec<usize>> {
         if mode == Mode::Lockstep || online.len() < 2 {
             return None;
         }
-        // The plant alone on the first CPU, the two peers on the second.
-        Some(match role {
-            Role::Plant => vec![online[0]],
-            _ => vec![online[1]],
-        })
+        let quiet = crate::runtime::hygiene::quietest_cpu(online);
+        Some(vec![quiet.unwrap_or(online[online.len() - 1])])
     }
 
     /// PM QoS, mlockall and timer slack are on in real time.

@@ -144,6 +144,45 @@ fn pin(cpus: &[usize]) -> Result<(), String> {
     Ok(())
 }
 
+/// The CPU of `online` that has served the fewest device interrupts so far
+/// (`/proc/interrupts`, the numbered lines; ties go to the highest CPU
+/// number, as CPU 0 usually keeps the system's housekeeping). None if the
+/// file cannot be read.
+pub fn quietest_cpu(online: &[usize]) -> Option<usize> {
+    let text = std::fs::read_to_string("/proc/interrupts").ok()?;
+    quietest_of(&text, online)
+}
+
+/// [`quietest_cpu`] of a `/proc/interrupts` text.
+pub fn quietest_of(text: &str, online: &[usize]) -> Option<usize> {
+    let mut lines = text.lines();
+    // "           CPU0       CPU1": the columns' CPU numbers.
+    let cols: Vec<usize> = lines
+        .next()?
+        .split_whitespace()
+        .map(|c| c.strip_prefix("CPU").and_then(|n| n.parse().ok()))
+        .collect::<Option<_>>()?;
+    let mut sums = vec![0u64; cols.len()];
+    for l in lines {
+        let Some((irq, rest)) = l.trim_start().split_once(':') else {
+            continue;
+        };
+        // Device interrupts only: per-CPU ones (LOC, RES, …) are the kernel's.
+        if irq.is_empty() || !irq.bytes().all(|b| b.is_ascii_digit()) {
+            continue;
+        }
+        for (s, n) in sums.iter_mut().zip(rest.split_whitespace()) {
+            let Ok(n) = n.parse::<u64>() else { break };
+            *s += n;
+        }
+    }
+    cols.iter()
+        .zip(&sums)
+        .filter(|(c, _)| online.contains(c))
+        .min_by(|(ca, sa), (cb, sb)| sa.cmp(sb).then(cb.cmp(ca)))
+        .map(|(c, _)| *c)
+}
+
 /// The CPUs this process may run on at start-up.
 pub fn online_cpus() -> Vec<usize> {
     core_affinity::get_core_ids()
@@ -202,5 +241,35 @@ impl Applied {
     /// Whether this process runs SCHED_FIFO (its waits must not poll unbounded).
     pub fn is_fifo(&self) -> bool {
         self.report.policy == SchedPolicy::Fifo
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::quietest_of;
+
+    const TEXT: &str = "           CPU0       CPU1       CPU2
+ 24:          1          0          0  IO-APIC   5-edge      ACPI:Ged
+ 28:        900         40         40  PCI-MSIX   0-edge      virtio0
+ 29:          0          7          2  PCI-MSIX   1-edge      virtio1
+NMI:          0          0          0   Non-maskable interrupts
+LOC:     100000     200000     300000   Local timer interrupts
+ERR:          0
+";
+
+    #[test]
+    fn the_cpu_with_the_fewest_device_interrupts_wins() {
+        assert_eq!(quietest_of(TEXT, &[0, 1, 2]), Some(2));
+        assert_eq!(quietest_of(TEXT, &[0, 1]), Some(1));
+        assert_eq!(quietest_of(TEXT, &[0]), Some(0));
+        assert_eq!(quietest_of(TEXT, &[5]), None);
+    }
+
+    #[test]
+    fn ties_go_to_the_highest_cpu() {
+        let t = "  CPU0  CPU1\n 1:  5  5  IO-APIC x\n";
+        assert_eq!(quietest_of(t, &[0, 1]), Some(1));
+        assert_eq!(quietest_of("", &[0, 1]), None);
+        assert_eq!(quietest_of("garbage\n", &[0, 1]), None);
     }
 }
