@@ -251,7 +251,7 @@ pub fn run_in_process(s: &Valid, cfg: &WorldConfig, out: &Path) -> anyhow::Resul
                 EndedBy::Completed
             },
             error: None,
-            actuation: sim.world().actuation().name(),
+            actuation: sim.world().actuation(),
             latency: sim.world().latency_text(),
         },
     );

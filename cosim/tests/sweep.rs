@@ -116,7 +116,7 @@ fn sweep_json_does_not_depend_on_thread_count() {
     let j = cosim::sweep::read_sweep_json(&d1).expect("typed sweep.json");
     assert_eq!(j.points.len(), SPECS.len());
     assert_eq!(
-        (j.paths, j.seed_base, j.actuation.as_str()),
+        (j.paths, j.seed_base, j.actuation.name()),
         (5, 3, "arrival")
     );
     // Written and read through the same type: the same bytes again.

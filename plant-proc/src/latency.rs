@@ -236,12 +236,7 @@ fn read_replay(dir: &std::path::Path, s: &Valid) -> Result<(Vec<TimingRow>, Actu
             shown
         ));
     }
-    let actuation = sum
-        .timing
-        .actuation
-        .parse::<Actuation>()
-        .map_err(|e| format!("--latency replay: {shown}/summary.json: {e}"))?;
-    Ok((rows, actuation))
+    Ok((rows, sum.timing.actuation))
 }
 
 #[cfg(test)]

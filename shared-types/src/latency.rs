@@ -16,7 +16,8 @@ use std::path::PathBuf;
 /// is given; a replay (`--latency replay:DIR`) takes the actuation of the
 /// run it replays, and refuses a different `--actuation`. With zero
 /// latency the two give the same bytes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Actuation {
     /// u_k over the whole step [t_k, t_{k+1}) if it arrived before t_{k+1},
     /// else the input in force.
@@ -33,6 +34,13 @@ impl Actuation {
             Actuation::Ideal => "ideal",
             Actuation::Arrival => "arrival",
         }
+    }
+}
+
+/// Compared with its name (`actuation == "arrival"`), as when it was text.
+impl PartialEq<&str> for Actuation {
+    fn eq(&self, other: &&str) -> bool {
+        self.name() == *other
     }
 }
 

@@ -4,6 +4,7 @@
 //! Data path: `DIR/record.bin` → [`shared_types::record::log::render`] →
 //! the CSV files + a [`Summary`] built from what the record holds.
 
+use shared_types::latency::Actuation;
 use shared_types::record::summary::EndedBy;
 use shared_types::record::{RunMode, Summary};
 use std::path::Path;
@@ -55,11 +56,9 @@ pub fn recover_dir(dir: &Path) -> Result<Recovered, LaunchError> {
         }),
         timing: r.timing.summary(
             r.committed,
-            if info.meta.mode == RunMode::Realtime {
-                "arrival"
-            } else {
-                "ideal"
-            },
+            // Real time acts on arrival; a lockstep run's rule is not in
+            // the record: the one rule's default.
+            Actuation::Arrival,
             if info.meta.mode == RunMode::Realtime {
                 "measured"
             } else {

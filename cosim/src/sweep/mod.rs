@@ -129,7 +129,7 @@ pub fn run(cfg: &SweepConfig) -> Result<SweepReport> {
         duration: run.duration,
         steps_per_path: run.steps_per_path,
         noise_scale: run.noise_scale,
-        actuation: cfg.actuation.name().into(),
+        actuation: cfg.actuation,
         grid_s: run.grid_steps as f64 * run.dt,
         methods: report::methods(),
         points,

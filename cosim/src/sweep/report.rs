@@ -43,8 +43,8 @@ pub struct SweepJson {
     /// Trace rows of a path that does not diverge.
     pub steps_per_path: u64,
     pub noise_scale: f64,
-    /// When u acts: `arrival` or `ideal`.
-    pub actuation: String,
+    /// When u acts.
+    pub actuation: shared_types::latency::Actuation,
     /// Grid spacing of the E[Σ z_j⁴] time course [s].
     pub grid_s: f64,
     pub methods: SweepMethods,

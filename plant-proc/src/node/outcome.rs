@@ -165,7 +165,7 @@ fn summary(
                 End::Failed(e) => Some(e.to_string()),
                 _ => None,
             },
-            actuation: world.actuation().name(),
+            actuation: world.actuation(),
             latency: if realtime {
                 "measured"
             } else {

@@ -109,8 +109,8 @@ pub struct Summary {
 /// Actuation timing of the run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TimingSummary {
-    /// `ideal` or `arrival`.
-    pub actuation: String,
+    /// When u acted (`ideal` or `arrival` in JSON).
+    pub actuation: crate::latency::Actuation,
     /// The latency model (`none`, `const:300us`, `replay:DIR`, ...; `measured` in real time).
     pub latency: String,
     /// Steps k whose u_k had not arrived by t_{k+1}.
@@ -339,8 +339,8 @@ pub struct RunFacts<'a> {
     pub ended_by: EndedBy,
     /// The failure, if any.
     pub error: Option<String>,
-    /// `ideal` / `arrival`.
-    pub actuation: &'a str,
+    /// When u acted.
+    pub actuation: crate::latency::Actuation,
     /// The latency model's spec (`measured` in real time).
     pub latency: &'a str,
 }

@@ -282,9 +282,14 @@ pub struct TimingCounts {
 
 impl TimingCounts {
     /// The summary section, with the actuation and latency names.
-    pub fn summary(&self, steps: u64, actuation: &str, latency: &str) -> TimingSummary {
+    pub fn summary(
+        &self,
+        steps: u64,
+        actuation: crate::latency::Actuation,
+        latency: &str,
+    ) -> TimingSummary {
         TimingSummary {
-            actuation: actuation.to_string(),
+            actuation,
             latency: latency.to_string(),
             deadline_misses: self.deadline_misses,
             miss_rate: if steps > 0 {
