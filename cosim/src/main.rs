@@ -215,7 +215,7 @@ fn actuation(a: Option<&str>) -> Result<Option<shared_types::latency::Actuation>
 fn sim(a: &SimArgs) -> Result<u8> {
     let mut scenario = a.scenario.clone();
     scenario.replaying(Some(&a.latency));
-    let s = scenario.load()?;
+    let s = scenario.load_finite()?;
     let out = a
         .out
         .clone()
@@ -270,7 +270,7 @@ fn plot(a: &PlotArgs) -> Result<u8> {
 }
 
 fn mc(a: &McArgs) -> Result<u8> {
-    let s = a.ensemble.scenario.load()?;
+    let s = a.ensemble.scenario.load_finite()?;
     let latency: shared_types::latency::LatencySpec =
         a.latency.parse().map_err(anyhow::Error::msg)?;
     if matches!(latency.delay, shared_types::latency::Delay::Replay(_)) {
@@ -317,7 +317,7 @@ fn mc(a: &McArgs) -> Result<u8> {
 }
 
 fn sweep(a: &SweepArgs) -> Result<u8> {
-    let s = a.ensemble.scenario.load()?;
+    let s = a.ensemble.scenario.load_finite()?;
     let latencies = a
         .latencies
         .iter()

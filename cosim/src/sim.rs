@@ -185,9 +185,9 @@ impl Simulation {
         }
     }
 
-    /// Steps this run makes.
+    /// Steps this run makes (an in-process run always has an end).
     pub fn steps(&self) -> u64 {
-        self.world.steps()
+        self.world.steps().planned()
     }
 
     /// The world.

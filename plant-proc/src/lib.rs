@@ -26,4 +26,4 @@ pub use latency::{LatencyModel, Skip};
 pub use noise::{NoiseStream, LATENCY_STREAM, NOISE_STREAM, SEED_MIX, SWITCH_STREAM};
 pub use plant::{Plant, PlantError};
 pub use switching::{Switching, SWITCH_TOLERANCE};
-pub use world::{Begun, World, WorldConfig, WorldError};
+pub use world::{Begun, Steps, World, WorldConfig, WorldError};

@@ -105,7 +105,7 @@ pub fn step<P: Peers, C: Clock, S: Sink>(
     clock: &mut C,
     sink: &mut S,
 ) -> Result<bool, Stop<P::Error>> {
-    if world.k() >= world.steps() {
+    if world.steps().done(world.k()) {
         return Ok(false);
     }
     let tick = clock.tick(world.k());

@@ -17,7 +17,7 @@ pub mod outcome;
 pub(crate) mod ports;
 pub mod realtime;
 
-use crate::world::{World, WorldConfig};
+use crate::world::{Steps, World, WorldConfig};
 use outcome::{LoopResult, Outcome};
 use shared_types::latency::{Actuation, LatencySpec};
 use shared_types::record::{LogMeta, Recorder, RunMode};
@@ -64,6 +64,8 @@ pub struct PlantConfig {
     pub domain: String,
     /// Keep `record.bin` after rendering.
     pub keep_log: bool,
+    /// Real time, `--duration inf`: go until stopped.
+    pub until_stopped: bool,
 }
 
 impl PlantConfig {
@@ -134,17 +136,24 @@ impl PlantConfig {
             hygiene: ctx.hygiene.report.clone(),
             domain: c.domain.clone(),
             keep_log: p.keep_log,
+            until_stopped: c.scenario.until_stopped(),
             scenario: s,
         })
     }
 
     /// The record's header facts.
-    pub fn log_meta(&self, steps: u64) -> LogMeta {
+    pub fn log_meta(&self, steps: Steps) -> LogMeta {
         let mode = match self.mode {
             Mode::Lockstep => RunMode::Lockstep,
             Mode::Realtime => RunMode::Realtime,
         };
-        LogMeta::of(&self.scenario, steps, mode, self.rate_scale, self.period_ns)
+        LogMeta::of(
+            &self.scenario,
+            steps.planned(),
+            mode,
+            self.rate_scale,
+            self.period_ns,
+        )
     }
 }
 
@@ -164,8 +173,11 @@ fn run_opened<Tr: Transport>(
     cfg: &PlantConfig,
 ) -> Result<Outcome, NodeError> {
     // The record first: a run folder that cannot hold it fails at once.
-    let world =
+    let mut world =
         World::new(&cfg.scenario, &cfg.world).map_err(|e| NodeError::Input(e.to_string()))?;
+    if cfg.until_stopped {
+        world.until_stopped();
+    }
     let gone = shared_types::record::folder::claim(&cfg.out, cfg.world.latency.replayed())?;
     if let Some(note) = shared_types::record::folder::replaced_note(&cfg.out, &gone) {
         eprintln!("plant-proc: {note}");

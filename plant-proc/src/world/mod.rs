@@ -29,12 +29,43 @@ use crate::switching::Switching;
 use arrivals::{Arrival, LateControl};
 use shared_types::latency::{Actuation, LatencySpec};
 use shared_types::record::divergence::{check_state, Divergence};
+use shared_types::record::LogMeta;
 use shared_types::wire::NONE;
 use shared_types::{Valid, MAX_ORDER};
 use std::collections::BinaryHeap;
 
 /// Most input pieces in one step (a burst of more arrivals folds into the last).
 pub const MAX_PIECES: usize = 32;
+
+/// How many steps a run makes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Steps {
+    /// K steps: the scenario's duration / dt, or the rows of the run a
+    /// replay replays.
+    Finite(u64),
+    /// Until the run is stopped (a real-time `--duration inf`).
+    UntilStopped,
+}
+
+impl Steps {
+    /// Whether step `k` is past the end (never, until stopped).
+    #[inline]
+    pub fn done(self, k: u64) -> bool {
+        match self {
+            Steps::Finite(steps) => k >= steps,
+            Steps::UntilStopped => false,
+        }
+    }
+
+    /// The record header's planned steps: K, or
+    /// [`LogMeta::UNTIL_STOPPED`] (a log that grows with the run).
+    pub fn planned(self) -> u64 {
+        match self {
+            Steps::Finite(steps) => steps,
+            Steps::UntilStopped => LogMeta::UNTIL_STOPPED,
+        }
+    }
+}
 
 /// How the world times its inputs.
 #[derive(Debug, Clone, Default)]
@@ -92,7 +123,7 @@ pub struct World {
     x: [f64; MAX_ORDER],
     n: usize,
     k: u64,
-    steps: u64,
+    steps: Steps,
     dt: f64,
     dt_ns: u64,
     limit: f64,
@@ -123,9 +154,10 @@ impl World {
         } else {
             LatencyModel::new(&cfg.latency, s).map_err(WorldError::Latency)?
         };
-        let steps = latency
-            .replay_steps()
-            .map_or(s.steps(), |r| r.min(s.steps()));
+        // A replay makes the steps the run it replays committed: all of
+        // them, also those of a run that went until it was stopped (past
+        // its scenario's duration) or one interrupted before it.
+        let steps = Steps::Finite(latency.replay_steps().unwrap_or(s.steps()));
         let actuation = cfg.actuation(&latency)?;
         Ok(World {
             plant: Plant::from_scenario(s)?,
@@ -155,9 +187,17 @@ impl World {
         self.n
     }
 
-    /// Steps this run makes (K, or a replay's recorded steps).
-    pub fn steps(&self) -> u64 {
+    /// Steps this run makes (K, a replay's recorded steps, or until stopped).
+    pub fn steps(&self) -> Steps {
         self.steps
+    }
+
+    /// Go until stopped instead of K steps (the plant of a real-time
+    /// `--duration inf` run); a replay keeps the steps it replays.
+    pub fn until_stopped(&mut self) {
+        if self.latency.replay_steps().is_none() {
+            self.steps = Steps::UntilStopped;
+        }
     }
 
     /// The next step index k.
@@ -205,7 +245,7 @@ impl World {
     /// Step 1: σ_k and the check of x_k; `None` when every step is done.
     #[inline]
     pub fn begin(&mut self) -> Result<Option<Begun>, Divergence> {
-        if self.k >= self.steps {
+        if self.steps.done(self.k) {
             return Ok(None);
         }
         let (k, n) = (self.k, self.n);
@@ -233,4 +273,23 @@ pub enum WorldError {
     /// The latency model (a file, a replay folder).
     #[error("{0}")]
     Latency(String),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_until_stopped_has_no_last_step() {
+        assert!(!Steps::Finite(3).done(2) && Steps::Finite(3).done(3));
+        assert!(!Steps::UntilStopped.done(u64::MAX - 1));
+        assert_eq!(Steps::Finite(3).planned(), 3);
+        assert_eq!(Steps::UntilStopped.planned(), LogMeta::UNTIL_STOPPED);
+        let s = shared_types::scenario::load("example2", &Default::default())
+            .unwrap_or_else(|e| panic!("example2: {e}"));
+        let mut w = World::new(&s, &WorldConfig::default()).expect("world");
+        assert_eq!(w.steps(), Steps::Finite(s.steps()));
+        w.until_stopped();
+        assert_eq!(w.steps(), Steps::UntilStopped);
+    }
 }

@@ -9,7 +9,7 @@ use super::hygiene::HygieneConfig;
 pub use super::mode::Mode;
 use super::transport::{validate_domain, TransportOptions};
 use super::wait::WaitStrategy;
-use crate::scenario::{Overrides, ScenarioError, Valid};
+use crate::scenario::{Overrides, RunLength, ScenarioError, Valid, UNTIL_STOPPED_REFUSED};
 use crate::services::Role;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -134,9 +134,12 @@ pub struct ScenarioArgs {
     /// Seed of the noise and switching streams (overrides sim.seed).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Run length in seconds (overrides sim.duration; a multiple of dt).
-    #[arg(long)]
-    pub duration: Option<f64>,
+    /// Run length in seconds (overrides sim.duration; a multiple of dt),
+    /// or `inf`: a real-time run goes until it is stopped (Ctrl-C ends it
+    /// cleanly). Left out, the scenario's duration is the run's length, in
+    /// real time too.
+    #[arg(long, value_name = "S|inf")]
+    pub duration: Option<RunLength>,
     /// Noise scale s (overrides sim.noise_scale; 0 = deterministic).
     #[arg(long)]
     pub noise_scale: Option<f64>,
@@ -150,7 +153,10 @@ impl ScenarioArgs {
     pub fn overrides(&self) -> Overrides {
         Overrides {
             seed: self.seed,
-            duration: self.duration,
+            duration: match self.duration {
+                Some(RunLength::Seconds(s)) => Some(s),
+                Some(RunLength::UntilStopped) | None => None,
+            },
             noise_scale: self.noise_scale,
             switching: self.switching.clone(),
         }
@@ -161,9 +167,37 @@ impl ScenarioArgs {
         self.scenario.as_deref().unwrap_or(DEFAULT_SCENARIO)
     }
 
-    /// Load, override and validate the scenario.
+    /// Whether the run goes until it is stopped (`--duration inf`).
+    pub fn until_stopped(&self) -> bool {
+        self.duration == Some(RunLength::UntilStopped)
+    }
+
+    /// Load, override and validate the scenario. `--duration inf` leaves
+    /// its duration as it is (see [`Self::until_stopped`]).
     pub fn load(&self) -> Result<Valid, ScenarioError> {
         crate::scenario::load(self.name(), &self.overrides())
+    }
+
+    /// [`Self::load`] for a run that has an end (`cosim sim`, `mc`,
+    /// `sweep`): `--duration inf` is refused in one line
+    /// ([`UNTIL_STOPPED_REFUSED`]).
+    pub fn load_finite(&self) -> Result<Valid, ScenarioError> {
+        self.refuse_until_stopped()?;
+        self.load()
+    }
+
+    /// `--duration inf` refused in one line ([`UNTIL_STOPPED_REFUSED`]).
+    pub fn refuse_until_stopped(&self) -> Result<(), ScenarioError> {
+        if self.until_stopped() {
+            let (flag, message) = UNTIL_STOPPED_REFUSED
+                .split_once(": ")
+                .unwrap_or((UNTIL_STOPPED_REFUSED, ""));
+            return Err(ScenarioError::Override {
+                flag: flag.into(),
+                message: message.into(),
+            });
+        }
+        Ok(())
     }
 
     /// A replay of run folder DIR (`latency` is `replay:DIR`) with no
@@ -427,6 +461,9 @@ impl CommonArgs {
     /// Check the flags; returns the timeout.
     pub fn check(&self) -> Result<Duration, NodeError> {
         validate_domain(&self.domain)?;
+        if self.mode == Mode::Lockstep {
+            self.scenario.refuse_until_stopped()?;
+        }
         let flag = |flag: &'static str, message: String| NodeError::Flag { flag, message };
         if !(self.rate_scale.is_finite() && self.rate_scale > 0.0 && self.rate_scale <= 1e6) {
             return Err(flag(
@@ -473,5 +510,69 @@ impl CommonArgs {
     /// The wall period of one step in real time: dt / rate-scale [ns].
     pub fn period_ns(&self, dt: f64) -> u64 {
         ((dt / self.rate_scale) * 1e9).round().max(1.0) as u64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(clap::Parser, Debug)]
+    struct Cli {
+        #[command(flatten)]
+        common: CommonArgs,
+    }
+
+    fn common(args: &[&str]) -> CommonArgs {
+        let mut a = vec!["x"];
+        a.extend_from_slice(args);
+        Cli::try_parse_from(a)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .common
+    }
+
+    #[test]
+    fn duration_inf_runs_until_stopped_and_keeps_the_scenario() {
+        let c = common(&["--duration", "inf"]);
+        assert!(c.scenario.until_stopped());
+        assert_eq!(c.scenario.duration, Some(RunLength::UntilStopped));
+        assert_eq!(c.scenario.overrides().duration, None);
+        // The scenario's own duration stays (and so its fingerprint).
+        let plain = common(&[]).scenario.load().expect("example2");
+        let s = c.scenario.load().expect("example2 until stopped");
+        assert_eq!(s.sim.duration, plain.sim.duration);
+        assert_eq!(s.fingerprint(), plain.fingerprint());
+        // Real time (the default mode) takes it; the supervisor passes it on.
+        c.check().expect("real time goes until stopped");
+        let a = c.scenario.to_args();
+        let at = a.iter().position(|x| x == "--duration").expect("passed on");
+        assert_eq!(a[at + 1], "inf");
+        // Left out, the scenario's duration is the run's, in real time too.
+        let d = common(&["--duration", "2"]);
+        assert!(!d.scenario.until_stopped());
+        assert_eq!(d.scenario.overrides().duration, Some(2.0));
+        assert!(!common(&[]).scenario.until_stopped());
+    }
+
+    #[test]
+    fn duration_inf_is_refused_where_a_run_has_an_end() {
+        let c = common(&["--duration", "inf", "--mode", "lockstep"]);
+        let e = c.check().expect_err("lockstep has an end");
+        assert_eq!(e.to_string(), UNTIL_STOPPED_REFUSED);
+        let e = c.scenario.load_finite().expect_err("sim, mc, sweep");
+        assert_eq!(e.to_string(), UNTIL_STOPPED_REFUSED);
+        assert_eq!(
+            UNTIL_STOPPED_REFUSED,
+            "--duration inf: only a real-time run can go until it is stopped"
+        );
+        let finite = common(&["--duration", "1", "--mode", "lockstep"]);
+        finite.check().expect("a finite lockstep run");
+        finite.scenario.load_finite().expect("a finite run");
+        let e = Cli::try_parse_from(["x", "--duration", "nan"]).expect_err("nan");
+        assert!(
+            e.to_string().contains("not a number of seconds or `inf`"),
+            "{e}"
+        );
     }
 }

@@ -16,7 +16,7 @@
 mod overrides;
 mod validate;
 
-pub use overrides::{parse_switching_override, Overrides};
+pub use overrides::{parse_switching_override, Overrides, RunLength, UNTIL_STOPPED_REFUSED};
 pub use validate::{
     allowed_variables, check_expression, check_milstein_psi, expression_ops, DIFFERENTIABLE_OPS,
 };

@@ -1,8 +1,57 @@
 //! Command-line overrides shared by `cosim`, the three processes and the
-//! supervisor: `--seed`, `--duration`, `--noise-scale`, `--switching`.
+//! supervisor: `--seed`, `--duration`, `--noise-scale`, `--switching`; and
+//! the run length `--duration` gives ([`RunLength`]: seconds, or `inf`).
 
 use super::{Scenario, ScenarioError, SwitchingSpec};
 use crate::text::one_line;
+
+/// The one line a run with an end refuses `--duration inf` with (lockstep,
+/// `cosim sim`, `mc`, `sweep`).
+pub const UNTIL_STOPPED_REFUSED: &str =
+    "--duration inf: only a real-time run can go until it is stopped";
+
+/// What `--duration` says: a length in seconds (it overrides
+/// `sim.duration`), or `inf`: a real-time run that goes until it is
+/// stopped (Ctrl-C); the scenario's own `sim.duration` then stays as it is
+/// (finite, and in the fingerprint), only the plant does not stop there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RunLength {
+    /// S seconds (overrides `sim.duration`; the validator checks it).
+    Seconds(f64),
+    /// `inf`: until the run is stopped (real time only).
+    UntilStopped,
+}
+
+impl std::str::FromStr for RunLength {
+    type Err = String;
+    /// `inf` (also `infinity`, `+inf`, any case) or a number of seconds;
+    /// any other non-finite number is refused here.
+    fn from_str(s: &str) -> Result<Self, String> {
+        let v = s
+            .trim()
+            .parse::<f64>()
+            .map_err(|_| format!("`{}` is not a number of seconds or `inf`", one_line(s)))?;
+        if v == f64::INFINITY {
+            Ok(RunLength::UntilStopped)
+        } else if v.is_finite() {
+            Ok(RunLength::Seconds(v))
+        } else {
+            Err(format!(
+                "`{}` is not a number of seconds or `inf`",
+                one_line(s)
+            ))
+        }
+    }
+}
+
+impl std::fmt::Display for RunLength {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunLength::Seconds(s) => write!(f, "{s}"),
+            RunLength::UntilStopped => f.write_str("inf"),
+        }
+    }
+}
 
 /// Command-line overrides shared by `cosim sim`, the processes and the
 /// launch script.
@@ -109,5 +158,49 @@ impl Scenario {
             self.switching = parse_switching_override(spec, &self.switching)?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_length_is_seconds_or_inf() {
+        let p = |s: &str| s.parse::<RunLength>();
+        assert_eq!(p("2.5"), Ok(RunLength::Seconds(2.5)));
+        assert_eq!(p(" 40 "), Ok(RunLength::Seconds(40.0)));
+        for inf in ["inf", "INF", "infinity", "+inf", "Inf"] {
+            assert_eq!(p(inf), Ok(RunLength::UntilStopped), "{inf}");
+        }
+        // A non-positive length parses and is the validator's to refuse.
+        assert_eq!(p("-1"), Ok(RunLength::Seconds(-1.0)));
+        for bad in ["-inf", "nan", "", "forever", "1s"] {
+            let e = p(bad).expect_err(bad);
+            assert!(e.contains("not a number of seconds or `inf`"), "{e}");
+            assert!(!e.contains('\n'), "{e}");
+        }
+        assert_eq!(RunLength::UntilStopped.to_string(), "inf");
+        assert_eq!(RunLength::Seconds(0.5).to_string(), "0.5");
+        assert_eq!(
+            "inf".parse::<RunLength>().map(|r| r.to_string()),
+            Ok("inf".to_string()),
+            "round trip through the supervisor's arguments"
+        );
+    }
+
+    #[test]
+    fn the_scenario_file_keeps_a_finite_duration() {
+        let mut s = Scenario::load("example2").expect("example2").scenario;
+        s.apply_overrides(&Overrides {
+            duration: Some(f64::INFINITY),
+            ..Overrides::default()
+        })
+        .expect("an override is applied, then validated");
+        let e = s.into_valid().expect_err("an infinite sim.duration");
+        assert!(
+            e.to_string().starts_with("scenario field `sim.duration`"),
+            "{e}"
+        );
     }
 }
