@@ -5,7 +5,9 @@
 //! the counts its summary gives, and `cosim sweep --measured` reads the
 //! run folder. The plant's loop allocates nothing after warm-up with the
 //! hygiene on, and each hygiene item can be turned off and is reported as
-//! it is in force. No assertion depends on how fast the machine is.
+//! it is in force. A run with `--duration inf` goes until Ctrl-C, is
+//! rendered, and its replay (as the README writes it) equals it. No
+//! assertion depends on how fast the machine is.
 
 use cosim_tests::{
     assert_ok, assert_same_trace, cosim_bin, reference, rows, summary, trace, wait_for_steps,
@@ -14,8 +16,8 @@ use cosim_tests::{
 use shared_types::record::hist::Hgrm;
 use shared_types::record::summary::EndedBy;
 use shared_types::services::Role;
-use std::process::Command;
-use std::time::Duration;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
 
 /// A real-time run of example2 at `rate` × real time (1000·rate Hz).
 fn rt(tag: &str, seed: &str, duration: &str, rate: &str, transport: &str) -> Spec {
@@ -358,4 +360,153 @@ fn a_non_root_user_gets_warnings_not_failures() {
         assert_eq!(n, 1, "`{what}` warned once: {err}");
     }
     assert_eq!(rows(&trace(&dir.join("run"))), 1000);
+}
+
+/// `--duration inf`: the run goes on past its scenario's duration (1 s
+/// here) until Ctrl-C to `cosim launch` (sent after 2000 committed steps,
+/// by progress); it ends as an interrupted run does (exit 130, no fault
+/// line, the record rendered with every committed step), and its replay,
+/// as the README writes it (`cosim sim --latency replay:DIR`, and lockstep
+/// under the supervisor), makes exactly those steps, byte for byte.
+#[test]
+fn a_run_until_stopped_ends_on_ctrl_c_and_equals_its_replay() {
+    use shared_types::record::log::LogView;
+    let dir = Scratch::new("rt-inf");
+    // example2 with a scenario duration of 1 s (1000 steps).
+    let text = shared_types::scenario::BUILTIN
+        .iter()
+        .find(|(n, _)| *n == "example2")
+        .map(|(_, t)| t.replace("duration = 40.0", "duration = 1.0"))
+        .expect("example2");
+    assert!(text.contains("duration = 1.0"), "the duration line moved");
+    let file = dir.join("short.toml");
+    std::fs::write(&file, text).expect("write the scenario");
+    let out = dir.join("run");
+    let mut child = Command::new(cosim_bin())
+        .arg("launch")
+        .arg("--scenario")
+        .arg(&file)
+        .args(["--seed", "21", "--duration", "inf", "--grace", "5"])
+        .args(["--no-status", "--out"])
+        .arg(&out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("runs cosim launch");
+    let start = Instant::now();
+    while LogView::open(&out).map_or(0, |v| v.committed()) < 2000 {
+        if let Ok(Some(st)) = child.try_wait() {
+            let o = child.wait_with_output().expect("output");
+            panic!(
+                "cosim launch ended before step 2000: {st}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+        }
+        if start.elapsed() > Duration::from_secs(120) {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("no progress in 120 s");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // SAFETY: kill(2) on our own child, not yet reaped.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGINT);
+    }
+    let at = Instant::now();
+    while child.try_wait().ok().flatten().is_none() {
+        if at.elapsed() > Duration::from_secs(30) {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("cosim launch did not end 30 s after Ctrl-C");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let o = child.wait_with_output().expect("cosim launch's output");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    let said: Vec<&str> = err
+        .lines()
+        .filter(|l| !l.contains(": warning: ") && !l.contains(": note: "))
+        .collect();
+    assert_eq!(said, ["cosim launch: interrupted"], "no fault line: {err}");
+    let s = summary(&out);
+    assert_eq!(s.ended_by, EndedBy::Interrupted);
+    let got = trace(&out);
+    assert_eq!(
+        s.steps as usize,
+        rows(&got),
+        "a trace row per committed step"
+    );
+    assert!(s.steps >= 2000, "{} steps", s.steps);
+    let timing = std::fs::read(out.join("timing.csv")).expect("timing.csv");
+    assert_eq!(rows(&timing), rows(&got), "a timing row per committed step");
+    assert_eq!(s.timing.unknown_fate, 0, "{:?}", s.timing);
+    assert!(!out.join("record.bin").exists(), "the record was rendered");
+
+    // The replay, in-process, exactly as the README writes it.
+    let replay = format!("replay:{}", out.display());
+    let again = dir.join("replay");
+    let r = Command::new(cosim_bin())
+        .args(["sim", "--latency", &replay, "--out"])
+        .arg(&again)
+        .output()
+        .expect("runs cosim sim");
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    assert_same_trace(&trace(&again), &got, "in-process replay");
+    // And in lockstep under the supervisor.
+    let ls = Spec::new(
+        "rt-inf-replay",
+        &["--mode", "lockstep", "--latency", &replay],
+    );
+    assert_ok(&ls.run());
+    assert_same_trace(&ls.trace(), &got, "lockstep replay");
+}
+
+/// `--duration inf` where a run has an end: refused in one line.
+#[test]
+fn duration_inf_is_refused_where_a_run_has_an_end() {
+    let dir = Scratch::new("inf-refused");
+    let out = dir.join("run");
+    let o = |a: &[&str]| {
+        Command::new(cosim_bin())
+            .args(a)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("runs cosim")
+    };
+    for (what, args) in [
+        ("sim", vec!["sim", "--duration", "inf"]),
+        ("mc", vec!["mc", "--paths", "2", "--duration", "inf"]),
+        ("sweep", vec!["sweep", "--paths", "2", "--duration", "inf"]),
+        (
+            "lockstep",
+            vec![
+                "launch",
+                "--mode",
+                "lockstep",
+                "--duration",
+                "inf",
+                "--no-status",
+            ],
+        ),
+    ] {
+        let r = o(&args);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert_ne!(r.status.code(), Some(0), "{what}: {err}");
+        let lines: Vec<&str> = err.lines().collect();
+        assert_eq!(lines.len(), 1, "{what}: one line: {err}");
+        assert!(
+            lines[0].ends_with("--duration inf: only a real-time run can go until it is stopped"),
+            "{what}: {err}"
+        );
+        assert!(!out.join("trace.csv").exists(), "{what}: nothing ran");
+    }
 }
