@@ -185,9 +185,9 @@ impl Simulation {
         }
     }
 
-    /// Steps this run makes.
+    /// Steps this run makes (an in-process run always has an end).
     pub fn steps(&self) -> u64 {
-        self.world.steps()
+        self.world.steps().planned()
     }
 
     /// The world.
@@ -251,7 +251,7 @@ pub fn run_in_process(s: &Valid, cfg: &WorldConfig, out: &Path) -> anyhow::Resul
                 EndedBy::Completed
             },
             error: None,
-            actuation: sim.world().actuation().name(),
+            actuation: sim.world().actuation(),
             latency: sim.world().latency_text(),
         },
     );
