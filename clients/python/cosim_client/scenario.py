@@ -15,6 +15,7 @@ import shutil
 import subprocess
 import tomllib
 
+from . import libm
 from .errors import InputError
 
 #: The repository's root (this file is clients/python/cosim_client/scenario.py).
@@ -42,7 +43,8 @@ def resolve(name_or_path):
 class Reference:
     """y_d(t) = offset + sum_j amp_j sin(freq_j t + phase_j), with the
     arithmetic of ctrl-proc/src/reference.rs (terms in file order,
-    omega^j by repeated multiplication)."""
+    omega^j by repeated multiplication) and its sin/cos (the libm crate's,
+    ported in cosim_client.libm)."""
 
     def __init__(self, spec):
         self.offset = float(spec.get("offset", 0.0))
@@ -56,8 +58,8 @@ class Reference:
         out = [self.offset] + [0.0] * (count - 1)
         for amp, freq, phase in self.terms:
             arg = freq * t + phase
-            s = math.sin(arg)
-            c = math.cos(arg)
+            s = libm.sin(arg)
+            c = libm.cos(arg)
             cycle = (s, c, -s, -c)
             wj = 1.0
             for j in range(count):

@@ -2,18 +2,18 @@
 """The paper's adaptive fuzzy backstepping controller with a Nussbaum gain
 (Wan & Li 2024; docs/MODEL.md section 7), ported from ctrl-proc
 (ctrl-proc/src/{lib.rs,fuzzy.rs,reference.rs}) with the same operations in
-the same order and Python's ``math`` functions, so that a lockstep run gives
+the same order and the same libm functions, so that a lockstep run gives
 ctrl-proc's trace byte for byte.
 
 Why the bits agree: Python floats are IEEE-754 binary64 with round-to-
 nearest; CPython neither fuses multiply-adds nor reassociates; every
 expression below is written in the order of the Rust source (left to
-right, the same parenthesisation); and ``math.sin``, ``math.cos`` and
-``math.exp`` call the same C library functions (glibc's libm) that Rust's
-``f64::sin/cos/exp`` call. Two differences in edge cases are handled:
-``math.cos`` of an infinite argument raises where Rust returns NaN (here
-NaN, so a diverging run diverges as in Rust), and ``math.exp`` is only
-called on arguments <= 0, where it never raises.
+right, the same parenthesisation); and ``exp`` and ``cos`` (and the
+reference's ``sin``/``cos``) are ``cosim_client.libm``, a port of the
+``libm`` crate's functions that the Rust models call, with the same
+operations in the same order. Like Rust's, they never raise: ``cos`` of an
+infinite argument is NaN (so a diverging run diverges as in Rust), and
+``exp`` overflows to infinity (it is only called on arguments <= 0 here).
 
     python3 clients/python/examples/paper.py --mode lockstep --domain D --scenario example2 ...
 """
@@ -24,7 +24,7 @@ import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from cosim_client import Controller, Output, run  # noqa: E402
+from cosim_client import Controller, Output, libm, run  # noqa: E402
 
 NAN = float("nan")
 INF = float("inf")
@@ -32,8 +32,7 @@ INF = float("inf")
 
 def nussbaum(iota):
     """N(iota) = iota^2 cos(iota), as (iota*iota)*cos(iota)."""
-    c = NAN if math.isinf(iota) else math.cos(iota)
-    return iota * iota * c
+    return iota * iota * libm.cos(iota)
 
 
 class FuzzyBasis:
@@ -72,7 +71,7 @@ class FuzzyBasis:
         total = 0.0
         e = []
         for v in ls:
-            w = math.exp(v - mx)
+            w = libm.exp(v - mx)
             e.append(w)
             total += w
         return e, total

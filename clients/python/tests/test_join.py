@@ -8,6 +8,7 @@ import os
 import sys
 import unittest
 
+from cosim_client import libm
 from cosim_client.errors import DomainBusy, InputError, ProtocolMismatch, ScenarioMismatch
 from cosim_client.handshake import HelloCollector, hello_for
 from cosim_client.options import JoinOptions, add_join_arguments
@@ -109,9 +110,10 @@ class ScenarioAndReference(unittest.TestCase):
         s = Scenario.load("example2")
         t = 0.7
         d = s.reference.derivatives(t, 3)
-        self.assertEqual(d[0], math.sin(0.5 * t) + math.sin(1.5 * t))
-        self.assertAlmostEqual(d[1], 0.5 * math.cos(0.5 * t) + 1.5 * math.cos(1.5 * t), places=15)
-        self.assertAlmostEqual(d[2], -0.25 * math.sin(0.5 * t) - 2.25 * math.sin(1.5 * t), places=15)
+        self.assertEqual(d[0], libm.sin(0.5 * t) + libm.sin(1.5 * t))
+        self.assertAlmostEqual(d[1], 0.5 * libm.cos(0.5 * t) + 1.5 * libm.cos(1.5 * t), places=15)
+        self.assertAlmostEqual(d[2], -0.25 * libm.sin(0.5 * t) - 2.25 * libm.sin(1.5 * t), places=15)
+        self.assertAlmostEqual(d[0], math.sin(0.5 * t) + math.sin(1.5 * t), places=15)
 
 
 class PidLaw(unittest.TestCase):
