@@ -61,9 +61,10 @@ def _scalbn(x, n):
             n += 969
             if n < -1022:
                 n = -1022
-    return x * _from_bits((1023 + n) << 52)
+    return x * _POW2[n + 1022]  # from_parts(false, EXP_BIAS + n, 0)
 
 
+_POW2 = tuple(_from_bits((1023 + n) << 52) for n in range(-1022, 1024))  # 2^n, normal n
 _X1P1023 = _from_bits(0x7FE0000000000000)  # 2^1023
 _X1P_969 = _from_bits(0x0010000000000000) * _from_bits(0x4340000000000000)  # 2^-1022 * 2^53
 
