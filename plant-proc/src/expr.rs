@@ -6,7 +6,9 @@
 //! variable-free expressions to constants and differentiates ψ. For
 //! evaluation each expression takes the cheapest equivalent form: a
 //! constant, a single slot read, or exmex's own `eval` (no allocation: exmex
-//! keeps small expressions on the stack).
+//! keeps small expressions on the stack). The operators are
+//! [`shared_types::math::LibmOps`]: exmex's own set, computed by the `libm`
+//! crate, so that the values do not depend on the host's C library.
 //!
 //! Slots: `x1..xn` are slots `0..n-1`, `u` is slot `n`. exmex sorts the
 //! variable names of an expression alphabetically (so `x10` comes before
@@ -15,6 +17,7 @@
 
 use exmex::prelude::*;
 use exmex::Differentiate;
+use shared_types::math::{self, Expr};
 #[cfg(doc)]
 use shared_types::scenario::MAX_MILSTEIN_OPS;
 use shared_types::scenario::{INPUT_VAR, MAX_ORDER};
@@ -41,7 +44,7 @@ pub enum CompiledExpr {
 #[derive(Debug, Clone)]
 pub struct GeneralExpr {
     /// The parsed expression.
-    ex: FlatEx<f64>,
+    ex: Expr,
     /// `map[k]` = slot of exmex's k-th (alphabetical) variable, k < `len`.
     map: [u8; MAX_SLOTS],
     /// Number of variables of `ex`.
@@ -49,7 +52,7 @@ pub struct GeneralExpr {
 }
 
 impl GeneralExpr {
-    fn new(ex: FlatEx<f64>, slots: &[usize]) -> Self {
+    fn new(ex: Expr, slots: &[usize]) -> Self {
         let mut map = [0u8; MAX_SLOTS];
         for (m, &s) in map.iter_mut().zip(slots) {
             // Slots are < MAX_SLOTS = 17 (checked by `var_slots`).
@@ -95,7 +98,7 @@ impl CompiledExpr {
     /// An order outside 1..=[`MAX_ORDER`] is refused (`u` lives in slot n).
     pub fn compile(text: &str, n: usize, allow_u: bool, field: &str) -> Result<Self, PlantError> {
         order_ok(n, field)?;
-        let ex = exmex::parse::<f64>(text).map_err(|e| PlantError::Expression {
+        let ex = math::parse(text).map_err(|e| PlantError::Expression {
             field: field.to_string(),
             message: format!(
                 "expression `{}` does not parse: {}",
@@ -107,7 +110,7 @@ impl CompiledExpr {
     }
 
     fn from_flatex(
-        ex: FlatEx<f64>,
+        ex: Expr,
         text: &str,
         n: usize,
         allow_u: bool,
@@ -165,7 +168,7 @@ impl CompiledExpr {
         // and fold it to a constant if not (e.g. ∂(0.5·x2)/∂x2 = 0.5).
         let (d, uses_vars) = on_deep_stack(|| {
             let d = ex.clone().partial(idx)?;
-            let uses_vars = exmex::parse::<f64>(d.unparse())
+            let uses_vars = math::parse(d.unparse())
                 .map(|r| !r.var_names().is_empty())
                 .unwrap_or(true);
             Ok::<_, exmex::ExError>((d, uses_vars))

@@ -9,12 +9,14 @@
 //!
 //! The contract: [`scenario`] (the TOML format and the one validator),
 //! [`wire`] (the samples) and [`services`] (their names and roles),
-//! [`latency`] (latency-model specs) and [`record`] (what a run leaves:
-//! the crash-safe log, `trace.csv`, `timing.csv`, `summary.json`, `.hgrm`).
+//! [`latency`] (latency-model specs), [`record`] (what a run leaves:
+//! the crash-safe log, `trace.csv`, `timing.csv`, `summary.json`, `.hgrm`)
+//! and [`math`] (the operators of plant expressions, over the `libm` crate).
 //! The models depend on the contract only; `runtime` adds transports,
 //! waiting, the process skeleton and the middle processes' loop.
 
 pub mod latency;
+pub mod math;
 pub mod record;
 pub mod scenario;
 pub mod services;

@@ -136,7 +136,8 @@ pub struct PlantSpec {
 /// `[[plant.modes]]`: the functions of one mode, one expression per state i.
 ///
 /// Expressions use `x1..xn` and `u` (the actuator output) with exmex's float
-/// operators (`+ - * / ^ sin cos tan exp ln sqrt abs ...`, constants `PI`, `E`).
+/// operators (`+ - * / ^ sin cos tan exp ln sqrt abs ...`, constants `PI`, `E`),
+/// computed by the `libm` crate ([`crate::math::LibmOps`]).
 /// ψ may not use `u`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -142,7 +142,8 @@ impl Scenario {
                 format!("Bouc-Wen exponent must be >= 1, got {}", a.n),
             ));
         }
-        let bound = (1.0 / (a.beta + a.chi)).powf(1.0 / a.n);
+        // libm's pow, as the actuator model computes it (hysteresis-proc).
+        let bound = libm::pow(1.0 / (a.beta + a.chi), 1.0 / a.n);
         if !bound.is_finite() || bound <= 0.0 {
             return Err(invalid(
                 "actuator.beta",
@@ -383,7 +384,7 @@ pub fn check_expression(
             ),
         ));
     }
-    let expr = exmex::parse::<f64>(text).map_err(|e| {
+    let expr = crate::math::parse(text).map_err(|e| {
         invalid(
             field,
             format!(
@@ -428,7 +429,7 @@ pub const DIFFERENTIABLE_OPS: &[&str] = &[
 /// (a text that does not parse is left to [`check_expression`]).
 pub fn check_milstein_psi(field: &str, text: &str) -> Result<(), ScenarioError> {
     use exmex::Express;
-    if let Ok(ex) = exmex::parse::<f64>(text) {
+    if let Ok(ex) = crate::math::parse(text) {
         if let Some(op) = ex
             .operator_reprs()
             .iter()
