@@ -115,7 +115,7 @@ impl FuzzyBasis {
         }
         let mut sum = 0.0;
         for lv in l.iter_mut() {
-            let w = (*lv - max).exp();
+            let w = libm::exp(*lv - max);
             *lv = w;
             sum += w;
         }

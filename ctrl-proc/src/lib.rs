@@ -21,7 +21,8 @@
 //! Reproducibility: the arithmetic is written in one fixed order (documented
 //! at each formula), without FMA intrinsics or fast-math, and `step` does not
 //! allocate: the same inputs give the same bits in every process running
-//! this code.
+//! this code, on every host (sin, cos and exp are the pure-Rust `libm`
+//! crate's, not the platform's C library: docs/MODEL.md, "The math library").
 
 use shared_types::scenario::ControllerSpec;
 use shared_types::{Valid, MAX_ORDER};
@@ -39,9 +40,10 @@ pub use shared_types::scenario::MAX_RULES;
 /// Largest fuzzy input dimension: X_n ∈ R^{3n}.
 pub const MAX_INPUTS: usize = 3 * MAX_ORDER;
 
-/// The Nussbaum function N(ι) = ι² cos ι (computed as (ι·ι)·cos ι).
+/// The Nussbaum function N(ι) = ι² cos ι (computed as (ι·ι)·cos ι, cos by
+/// the `libm` crate).
 pub fn nussbaum(iota: f64) -> f64 {
-    iota * iota * iota.cos()
+    iota * iota * libm::cos(iota)
 }
 
 /// Output of one controller sample (all values at step k): the row the

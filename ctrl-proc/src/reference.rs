@@ -56,8 +56,8 @@ impl Reference {
         }
         for term in &self.terms {
             let arg = term.freq * t + term.phase;
-            let s = arg.sin();
-            let c = arg.cos();
+            let s = libm::sin(arg);
+            let c = libm::cos(arg);
             let cycle = [s, c, -s, -c];
             let mut wj = 1.0;
             for (j, o) in out.iter_mut().enumerate() {

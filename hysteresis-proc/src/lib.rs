@@ -63,9 +63,9 @@
 //! intrinsics and no allocation in [`BoucWen::step`]; the only data-dependent
 //! choices are the branch (sign of η₀, whether the increment reaches η = 0)
 //! and the RK4 piece count, all pure functions of the inputs. The same inputs
-//! give the same bits (`tanh`, `tan`, `atanh`, `atan`, `exp_m1`, `ln_1p` and
-//! `powf` come from the platform's math library, so bits may differ between
-//! platforms, never between runs).
+//! give the same bits, on every host: `tanh`, `tan`, `atanh`, `atan`,
+//! `expm1`, `log1p` and `pow` are the pure-Rust `libm` crate's, not the
+//! platform's C library (docs/MODEL.md, "The math library").
 
 #[cfg(feature = "process")]
 pub mod node;
@@ -113,7 +113,7 @@ impl BoucWenParams {
 
     /// The bound (1/(β+χ))^{1/n} on |ς| (meaningful only for valid params).
     pub fn bound(&self) -> f64 {
-        (1.0 / (self.beta + self.chi)).powf(1.0 / self.n)
+        libm::pow(1.0 / (self.beta + self.chi), 1.0 / self.n)
     }
 }
 
@@ -150,14 +150,14 @@ pub enum BoucWenError {
 /// The right-hand side dς/dv along an increment of fixed sign.
 ///
 /// `sgn_beta` = β·sgn(Δv), `chi` = χ. `Shape` picks the exponent evaluation:
-/// n = 2 by multiplications, any other n by one `powf`.
+/// n = 2 by multiplications, any other n by one `libm::pow`.
 #[derive(Debug, Clone, Copy)]
 enum Shape {
     /// n = 2: |ς|^{1}ς = |ς|ς, |ς|^2 = ς·ς.
     Two,
     /// n = 1: |ς|^0 ς = ς, |ς|^1 = |ς|.
     One,
-    /// General n: p = |ς|^{n−1} (powf), then p·ς and p·|ς|.
+    /// General n: p = |ς|^{n−1} (`libm::pow`), then p·ς and p·|ς|.
     General {
         /// n − 1.
         n_minus_1: f64,
@@ -185,7 +185,7 @@ fn rhs(shape: Shape, sgn_beta: f64, chi: f64, s: f64) -> f64 {
         Shape::Two => (a * s, s * s),
         Shape::One => (s, a),
         Shape::General { n_minus_1 } => {
-            let p = a.powf(n_minus_1);
+            let p = libm::pow(a, n_minus_1);
             (p * s, p * a)
         }
     };
@@ -345,7 +345,7 @@ impl Closed {
         match self {
             // η = 1/c₊ + (η₀ − 1/c₊) e^{−c₊ w}: g = 1 − e^{−c₊ w}
             Closed::One { bound, cp, .. } => {
-                let g = -(-(cp * w)).exp_m1();
+                let g = -libm::expm1(-(cp * w));
                 if g == 1.0 {
                     bound
                 } else {
@@ -356,7 +356,7 @@ impl Closed {
             // formula: η − η₀ = T (1 − x²)/((1 + T x) b) with T = tanh(b w),
             // and (1 − x)/b = bound − η₀: g = T (1 + x)/(1 + T x)
             Closed::Two { bound, bp, .. } => {
-                let t = (bp * w).tanh();
+                let t = libm::tanh(bp * w);
                 if t == 1.0 {
                     bound
                 } else {
@@ -372,8 +372,8 @@ impl Closed {
     #[inline(always)]
     fn positive_from_zero(self, w: f64) -> f64 {
         let (bound, g) = match self {
-            Closed::One { bound, cp, .. } => (bound, -(-(cp * w)).exp_m1()),
-            Closed::Two { bound, bp, .. } => (bound, (bp * w).tanh()),
+            Closed::One { bound, cp, .. } => (bound, -libm::expm1(-(cp * w))),
+            Closed::Two { bound, bp, .. } => (bound, libm::tanh(bp * w)),
         };
         if g == 1.0 {
             bound
@@ -396,7 +396,7 @@ impl Closed {
                     if a <= -1.0 {
                         f64::INFINITY
                     } else {
-                        -a.ln_1p() / cm
+                        -libm::log1p(a) / cm
                     }
                 }
             }
@@ -405,9 +405,9 @@ impl Closed {
                 let y = bm * -eta0;
                 if cm > 0.0 {
                     // y < 1 inside the bound when β > 0; atanh(1) = +∞
-                    y.min(1.0).atanh() / bm
+                    libm::atanh(y.min(1.0)) / bm
                 } else if cm < 0.0 {
-                    y.atan() / bm
+                    libm::atan(y) / bm
                 } else {
                     -eta0
                 }
@@ -431,7 +431,7 @@ impl Closed {
                     if f <= 0.0 {
                         eta0
                     } else {
-                        eta0 + f * ((cm * w).exp_m1() / cm)
+                        eta0 + f * (libm::expm1(cm * w) / cm)
                     }
                 }
             }
@@ -443,12 +443,12 @@ impl Closed {
                     if x <= -1.0 {
                         return eta0;
                     }
-                    let t = (bm * w).tanh();
+                    let t = libm::tanh(bm * w);
                     eta0 + t * ((1.0 - x) * (1.0 + x)) / ((1.0 + t * x) * bm)
                 } else if cm < 0.0 {
                     // η = tan(b w + atan(x))/b with b w ≤ atan(−x) < π/2:
                     // η − η₀ = t (1 + x²) / ((1 − t x) b), t = tan(b w)
-                    let t = (bm * w).tan();
+                    let t = libm::tan(bm * w);
                     eta0 + t * (1.0 + x * x) / ((1.0 - t * x) * bm)
                 } else {
                     eta0 + w
