@@ -3,8 +3,10 @@
 //!
 //! Models (pure: no IPC, clocks or files): [`plant`] — the switched Itô
 //! plant and its integrators; [`expr`] — its compiled expressions;
-//! [`noise`] and [`switching`] — the seeded ΔW_k and σ_k streams;
-//! [`latency`] — when samples reach the plant. [`world`] composes them into
+//! [`noise`] and [`switching`] — the seeded ΔW_k and σ_k streams (the
+//! normal draws: `normal.rs`); [`latency`] — when samples reach the plant.
+//! Every transcendental function is the `libm` crate's (docs/MODEL.md,
+//! "The math library"). [`world`] composes them into
 //! the one step of docs/MODEL.md that `cosim sim`, the lockstep loop and
 //! the real-time loop share. [`node`] is the process: ports, the two loops,
 //! the record.
@@ -12,6 +14,7 @@
 pub mod expr;
 pub mod latency;
 pub mod noise;
+mod normal;
 pub mod plant;
 pub mod switching;
 pub mod world;

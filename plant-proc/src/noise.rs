@@ -18,8 +18,9 @@
 //! are related by an affine map; different states avoid that).
 
 use rand::Rng;
-use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Lcg128Xsl64;
+
+use crate::normal::standard_normal;
 
 /// Odd 128-bit multiplier mixing the 64-bit seed into the 128-bit PCG state
 /// (the golden-ratio constant ⌊2¹²⁸/φ⌋ made odd).
@@ -59,15 +60,16 @@ pub(crate) fn uniform_index(rng: &mut Lcg128Xsl64, k: usize) -> usize {
     ((u128::from(rng.next_u64()) * k as u128) >> 64) as usize
 }
 
-/// Exponential with mean `mean`, by inversion: −mean·ln(U), U ∈ (0, 1].
+/// Exponential with mean `mean`, by inversion: −mean·ln(U), U ∈ (0, 1]
+/// (ln by the `libm` crate, so the draw does not depend on the host).
 #[inline]
 pub(crate) fn exponential(rng: &mut Lcg128Xsl64, mean: f64) -> f64 {
-    -mean * uniform_open0(rng).ln()
+    -mean * libm::log(uniform_open0(rng))
 }
 
 /// The Brownian increments ΔW_k ~ N(0, dt) = √dt·Z_k, Z_k standard normal
-/// (`rand_distr::StandardNormal`, ziggurat) from the noise stream
-/// [`NOISE_STREAM`] of the seed.
+/// (ziggurat, [`standard_normal`]: `rand_distr::StandardNormal`'s algorithm
+/// over the `libm` crate) from the noise stream [`NOISE_STREAM`] of the seed.
 #[derive(Debug, Clone)]
 pub struct NoiseStream {
     rng: Lcg128Xsl64,
@@ -90,14 +92,13 @@ impl NoiseStream {
     /// Next ΔW_k = √dt · Z_k.
     #[inline]
     pub fn next_dw(&mut self) -> f64 {
-        let z: f64 = StandardNormal.sample(&mut self.rng);
-        self.sqrt_dt * z
+        self.sqrt_dt * standard_normal(&mut self.rng)
     }
 
     /// Next standard normal Z_k (ΔW_k / √dt), for callers that build their
     /// own increments (e.g. convergence tests summing fine increments).
     #[inline]
     pub fn next_z(&mut self) -> f64 {
-        StandardNormal.sample(&mut self.rng)
+        standard_normal(&mut self.rng)
     }
 }

@@ -93,3 +93,40 @@ fn noise_stream_is_pinned() {
 
 /// ΔW_1..3 of seed 1 at dt = 1 (−0.72903…, −0.26720…, −1.35128…).
 const GOLDEN: [u64; 3] = [0xbfe75440bc6ddcf0, 0xbfd119ce41e6515d, 0xbff59ee08e669fb9];
+
+/// The ziggurat of the noise stream (src/normal.rs, over the `libm` crate)
+/// draws as `rand_distr::StandardNormal` does: from the same generator the
+/// same values, except in the tail |Z| > R = 3.654…, where the value is
+/// computed from ln and so may differ in its last bits between libm and the
+/// host's C library (about 240 tail draws in a million). The two stay in
+/// step (the same outputs consumed), and the wedge test's exp (about 12,000
+/// draws) decides alike (a one-ulp difference flips it with probability
+/// ~2⁻⁵³).
+#[test]
+fn ziggurat_draws_as_rand_distr_standard_normal() {
+    use rand_distr::{Distribution, StandardNormal};
+    const R: f64 = 3.654152885361008796;
+    let (mut tail, mut tail_differs) = (0, 0);
+    for seed in [0u64, 1, 2, 3] {
+        let mut ours = NoiseStream::new(seed, 1.0);
+        let mut theirs = stream_rng(seed, NOISE_STREAM);
+        for k in 0..250_000 {
+            let a = ours.next_z();
+            let b: f64 = StandardNormal.sample(&mut theirs);
+            if b.abs() >= R {
+                tail += 1;
+                let ulps = a.to_bits().abs_diff(b.to_bits());
+                assert!(ulps <= 4, "seed {seed}, tail draw {k}: {a} vs {b}");
+                tail_differs += usize::from(ulps != 0);
+            } else {
+                assert_eq!(
+                    a.to_bits(),
+                    b.to_bits(),
+                    "seed {seed}, draw {k}: {a} vs {b}"
+                );
+            }
+        }
+    }
+    println!("{tail} tail draws, {tail_differs} differ in their last bits");
+    assert!((100..500).contains(&tail), "{tail} tail draws");
+}
