@@ -20,15 +20,18 @@ fn lockstep_over_memory_equals_the_in_process_run_and_todays_bytes() {
     // (flags, hash of the trace these flags give: pinned, so any change
     // of bytes is a deliberate edit here. The restructuring kept the bytes
     // of the RK4 Bouc–Wen step, 0xa8dc_f13e_ae29_382d for the first case;
-    // the exact Bouc–Wen increments changed them in the last digits.)
+    // the exact Bouc–Wen increments changed them in the last digits, and
+    // the libm crate's functions in place of the C library's changed them
+    // again: 0x6c3a_98af_fc5a_3599 before it. These are the bytes on
+    // x86_64 and on aarch64 alike.)
     let cases: [(&[&str], Option<u64>); 5] = [
         (
             &["--scenario", "example2", "--seed", "1", "--duration", "5"],
-            Some(0x6c3a_98af_fc5a_3599),
+            Some(0x4099_b10b_137a_9182),
         ),
         (
             &["--scenario", "example1", "--seed", "2", "--duration", "0.3"],
-            Some(0x9d98_cce6_1fca_22df),
+            Some(0x0205_7555_681e_17f2),
         ),
         (
             &[
@@ -41,7 +44,7 @@ fn lockstep_over_memory_equals_the_in_process_run_and_todays_bytes() {
                 "--switching",
                 "random:0.05",
             ],
-            Some(0x7fd6_9ddc_be8a_3165),
+            Some(0xc924_aed0_6fce_aa6d),
         ),
         (
             &["--scenario", "example2", "--seed", "2", "--duration", "6"],
@@ -116,7 +119,7 @@ fn a_latency_within_the_step_changes_nothing_under_ideal_actuation() {
 fn zero_latency_on_arrival_is_ideal_actuation() {
     let base = ["--scenario", "example2", "--seed", "1", "--duration", "5"];
     let ideal = reference(&base);
-    assert_eq!(fnv(&ideal), 0x6c3a_98af_fc5a_3599);
+    assert_eq!(fnv(&ideal), 0x4099_b10b_137a_9182);
     let mut a = base.to_vec();
     a.extend(["--latency", "const:0us", "--actuation", "arrival"]);
     assert_same_trace(&reference(&a), &ideal, "const:0us arrival");
