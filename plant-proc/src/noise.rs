@@ -68,7 +68,7 @@ pub(crate) fn exponential(rng: &mut Lcg128Xsl64, mean: f64) -> f64 {
 }
 
 /// The Brownian increments ΔW_k ~ N(0, dt) = √dt·Z_k, Z_k standard normal
-/// (ziggurat, [`standard_normal`]: `rand_distr::StandardNormal`'s algorithm
+/// (the ziggurat of `normal.rs`: `rand_distr::StandardNormal`'s algorithm
 /// over the `libm` crate) from the noise stream [`NOISE_STREAM`] of the seed.
 #[derive(Debug, Clone)]
 pub struct NoiseStream {

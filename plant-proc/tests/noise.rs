@@ -105,7 +105,7 @@ const GOLDEN: [u64; 3] = [0xbfe75440bc6ddcf0, 0xbfd119ce41e6515d, 0xbff59ee08e66
 #[test]
 fn ziggurat_draws_as_rand_distr_standard_normal() {
     use rand_distr::{Distribution, StandardNormal};
-    const R: f64 = 3.654152885361008796;
+    const R: f64 = 3.654_152_885_361_009;
     let (mut tail, mut tail_differs) = (0, 0);
     for seed in [0u64, 1, 2, 3] {
         let mut ours = NoiseStream::new(seed, 1.0);
