@@ -3,17 +3,20 @@
 //!
 //! Models (pure: no IPC, clocks or files): [`plant`] — the switched Itô
 //! plant and its integrators; [`expr`] — its compiled expressions;
-//! [`noise`] and [`switching`] — the seeded ΔW_k and σ_k streams;
-//! [`latency`] — when samples reach the plant. [`world`] composes them into
-//! the one step of docs/MODEL.md, and [`engine`] is the one loop around it
-//! that `cosim sim`, lockstep and real time share (only the way the ring
-//! is closed and the clock differ). [`node`] is the process: its ports,
-//! its lockstep and real-time peers, the run's outcome.
+//! [`noise`] and [`switching`] — the seeded ΔW_k and σ_k streams (the
+//! normal draws: `normal.rs`); [`latency`] — when samples reach the plant.
+//! Every transcendental function is the `libm` crate's (docs/MODEL.md,
+//! "The math library"). [`world`] composes them into the one step of
+//! docs/MODEL.md, and [`engine`] is the one loop around it that `cosim
+//! sim`, lockstep and real time share (only the way the ring is closed and
+//! the clock differ). [`node`] is the process: its ports, its lockstep and
+//! real-time peers, the run's outcome.
 
 pub mod engine;
 pub mod expr;
 pub mod latency;
 pub mod noise;
+mod normal;
 pub mod plant;
 pub mod switching;
 pub mod world;
