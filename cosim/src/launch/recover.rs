@@ -4,7 +4,7 @@
 //! Data path: `DIR/record.bin` → [`shared_types::record::log::render`] →
 //! the CSV files + a [`Summary`] built from what the record holds.
 
-use shared_types::record::summary::EndedBy;
+use shared_types::record::summary::{EndedBy, RunFacts};
 use shared_types::record::{RunMode, Summary};
 use std::path::Path;
 
@@ -25,52 +25,33 @@ pub struct Recovered {
 /// `timing.csv` and a `summary.json` saying the run did not finish.
 pub fn recover_dir(dir: &Path) -> Result<Recovered, LaunchError> {
     let (info, r) = shared_types::record::log::render(dir)?;
-    // The scenario is not in the record: what the record holds is used.
-    let mut s = Summary {
-        scenario: info.meta.scenario.clone(),
-        scenario_fingerprint: format!("{:016x}", info.meta.fingerprint),
-        seed: info.meta.seed,
-        mode: info.meta.mode,
-        steps: 0,
-        diverged: false,
-        diverged_at: None,
-        diverged_signal: None,
-        z1_rms: None,
-        z1_max_abs: None,
-        max_abs_u: 0.0,
-        max_abs_v: 0.0,
-        wall_s: 0.0,
-        actuator_cap_hits: 0,
-        ended_by: if info.finished {
-            EndedBy::Completed
-        } else {
-            EndedBy::Killed
+    // The scenario is not in the record: its header names the run.
+    let realtime = info.meta.mode == RunMode::Realtime;
+    let s = r.summary_of(
+        &info.meta.id(),
+        None,
+        RunFacts {
+            mode: info.meta.mode,
+            wall_s: 0.0,
+            cap_hits: 0,
+            ended_by: if info.finished {
+                EndedBy::Completed
+            } else {
+                EndedBy::Killed
+            },
+            error: (!info.finished).then(|| {
+                format!(
+                    "the writer died after {} committed steps; recovered from {}",
+                    r.committed,
+                    dir.join("record.bin").display()
+                )
+            }),
+            // Real time acts on arrival; a lockstep run's rule is not in
+            // the record.
+            actuation: if realtime { "arrival" } else { "ideal" },
+            latency: if realtime { "measured" } else { "unknown" },
         },
-        error: (!info.finished).then(|| {
-            format!(
-                "the writer died after {} committed steps; recovered from {}",
-                r.committed,
-                dir.join("record.bin").display()
-            )
-        }),
-        timing: r.timing.summary(
-            r.committed,
-            if info.meta.mode == RunMode::Realtime {
-                "arrival"
-            } else {
-                "ideal"
-            },
-            if info.meta.mode == RunMode::Realtime {
-                "measured"
-            } else {
-                "unknown"
-            },
-        ),
-        process: None,
-        lockstep: None,
-        realtime: None,
-    };
-    r.stats.fill(&mut s, None);
+    );
     s.write(dir).map_err(|source| LaunchError::WriteSummary {
         path: dir.join("summary.json"),
         source,

@@ -326,6 +326,30 @@ pub struct Hygiene {
     pub timer_slack_ns: u64,
 }
 
+/// What names a run in its summary: the scenario, its fingerprint and the
+/// seed, from the scenario itself ([`RunId::of`]) or, after a crash, from
+/// the record's header ([`crate::record::log::LogMeta::id`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunId {
+    /// The scenario's name.
+    pub scenario: String,
+    /// [`crate::Scenario::fingerprint`].
+    pub fingerprint: u64,
+    /// The run's seed.
+    pub seed: u64,
+}
+
+impl RunId {
+    /// The id of a run of `s`.
+    pub fn of(s: &crate::Scenario) -> Self {
+        RunId {
+            scenario: s.name.clone(),
+            fingerprint: s.fingerprint(),
+            seed: s.sim.seed,
+        }
+    }
+}
+
 /// The facts of a run that the record does not hold.
 #[derive(Debug, Clone)]
 pub struct RunFacts<'a> {
@@ -346,20 +370,21 @@ pub struct RunFacts<'a> {
 }
 
 impl Summary {
-    /// The summary of a record of scenario `s`, from the statistics of its
+    /// The summary of the record of run `id`, from the statistics of its
     /// rows and its timing (the record's own `Rendered::summary` gives
-    /// both).
+    /// both): the one builder of every summary (`cosim sim`, the plant
+    /// process, `cosim recover`).
     pub fn assemble(
-        s: &crate::Scenario,
+        id: &RunId,
         stats: &TraceStats,
         timing: TimingSummary,
         divergence: Option<&Divergence>,
         f: RunFacts<'_>,
     ) -> Summary {
         let mut sum = Summary {
-            scenario: s.name.clone(),
-            scenario_fingerprint: format!("{:016x}", s.fingerprint()),
-            seed: s.sim.seed,
+            scenario: id.scenario.clone(),
+            scenario_fingerprint: format!("{:016x}", id.fingerprint),
+            seed: id.seed,
             mode: f.mode,
             steps: 0,
             diverged: false,

@@ -135,6 +135,15 @@ impl LogMeta {
     /// `steps` of a run without a planned length: it goes until it is
     /// stopped, and its record holds up to [`MAX_LOG_BYTES`].
     pub const UNTIL_STOPPED: u64 = u64::MAX;
+
+    /// The run this record is of, as its header names it.
+    pub fn id(&self) -> crate::record::summary::RunId {
+        crate::record::summary::RunId {
+            scenario: self.scenario.clone(),
+            fingerprint: self.fingerprint,
+            seed: self.seed,
+        }
+    }
 }
 
 /// Words W of one slot for plant order n.

@@ -15,7 +15,7 @@ use super::layout::LogMeta;
 use super::mapping::NOT_FOLLOWED;
 use super::reader::{LogInfo, LogView};
 use super::RecordError;
-use crate::record::summary::{RunFacts, Summary, TimingSummary, TraceStats};
+use crate::record::summary::{RunFacts, RunId, Summary, TimingSummary, TraceStats};
 use crate::record::timing::Skipped;
 use crate::record::trace::RowWriter;
 use crate::record::Divergence;
@@ -249,15 +249,26 @@ pub struct Rendered {
 }
 
 impl Rendered {
-    /// The summary of this record of scenario `s`.
+    /// The summary of this record of a run of scenario `s`.
     pub fn summary(
         &self,
         s: &crate::Scenario,
         divergence: Option<&Divergence>,
         f: RunFacts<'_>,
     ) -> Summary {
+        self.summary_of(&RunId::of(s), divergence, f)
+    }
+
+    /// The summary of this record of run `id` (a record whose scenario is
+    /// known only by its header, after a crash).
+    pub fn summary_of(
+        &self,
+        id: &RunId,
+        divergence: Option<&Divergence>,
+        f: RunFacts<'_>,
+    ) -> Summary {
         let timing = self.timing.summary(self.committed, f.actuation, f.latency);
-        Summary::assemble(s, &self.stats, timing, divergence, f)
+        Summary::assemble(id, &self.stats, timing, divergence, f)
     }
 }
 
