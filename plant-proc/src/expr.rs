@@ -187,11 +187,6 @@ impl CompiledExpr {
         Ok(GeneralExpr::new(d, &dmap).into_compiled(&dtext))
     }
 
-    /// Whether the value is a compile-time constant.
-    pub fn is_const(&self) -> bool {
-        matches!(self, CompiledExpr::Const(_))
-    }
-
     /// Value at `slots` (x1..xn, u). No allocation; NaN if exmex reports an
     /// error (it only does for a wrong variable count, which cannot happen).
     #[inline]

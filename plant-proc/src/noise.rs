@@ -94,11 +94,4 @@ impl NoiseStream {
     pub fn next_dw(&mut self) -> f64 {
         self.sqrt_dt * standard_normal(&mut self.rng)
     }
-
-    /// Next standard normal Z_k (ΔW_k / √dt), for callers that build their
-    /// own increments (e.g. convergence tests summing fine increments).
-    #[inline]
-    pub fn next_z(&mut self) -> f64 {
-        standard_normal(&mut self.rng)
-    }
 }

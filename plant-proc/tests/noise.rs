@@ -111,7 +111,8 @@ fn ziggurat_draws_as_rand_distr_standard_normal() {
         let mut ours = NoiseStream::new(seed, 1.0);
         let mut theirs = stream_rng(seed, NOISE_STREAM);
         for k in 0..250_000 {
-            let a = ours.next_z();
+            // dt = 1: ΔW_k = 1 · Z_k = Z_k exactly.
+            let a = ours.next_dw();
             let b: f64 = StandardNormal.sample(&mut theirs);
             if b.abs() >= R {
                 tail += 1;
