@@ -193,6 +193,14 @@ struct LaunchArgs {
     /// Folder of the three executables (default: next to cosim).
     #[arg(long)]
     bin_dir: Option<PathBuf>,
+    /// Run this command in the controller's role instead of ctrl-proc, e.g.
+    /// "python3 clients/python/examples/pid.py" (split as a shell would;
+    /// it joins from the COSIM_* variables of docs/WIRE.md §7).
+    #[arg(long, value_name = "COMMAND")]
+    ctrl_cmd: Option<String>,
+    /// Run this command in the actuator's role instead of hysteresis-proc.
+    #[arg(long, value_name = "COMMAND")]
+    act_cmd: Option<String>,
 }
 
 #[derive(Args, Debug)]
@@ -436,6 +444,7 @@ fn launch_cmd(a: &LaunchArgs, domain_given: bool) -> Result<u8> {
         prio: a.prio,
         generated_domain: !domain_given,
         status: !a.no_status,
+        foreign: launch::Foreign::parse(a.ctrl_cmd.as_deref(), a.act_cmd.as_deref())?,
     };
     let bins = match &a.bin_dir {
         Some(d) => Bins::in_dir(d),

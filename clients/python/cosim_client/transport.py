@@ -36,8 +36,21 @@ LIVENESS_EVERY = 0.050
 HELLO_LINGER = 0.100
 
 
-def _err(what, service, e):
-    return TransportError(f"cannot open {what} of service `{service}`: {type(e).__name__} {e}")
+def _err(what, service, e, payload=None):
+    text = f"cannot open {what} of service `{service}`: {type(e).__name__} {e}"
+    if payload is not None and "IncompatibleTypes" in str(e):
+        # iceoryx2 compares type name, size and alignment: say ours.
+        from .wire import LAYOUT
+
+        want = [(n, sz, al) for (n, sz, al, _) in LAYOUT.values() if n == payload.type_name()]
+        contract = f"docs/WIRE.md section 2 gives {want[0][1]} bytes, align {want[0][2]}" if want else (
+            "docs/WIRE.md section 2 has no such type name"
+        )
+        text += (
+            f" (this client's payload `{payload.type_name()}` is {ctypes.sizeof(payload)} bytes, "
+            f"align {ctypes.alignment(payload)}; {contract})"
+        )
+    return TransportError(text)
 
 
 class Rx:
@@ -60,7 +73,7 @@ class Rx:
                 f"cannot subscribe to `{service_name}`: {e} (is another process of this role in the domain?)"
             ) from e
         except Exception as e:  # iceoryx2 raises its own exception types
-            raise _err("subscriber", service_name, e) from e
+            raise _err("subscriber", service_name, e, payload) from e
         self.listener = None
         if blocking:
             try:
@@ -135,7 +148,7 @@ class Tx:
                 f"cannot publish on `{service_name}`: {e} (is another process of this role in the domain?)"
             ) from e
         except Exception as e:
-            raise _err("publisher", service_name, e) from e
+            raise _err("publisher", service_name, e, payload) from e
         try:
             self.event = _event_service(node, service_name)
             self.notifier = self.event.notifier_builder().create()

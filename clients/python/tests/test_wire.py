@@ -57,8 +57,7 @@ class LayoutAgreesWithWireMd(unittest.TestCase):
         self.assertEqual(flags, [(n, getattr(wire.Flags, n)) for n, _ in flags])
         self.assertEqual(len(flags), 8)
         s = section(text, h)
-        self.assertIn(f"`FAULT_SHIFT` = {wire.Flags.FAULT_SHIFT}", s)
-        self.assertIn(f"`FAULT_MASK` = {wire.Flags.FAULT_MASK:#x}", s)
+        self.assertIn(f"`FAULT` = {wire.Flags.FAULT_MASK:#x}, the role number shifted left by {wire.Flags.FAULT_SHIFT})", s)
 
     def test_services(self):
         rows = table(doc(), "## 1. Services", "service")

@@ -63,6 +63,16 @@ pub enum LaunchError {
         #[source]
         source: std::io::Error,
     },
+    /// A `--ctrl-cmd`/`--act-cmd` line does not split into a command.
+    #[error("{flag} `{line}`: {reason}")]
+    ForeignCmd {
+        /// The flag.
+        flag: &'static str,
+        /// Its value.
+        line: String,
+        /// Why it does not split.
+        reason: String,
+    },
     /// The record cannot be read or rendered.
     #[error(transparent)]
     Record(#[from] RecordError),

@@ -25,6 +25,7 @@
 //! each: [`supervise`] starts and watches the three and gathers their ends;
 //! [`fault`] names the fault and picks the exit code; [`status`] draws the
 //! live status line; [`recover`] renders the record of a dead writer;
+//! [`foreign`] runs a foreign command in a role (`--ctrl-cmd`);
 //! [`cleanup`] removes a domain's iceoryx2 files. Data path: flags →
 //! [`LaunchSpec`] → [`LaunchSpec::start`] → [`Running`] →
 //! [`Running::wait`] → [`LaunchOutcome`].
@@ -32,12 +33,14 @@
 mod cleanup;
 mod error;
 mod fault;
+mod foreign;
 mod recover;
 mod status;
 mod supervise;
 
 pub use cleanup::cleanup_domain;
 pub use error::LaunchError;
+pub use foreign::{Foreign, ForeignCmd};
 pub use recover::{recover, recover_dir, Recovered};
 pub use supervise::{catch_signals, LaunchOutcome, ProcEnd, Running};
 
@@ -116,6 +119,8 @@ pub struct LaunchSpec {
     pub generated_domain: bool,
     /// Show the live status line (only on a terminal).
     pub status: bool,
+    /// Foreign processes in the controller's or actuator's role.
+    pub foreign: Foreign,
 }
 
 /// The flags of the three processes, as a user hands them to
@@ -168,6 +173,7 @@ impl ProcessFlags {
             prio: None,
             generated_domain: true,
             status: false,
+            foreign: Foreign::default(),
         }
     }
 }

@@ -1,6 +1,6 @@
 //! The supervisor proper: start the three processes (controller and
 //! actuator first), capture their output, watch them every 5 ms, forward
-//! SIGINT/SIGTERM, stop the survivors once one failed (SIGTERM after the
+//! SIGINT/SIGTERM (to a foreign process's whole group), stop the survivors once one failed (SIGTERM after the
 //! peer timeout plus 1 s, or at once before the first step; SIGKILL 2 s
 //! later), and turn their ends into one [`LaunchOutcome`]. Data path:
 //! [`LaunchSpec`] → children (stderr/stdout lines captured by threads) →
@@ -9,6 +9,7 @@
 
 use super::cleanup::cleanup_domain;
 use super::fault;
+use super::foreign::{self, Foreign};
 use super::recover::recover_dir;
 use super::status::StatusLine;
 use super::{Bins, LaunchError, LaunchSpec};
@@ -27,18 +28,27 @@ impl LaunchSpec {
     /// Start the three (controller and actuator first).
     pub fn spawn(&self, bins: &Bins) -> Result<Running, LaunchError> {
         let out = self.out_dir()?;
+        let env = if self.foreign == Foreign::default() {
+            Vec::new()
+        } else {
+            foreign::environment(self, bins)?
+        };
         let mut children = Vec::new();
         for role in [Role::Ctrl, Role::Actuator, Role::Plant] {
-            let child = Command::new(bins.of(role))
-                .args(self.args(role, &out))
+            let (mut cmd, path) = match self.foreign.of(role) {
+                Some(f) => (foreign::command(f, &env), PathBuf::from(&f.argv[0])),
+                None => {
+                    let mut c = Command::new(bins.of(role));
+                    c.args(self.args(role, &out));
+                    (c, bins.of(role).to_path_buf())
+                }
+            };
+            let child = cmd
                 .stdin(Stdio::null())
                 .stdout(Stdio::piped())
                 .stderr(Stdio::piped())
                 .spawn()
-                .map_err(|source| LaunchError::Spawn {
-                    path: bins.of(role).to_path_buf(),
-                    source,
-                });
+                .map_err(|source| LaunchError::Spawn { path, source });
             match child {
                 Ok(c) => children.push((role, c)),
                 Err(e) => {
@@ -58,6 +68,7 @@ impl LaunchSpec {
                 let err = capture(c.stderr.take());
                 Proc {
                     role,
+                    group: self.foreign.of(role).is_some(),
                     child: c,
                     stdout: out,
                     stderr: err,
@@ -74,6 +85,7 @@ impl LaunchSpec {
             timeout: Duration::from_secs_f64(self.common.timeout),
             dt: self.common.scenario.load().map(|s| s.sim.dt).unwrap_or(0.0),
             status: self.status && self.common.mode == Mode::Realtime,
+            foreign: self.foreign.clone(),
         })
     }
 
@@ -105,6 +117,8 @@ fn capture<R: std::io::Read + Send + 'static>(r: Option<R>) -> Lines {
 #[derive(Debug)]
 struct Proc {
     role: Role,
+    /// A foreign process, leader of its own process group (signalled as a group).
+    group: bool,
     child: Child,
     stdout: Lines,
     stderr: Lines,
@@ -122,6 +136,7 @@ pub struct Running {
     timeout: Duration,
     dt: f64,
     status: bool,
+    foreign: Foreign,
 }
 
 /// How one process ended.
@@ -249,9 +264,15 @@ impl Running {
     fn stop_all(&self, sig: i32) {
         for p in &self.procs {
             if p.ended.is_none() {
-                // SAFETY: kill(2) on our own child.
+                // A foreign process with whatever it started.
+                let pid = if p.group {
+                    -(p.child.id() as i32)
+                } else {
+                    p.child.id() as i32
+                };
+                // SAFETY: kill(2) on our own child (or its process group).
                 unsafe {
-                    libc::kill(p.child.id() as i32, sig);
+                    libc::kill(pid, sig);
                 }
             }
         }
@@ -345,7 +366,12 @@ impl Running {
                 }
             })
             .collect();
-        write_log(&self.out, &procs);
+        for p in &mut procs {
+            if let Some(f) = self.foreign.of(p.role) {
+                p.stderr = p.stderr.iter().map(|l| foreign::own_line(f, l)).collect();
+            }
+        }
+        write_log(&self.out, &procs, &self.foreign);
         if self.generated_domain {
             cleanup_domain(&self.domain);
         }
@@ -370,6 +396,7 @@ impl Running {
                 out: &self.out,
             },
         );
+        let fault = fault.map(|f| foreign::name_in(&self.foreign, &f, &procs, steps));
         for p in &mut procs {
             p.stdout.retain(|l| !l.is_empty());
         }
@@ -387,13 +414,17 @@ impl Running {
 /// Every stderr line into `out/launch.log`, for diagnosis: each once, with
 /// its process's name once (the processes prefix their own lines; a line
 /// without it, such as a panic, gets it here).
-fn write_log(out: &Path, procs: &[ProcEnd]) {
+fn write_log(out: &Path, procs: &[ProcEnd], foreign: &Foreign) {
     let _ = std::fs::create_dir_all(out);
     if let Ok(f) = std::fs::File::create(out.join("launch.log")) {
         let mut f = std::io::BufWriter::new(f);
         for p in procs {
+            let name = foreign.of(p.role).map(|c| c.name(p.role));
             for l in &p.stderr {
-                let _ = writeln!(f, "{}", fault::with_name(l, p.role));
+                let _ = match &name {
+                    Some(n) => writeln!(f, "{n}: {l}"),
+                    None => writeln!(f, "{}", fault::with_name(l, p.role)),
+                };
             }
         }
         let _ = f.flush();

@@ -1,0 +1,277 @@
+//! A foreign process in the controller's role under the supervisor
+//! (`cosim launch --ctrl-cmd "python3 clients/python/examples/pid.py"`):
+//!
+//! - lockstep with the Python port of the paper's controller equals the
+//!   in-process run byte for byte, as through plant-proc alone;
+//! - a real-time run with the Python PID equals its replay through the
+//!   supervisor with the same command, and its summary gives the Python
+//!   controller's compute time per sample;
+//! - SIGKILL of the Python controller mid-run is named in one line with its
+//!   command, and the record is kept;
+//! - a client of another protocol version, and one whose ControlSample has
+//!   another size, are each refused in one line naming the command;
+//! - a command that never joins (it sleeps, or exits 0 at once) is named at
+//!   the timeout.
+//!
+//! Without a Python that has the iceoryx2 wheel the tests say so and pass
+//! (python_common: `COSIM_PYTHON`, `COSIM_REQUIRE_PYTHON`).
+
+mod python_common;
+
+use cosim::launch::{Foreign, LaunchOutcome, LaunchSpec};
+use cosim_tests::{assert_ok, assert_same_trace, bins, reference, rows, wait_for_steps, Spec};
+use python_common::{client, python};
+use shared_types::services::Role;
+use std::path::Path;
+use std::time::Duration;
+
+/// `py clients/python/<script> extra`, quoted for the shell-words split.
+fn command(py: &Path, script: &str, extra: &str) -> String {
+    let c = format!("'{}' '{}'", py.display(), client(script).display());
+    if extra.is_empty() {
+        c
+    } else {
+        format!("{c} {extra}")
+    }
+}
+
+/// The supervisor's spec of `spec` with `ctrl` in the controller's role.
+fn with_ctrl(spec: &Spec, ctrl: &str) -> LaunchSpec {
+    let mut s = spec.launch_spec();
+    s.foreign = Foreign::parse(Some(ctrl), None).unwrap_or_else(|e| panic!("{}", String::from(e)));
+    s
+}
+
+fn run(spec: &Spec, ctrl: &str) -> LaunchOutcome {
+    with_ctrl(spec, ctrl)
+        .start(bins())
+        .unwrap_or_else(|e| panic!("cannot launch: {e}"))
+        .wait()
+}
+
+/// The fault line: one line, naming the foreign command in the controller's role.
+fn names_the_command(o: &LaunchOutcome, ctrl: &str) -> String {
+    let f = o
+        .fault
+        .clone()
+        .unwrap_or_else(|| panic!("no fault line: {o:?}"));
+    eprintln!("fault line: {f}");
+    assert!(!f.contains('\n'), "one line: {f}");
+    assert!(
+        f.contains(&format!("ctrl `{ctrl}`")),
+        "names the command: {f}"
+    );
+    f
+}
+
+#[test]
+fn lockstep_with_the_python_paper_controller_through_the_supervisor_equals_the_in_process_run() {
+    let Some(py) = python() else { return };
+    let args = [
+        "--scenario",
+        "example2",
+        "--seed",
+        "4",
+        "--duration",
+        "2",
+        "--mode",
+        "lockstep",
+        "--timeout",
+        "20",
+    ];
+    let spec = Spec::new("pyl-lock", &args);
+    let o = run(&spec, &command(py, "examples/paper.py", ""));
+    assert_ok(&o);
+    let want = reference(&["--scenario", "example2", "--seed", "4", "--duration", "2"]);
+    assert_eq!(rows(&want), 2000);
+    assert_same_trace(&spec.trace(), &want, "paper.py under cosim launch");
+    let log = std::fs::read_to_string(spec.out.join("launch.log")).unwrap_or_default();
+    assert!(
+        log.lines().all(|l| !l.starts_with("ctrl-proc:")),
+        "no ctrl-proc ran: {log}"
+    );
+    spec.done();
+}
+
+#[test]
+fn a_real_time_run_with_the_python_pid_equals_its_replay_with_the_same_command() {
+    let Some(py) = python() else { return };
+    let base = ["--scenario", "example2", "--seed", "5", "--duration", "2"];
+    let mut a = base.to_vec();
+    a.extend([
+        "--mode",
+        "realtime",
+        "--timeout",
+        "20",
+        "--grace",
+        "5",
+        "--no-fifo",
+        "--no-pin",
+    ]);
+    let ctrl = command(py, "examples/pid.py", "--kp 10 --ki 0.5 --kd 5");
+    let spec = Spec::new("pyl-rt", &a);
+    let o = run(&spec, &ctrl);
+    assert_ok(&o);
+    let got = spec.trace();
+    assert_eq!(rows(&got), 2000);
+    let s = spec.summary();
+    let rt = s.realtime.as_ref().expect("a real-time summary");
+    let compute = &rt.latency.ctrl_compute_ns;
+    assert!(
+        compute.count > 1000 && compute.p50 > 0,
+        "the Python controller's compute time per sample: {compute:?}"
+    );
+    // The replay, in lockstep through the supervisor with the same command.
+    let replay = format!("replay:{}", spec.out.display());
+    let r = Spec::new(
+        "pyl-rt-replay",
+        &[
+            "--mode",
+            "lockstep",
+            "--latency",
+            &replay,
+            "--actuation",
+            "arrival",
+            "--timeout",
+            "20",
+        ],
+    );
+    let o = run(&r, &ctrl);
+    assert_ok(&o);
+    assert_same_trace(
+        &r.trace(),
+        &got,
+        "the replay of a real-time run with pid.py",
+    );
+    r.done();
+    spec.done();
+}
+
+#[test]
+fn sigkill_of_the_python_controller_mid_run_is_named_with_its_command() {
+    let Some(py) = python() else { return };
+    let args = [
+        "--scenario",
+        "example2",
+        "--seed",
+        "6",
+        "--duration",
+        "100000",
+        "--mode",
+        "lockstep",
+        "--timeout",
+        "2",
+    ];
+    let ctrl = command(py, "examples/pid.py", "");
+    let spec = Spec::new("pyl-kill", &args);
+    let running = with_ctrl(&spec, &ctrl)
+        .start(bins())
+        .unwrap_or_else(|e| panic!("cannot launch: {e}"));
+    wait_for_steps(&running, 300, Duration::from_secs(120));
+    running.signal(Role::Ctrl, libc::SIGKILL);
+    let o = running.wait();
+    assert_eq!(o.exit, 128 + 9, "{o:?}");
+    let f = names_the_command(&o, &ctrl);
+    assert!(
+        f.starts_with(&format!(
+            "ctrl `{ctrl}` was killed by signal 9 (SIGKILL) at step "
+        )),
+        "{f}"
+    );
+    assert!(f.contains("trace kept up to step"), "{f}");
+    let t = spec.trace();
+    let s = spec.summary();
+    assert!(s.steps >= 300, "{} steps kept", s.steps);
+    assert_eq!(rows(&t), s.steps as usize, "rows = committed steps");
+    spec.done();
+}
+
+#[test]
+fn a_client_of_another_protocol_is_refused_in_one_line_naming_it() {
+    let Some(py) = python() else { return };
+    let args = [
+        "--scenario",
+        "example2",
+        "--duration",
+        "1",
+        "--mode",
+        "lockstep",
+        "--timeout",
+        "20",
+    ];
+    let ctrl = command(py, "examples/pid.py", "--protocol 2");
+    let spec = Spec::new("pyl-proto", &args);
+    let o = run(&spec, &ctrl);
+    assert_eq!(o.exit, 1, "{o:?}");
+    let f = names_the_command(&o, &ctrl);
+    assert!(
+        f.contains("before the first step")
+            && f.contains("protocol mismatch")
+            && f.contains("protocol v2")
+            && f.contains("v3"),
+        "{f}"
+    );
+    spec.done();
+}
+
+#[test]
+fn a_client_of_another_payload_size_is_refused_in_one_line_naming_it() {
+    let Some(py) = python() else { return };
+    let args = [
+        "--scenario",
+        "example2",
+        "--duration",
+        "1",
+        "--mode",
+        "lockstep",
+        "--timeout",
+        "20",
+    ];
+    let ctrl = command(py, "tests/wrong_size.py", "");
+    let spec = Spec::new("pyl-size", &args);
+    let o = run(&spec, &ctrl);
+    assert_eq!(o.exit, 1, "{o:?}");
+    let f = names_the_command(&o, &ctrl);
+    assert!(
+        f.contains("before the first step")
+            && f.contains("cosim/v3/ctrl/control")
+            && f.contains("is 400 bytes")
+            && f.contains("gives 392 bytes"),
+        "{f}"
+    );
+    spec.done();
+}
+
+#[test]
+fn a_client_that_never_joins_is_named_at_the_timeout() {
+    let args = [
+        "--scenario",
+        "example2",
+        "--duration",
+        "1",
+        "--mode",
+        "lockstep",
+        "--timeout",
+        "1",
+    ];
+    for (tag, ctrl) in [("pyl-sleep", "sleep 30"), ("pyl-true", "true")] {
+        let spec = Spec::new(tag, &args);
+        let o = run(&spec, ctrl);
+        assert_eq!(o.exit, 1, "{ctrl}: {o:?}");
+        let f = names_the_command(&o, ctrl);
+        assert!(
+            f.contains("before the first step")
+                && f.contains(&format!("waiting for ctrl `{ctrl}` to join domain")),
+            "{f}"
+        );
+        if ctrl == "true" {
+            assert!(f.contains("; ctrl `true` had exited 0 after "), "{f}");
+        }
+        // The sleeping command was stopped with the run.
+        assert!(
+            o.proc(Role::Ctrl).signal.is_some() || ctrl == "true",
+            "{o:?}"
+        );
+        spec.done();
+    }
+}
