@@ -7,10 +7,10 @@
 //! Each figure is the median of several timed repetitions.
 
 use cosim::{Next, Simulation};
-use ctrl_proc::Controller;
+use ctrl_proc::Model;
 use hysteresis_proc::{BoucWen, BoucWenParams, Method};
 use plant_proc::Plant;
-use shared_types::scenario::{Integrator, ModeSpec, SineTerm};
+use shared_types::scenario::{ControllerModel, Integrator, ModeSpec, SineTerm};
 use shared_types::{Scenario, Valid, MAX_ORDER};
 use std::hint::black_box;
 use std::time::Instant;
@@ -45,7 +45,9 @@ fn order_n_scenario(n: usize) -> Valid {
     s.plant.x0 = vec![0.1; n];
     s.plant.modes = vec![mode(false), mode(true)];
     s.sim.noise_scale = 1.0;
-    let c = &mut s.controller;
+    let ControllerModel::FuzzyBackstepping(c) = &mut s.controller else {
+        unreachable!("linear1 runs the fuzzy backstepping controller")
+    };
     c.k = vec![2.0; n];
     c.a = vec![2.0; n];
     c.lambda = vec![1.0; n];
@@ -64,7 +66,7 @@ fn bench_ctrl(s: &Valid, iters: usize, reps: usize) -> f64 {
     let n = s.order();
     let mut times = Vec::with_capacity(reps);
     for _ in 0..reps {
-        let mut c = Controller::from_scenario(s);
+        let mut c = Model::from_scenario(s);
         let mut x = [0.0; MAX_ORDER];
         x[..n].copy_from_slice(&s.plant.x0);
         let dt = s.sim.dt;

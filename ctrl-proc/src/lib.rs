@@ -1,5 +1,6 @@
 //! Adaptive fuzzy backstepping controller with a Nussbaum gain (docs/MODEL.md §7) as a
-//! pure model.
+//! pure model, and the PID baseline beside it ([`pid`]); [`Model`] is the
+//! one a scenario's `[controller] kind` chooses.
 //!
 //! For i = 1..n, with the state (θ̂_k, ι_k) at sample k:
 //!
@@ -23,16 +24,18 @@
 //! allocate: the same inputs give the same bits in every process running
 //! this code.
 
-use shared_types::scenario::ControllerSpec;
+use shared_types::scenario::{ControllerModel, ControllerSpec};
 use shared_types::{Valid, MAX_ORDER};
 
 mod fuzzy;
 #[cfg(feature = "process")]
 pub mod node;
+pub mod pid;
 mod reference;
 mod stage;
 
 pub use fuzzy::FuzzyBasis;
+pub use pid::Pid;
 pub use reference::Reference;
 pub use shared_types::scenario::SineTerm;
 pub use shared_types::scenario::MAX_RULES;
@@ -67,13 +70,14 @@ pub struct ControllerParams {
 
 impl ControllerParams {
     /// From a validated scenario: `[controller]`, `[reference]` and
-    /// dt = `sim.dt`.
-    pub fn from_scenario(s: &Valid) -> Self {
-        ControllerParams {
-            gains: s.controller.clone(),
+    /// dt = `sim.dt`; `None` if its controller is not the fuzzy
+    /// backstepping one.
+    pub fn from_scenario(s: &Valid) -> Option<Self> {
+        Some(ControllerParams {
+            gains: s.controller.fuzzy()?.clone(),
             dt: s.sim.dt,
             reference: Reference::from_spec(&s.reference),
-        }
+        })
     }
 
     /// The order n = `gains.k.len()`.
@@ -157,9 +161,10 @@ impl Controller {
         }
     }
 
-    /// The controller of a validated scenario.
-    pub fn from_scenario(s: &Valid) -> Self {
-        Self::new(ControllerParams::from_scenario(s))
+    /// The controller of a validated scenario; `None` if the scenario
+    /// chooses another kind ([`Model::from_scenario`] builds any).
+    pub fn from_scenario(s: &Valid) -> Option<Self> {
+        ControllerParams::from_scenario(s).map(Self::new)
     }
 
     /// n: the plant order.
@@ -280,6 +285,54 @@ impl Controller {
             iota: iota_k,
             vbar,
             v,
+        }
+    }
+}
+
+/// The controller a scenario chooses (`[controller] kind`): one of the
+/// models, stepped alike.
+#[derive(Debug, Clone)]
+pub enum Model {
+    /// `fuzzy-backstepping` (the default): the paper's controller.
+    FuzzyBackstepping(Controller),
+    /// `pid`: the baseline of docs/WIRE.md §8.
+    Pid(Pid),
+}
+
+impl Model {
+    /// The controller of a validated scenario.
+    pub fn from_scenario(s: &Valid) -> Self {
+        match &s.controller {
+            ControllerModel::FuzzyBackstepping(g) => {
+                Model::FuzzyBackstepping(Controller::new(ControllerParams {
+                    gains: g.clone(),
+                    dt: s.sim.dt,
+                    reference: Reference::from_spec(&s.reference),
+                }))
+            }
+            ControllerModel::Pid(g) => Model::Pid(Pid::new(
+                g.clone(),
+                s.sim.dt,
+                Reference::from_spec(&s.reference),
+            )),
+        }
+    }
+
+    /// One sample: v_k and the record from x_k at t_k, then the model's
+    /// state advances to k+1 ([`Controller::step`], [`Pid::step`]).
+    #[inline]
+    pub fn step(&mut self, t: f64, x: &[f64]) -> ControlOut {
+        match self {
+            Model::FuzzyBackstepping(c) => c.step(t, x),
+            Model::Pid(p) => p.step(t, x),
+        }
+    }
+
+    /// Back to the initial state.
+    pub fn reset(&mut self) {
+        match self {
+            Model::FuzzyBackstepping(c) => c.reset(),
+            Model::Pid(p) => p.reset(),
         }
     }
 }

@@ -2,9 +2,10 @@
 //! ControlSample k out (to the actuator and the plant). The stage is the
 //! model step only; the ring's rules (`shared_types::ring`) and, in a
 //! process, the stage loop (`shared_types::runtime::stage`) do the rest.
-//! `cosim sim` calls the same stage in place of the process.
+//! `cosim sim` calls the same stage in place of the process. The model is
+//! the scenario's choice ([`Model`]: the paper's controller or the PID).
 
-use crate::Controller;
+use crate::Model;
 use shared_types::ring::Stage;
 use shared_types::services::Role;
 use shared_types::wire::{ControlSample, PlantSample};
@@ -14,7 +15,7 @@ use shared_types::Valid;
 #[derive(Debug)]
 pub struct CtrlStage {
     /// The model.
-    pub ctrl: Controller,
+    pub ctrl: Model,
     /// The order n (entries of x used).
     pub n: usize,
 }
@@ -23,7 +24,7 @@ impl CtrlStage {
     /// The stage of a validated scenario.
     pub fn from_scenario(s: &Valid) -> Self {
         CtrlStage {
-            ctrl: Controller::from_scenario(s),
+            ctrl: Model::from_scenario(s),
             n: s.order(),
         }
     }

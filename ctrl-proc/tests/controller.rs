@@ -409,7 +409,7 @@ fn n2_fuzzy_inputs_are_used() {
 fn n3_example1_runs_without_nan() {
     // Example 1, mode 1, noise off, u = v (no actuator), dt = 1e-4, 2 s
     let s = valid("example1");
-    let mut c = Controller::from_scenario(&s);
+    let mut c = Controller::from_scenario(&s).expect("a fuzzy backstepping scenario");
     assert_eq!(c.order(), 3);
     let dt = s.sim.dt;
     let mut x = s.plant.x0.clone();
@@ -438,7 +438,7 @@ fn n3_example1_runs_without_nan() {
 #[test]
 fn from_scenario_example2() {
     let s = valid("example2");
-    let p = ControllerParams::from_scenario(&s);
+    let p = ControllerParams::from_scenario(&s).expect("a fuzzy backstepping scenario");
     assert_eq!(p.order(), 2);
     assert_eq!(p.dt, s.sim.dt);
     assert_eq!(p.gains.theta0, vec![0.2, 0.3]);
@@ -452,7 +452,12 @@ fn from_scenario_example2() {
     assert_eq!(o.v, 0.0);
     // linear1 too (x0_next omitted = zeros)
     let s = valid("linear1");
-    assert_eq!(Controller::from_scenario(&s).order(), 1);
+    assert_eq!(
+        Controller::from_scenario(&s)
+            .expect("a fuzzy backstepping scenario")
+            .order(),
+        1
+    );
 }
 
 #[test]
@@ -475,8 +480,8 @@ fn bit_reproducible_and_reset() {
         }
         bits
     };
-    let mut a = Controller::from_scenario(&s);
-    let mut b = Controller::from_scenario(&s);
+    let mut a = Controller::from_scenario(&s).expect("a fuzzy backstepping scenario");
+    let mut b = Controller::from_scenario(&s).expect("a fuzzy backstepping scenario");
     let ra = run(&mut a);
     assert_eq!(ra, run(&mut b));
     a.reset();

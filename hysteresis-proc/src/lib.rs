@@ -110,7 +110,7 @@ impl BoucWenParams {
             chi: a.chi,
             n: a.n,
             max_pieces: a.max_pieces,
-            v_init: s.controller.v0,
+            v_init: s.controller.v0(),
         }
     }
 

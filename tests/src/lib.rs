@@ -404,10 +404,7 @@ pub fn mem_run(tag: &str, args: &[&str]) -> MemRun {
                 Err(e) => return (StageReport::default(), Err(e)),
             };
             match role {
-                Role::Ctrl => {
-                    let ctrl = ctrl_proc::Controller::from_scenario(&s);
-                    stage::run(tr, &cfg, ctrl_proc::node::CtrlStage { ctrl, n: s.order() })
-                }
+                Role::Ctrl => stage::run(tr, &cfg, ctrl_proc::node::CtrlStage::from_scenario(&s)),
                 _ => {
                     let act = hysteresis_proc::BoucWen::from_scenario(&s);
                     stage::run(tr, &cfg, hysteresis_proc::node::ActStage(act))

@@ -84,8 +84,9 @@ pub struct Scenario {
     pub switching: SwitchingSpec,
     /// The Bouc–Wen actuator (docs/MODEL.md §6).
     pub actuator: ActuatorSpec,
-    /// The adaptive fuzzy backstepping controller (docs/MODEL.md §7).
-    pub controller: ControllerSpec,
+    /// The controller: the adaptive fuzzy backstepping controller
+    /// (docs/MODEL.md §7, the default) or a baseline (`kind = "pid"`).
+    pub controller: ControllerModel,
     /// The reference y_d(t) (docs/MODEL.md §7.1).
     pub reference: ReferenceSpec,
 }
@@ -216,7 +217,113 @@ pub struct ActuatorSpec {
     pub max_pieces: u32,
 }
 
-/// `[controller]`: gains of docs/MODEL.md §7. Vectors have one entry per step i = 1..n.
+/// `[controller]`: which controller runs, chosen by the table's `kind` key.
+///
+/// `kind = "fuzzy-backstepping"` (the paper's controller; the default when
+/// `kind` is absent, so a file without it means what it always meant) or
+/// `kind = "pid"` (the baseline of docs/WIRE.md §8). The fuzzy controller
+/// serialises without `kind` (the canonical form and the fingerprint of
+/// every scenario written before `kind` existed are unchanged); any other
+/// kind serialises with `kind` as its first key.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ControllerModel {
+    /// The adaptive fuzzy backstepping controller (docs/MODEL.md §7).
+    FuzzyBackstepping(ControllerSpec),
+    /// A PID on e = x1 − y_d (docs/WIRE.md §8, docs/MODEL.md §7.6).
+    Pid(PidSpec),
+}
+
+/// The value of `kind` when it is absent.
+const DEFAULT_CONTROLLER_KIND: &str = "fuzzy-backstepping";
+
+/// `[controller]` with its `kind` tag, as read.
+#[derive(Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+enum TaggedController {
+    FuzzyBackstepping(ControllerSpec),
+    Pid(PidSpec),
+}
+
+impl<'de> Deserialize<'de> for ControllerModel {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let mut table = toml::Table::deserialize(d)?;
+        if !table.contains_key("kind") {
+            table.insert("kind".into(), DEFAULT_CONTROLLER_KIND.into());
+        }
+        let tagged = TaggedController::deserialize(toml::Value::Table(table))
+            .map_err(|e| D::Error::custom(e.message()))?;
+        Ok(match tagged {
+            TaggedController::FuzzyBackstepping(c) => ControllerModel::FuzzyBackstepping(c),
+            TaggedController::Pid(p) => ControllerModel::Pid(p),
+        })
+    }
+}
+
+impl Serialize for ControllerModel {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        /// The kinds that are written with their tag (every one but the default).
+        #[derive(Serialize)]
+        #[serde(tag = "kind", rename_all = "kebab-case")]
+        enum Tagged<'a> {
+            Pid(&'a PidSpec),
+        }
+        match self {
+            ControllerModel::FuzzyBackstepping(c) => c.serialize(s),
+            ControllerModel::Pid(p) => Tagged::Pid(p).serialize(s),
+        }
+    }
+}
+
+impl ControllerModel {
+    /// The `kind` of the table: `fuzzy-backstepping` or `pid`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ControllerModel::FuzzyBackstepping(_) => DEFAULT_CONTROLLER_KIND,
+            ControllerModel::Pid(_) => "pid",
+        }
+    }
+
+    /// v₀: the actuator's v_{−1} (and, for the fuzzy controller, the
+    /// offset of v = N(ι) v̄ + v₀).
+    pub fn v0(&self) -> f64 {
+        match self {
+            ControllerModel::FuzzyBackstepping(c) => c.v0,
+            ControllerModel::Pid(p) => p.v0,
+        }
+    }
+
+    /// The fuzzy backstepping gains, if that is the controller.
+    pub fn fuzzy(&self) -> Option<&ControllerSpec> {
+        match self {
+            ControllerModel::FuzzyBackstepping(c) => Some(c),
+            ControllerModel::Pid(_) => None,
+        }
+    }
+}
+
+/// `[controller] kind = "pid"`: v_k = −((kp·e_k + ki·I_k) + kd·de_k) on
+/// e = x1 − y_d, with I_k = I_{k−1} + e_k·dt and de_k = (e_k − e_{k−1})/dt
+/// (docs/WIRE.md §8: the operations and their order).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PidSpec {
+    /// kp: proportional gain [u per unit of e].
+    pub kp: f64,
+    /// ki: integral gain [u per unit of e·s]; omitted = 0 (a PD).
+    #[serde(default)]
+    pub ki: f64,
+    /// kd: derivative gain [u per unit of e/s]; omitted = 0.
+    #[serde(default)]
+    pub kd: f64,
+    /// v₀: the actuator's v_{−1} only (not added to v).
+    #[serde(default)]
+    pub v0: f64,
+}
+
+/// `[controller]` of the fuzzy backstepping controller (`kind =
+/// "fuzzy-backstepping"` or no `kind`): gains of docs/MODEL.md §7. Vectors
+/// have one entry per step i = 1..n.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerSpec {
@@ -432,7 +539,9 @@ impl Scenario {
     /// as compact JSON, without `description`: the keys `name`, `sim`,
     /// `plant`, `switching`, `actuator`, `controller`, `reference` in this
     /// order, each table's keys in the order of its fields here, floats in
-    /// serde_json's shortest round-trip form (docs/WIRE.md §4).
+    /// serde_json's shortest round-trip form (docs/WIRE.md §4). The fuzzy
+    /// controller's table has no `kind` key; any other controller's has
+    /// `kind` first ([`ControllerModel`]).
     pub fn canonical_form(&self) -> String {
         /// The scenario without its free text, borrowed.
         #[derive(Serialize)]
@@ -442,7 +551,7 @@ impl Scenario {
             plant: &'a PlantSpec,
             switching: &'a SwitchingSpec,
             actuator: &'a ActuatorSpec,
-            controller: &'a ControllerSpec,
+            controller: &'a ControllerModel,
             reference: &'a ReferenceSpec,
         }
         // Exhaustive on purpose: a new field must be placed in (or

@@ -4,8 +4,9 @@
 //! models and processes are built from the [`Valid`] scenario it returns.
 
 use super::{
-    invalid, Integrator, Scenario, ScenarioError, SwitchingSpec, Valid, INPUT_VAR,
-    MAX_EXPRESSION_LEN, MAX_MILSTEIN_OPS, MAX_MODES, MAX_ORDER, MAX_RULES,
+    invalid, ControllerModel, ControllerSpec, Integrator, PidSpec, Scenario, ScenarioError,
+    SwitchingSpec, Valid, INPUT_VAR, MAX_EXPRESSION_LEN, MAX_MILSTEIN_OPS, MAX_MODES, MAX_ORDER,
+    MAX_RULES,
 };
 use crate::text::one_line;
 
@@ -182,65 +183,12 @@ impl Scenario {
         Ok(())
     }
 
-    /// `[controller]`: n gains each (k, a positive; λ, γ_i, θ̂0
-    /// non-negative), finite scalars, n − 1 initial virtual states, the
-    /// fuzzy centres and width, at least one substep.
+    /// `[controller]`: the checks of its kind.
     fn check_controller(&self, n: usize) -> Result<(), ScenarioError> {
-        let c = &self.controller;
-        for (f, v, positive) in [
-            ("controller.k", &c.k, true),
-            ("controller.a", &c.a, true),
-            ("controller.lambda", &c.lambda, false),
-            ("controller.gamma_i", &c.gamma_i, false),
-            ("controller.theta0", &c.theta0, false),
-        ] {
-            if v.len() != n {
-                return Err(invalid(
-                    f,
-                    format!("expected {n} values (n = {n}), got {}", v.len()),
-                ));
-            }
-            finite_vec(f, v)?;
-            for (i, x) in v.iter().enumerate() {
-                if positive && *x <= 0.0 {
-                    return Err(invalid(
-                        format!("{f}[{}]", i + 1),
-                        format!("must be > 0, got {x}"),
-                    ));
-                }
-                if !positive && *x < 0.0 {
-                    return Err(invalid(
-                        format!("{f}[{}]", i + 1),
-                        format!("must be >= 0, got {x}"),
-                    ));
-                }
-            }
+        match &self.controller {
+            ControllerModel::FuzzyBackstepping(c) => check_fuzzy_backstepping(c, n),
+            ControllerModel::Pid(p) => check_pid(p),
         }
-        finite("controller.gamma", c.gamma)?;
-        finite("controller.iota0", c.iota0)?;
-        finite("controller.v0", c.v0)?;
-        if !c.x0_next.is_empty() && c.x0_next.len() != n - 1 {
-            return Err(invalid(
-                "controller.x0_next",
-                format!("expected {} values (n - 1), got {}", n - 1, c.x0_next.len()),
-            ));
-        }
-        finite_vec("controller.x0_next", &c.x0_next)?;
-        if c.centres.is_empty() || c.centres.len() > MAX_RULES {
-            return Err(invalid(
-                "controller.centres",
-                format!("needs 1..={MAX_RULES} centres, got {}", c.centres.len()),
-            ));
-        }
-        finite_vec("controller.centres", &c.centres)?;
-        finite("controller.width", c.width)?;
-        if c.width <= 0.0 {
-            return Err(invalid("controller.width", "must be > 0"));
-        }
-        if c.substeps == 0 {
-            return Err(invalid("controller.substeps", "must be >= 1"));
-        }
-        Ok(())
     }
 
     /// `[reference]`: a finite offset and finite amplitude, frequency and
@@ -254,6 +202,79 @@ impl Scenario {
         }
         Ok(())
     }
+}
+
+/// `[controller]` (fuzzy backstepping): n gains each (k, a positive; λ,
+/// γ_i, θ̂0 non-negative), finite scalars, n − 1 initial virtual states,
+/// the fuzzy centres and width, at least one substep.
+fn check_fuzzy_backstepping(c: &ControllerSpec, n: usize) -> Result<(), ScenarioError> {
+    for (f, v, positive) in [
+        ("controller.k", &c.k, true),
+        ("controller.a", &c.a, true),
+        ("controller.lambda", &c.lambda, false),
+        ("controller.gamma_i", &c.gamma_i, false),
+        ("controller.theta0", &c.theta0, false),
+    ] {
+        if v.len() != n {
+            return Err(invalid(
+                f,
+                format!("expected {n} values (n = {n}), got {}", v.len()),
+            ));
+        }
+        finite_vec(f, v)?;
+        for (i, x) in v.iter().enumerate() {
+            if positive && *x <= 0.0 {
+                return Err(invalid(
+                    format!("{f}[{}]", i + 1),
+                    format!("must be > 0, got {x}"),
+                ));
+            }
+            if !positive && *x < 0.0 {
+                return Err(invalid(
+                    format!("{f}[{}]", i + 1),
+                    format!("must be >= 0, got {x}"),
+                ));
+            }
+        }
+    }
+    finite("controller.gamma", c.gamma)?;
+    finite("controller.iota0", c.iota0)?;
+    finite("controller.v0", c.v0)?;
+    if !c.x0_next.is_empty() && c.x0_next.len() != n - 1 {
+        return Err(invalid(
+            "controller.x0_next",
+            format!("expected {} values (n - 1), got {}", n - 1, c.x0_next.len()),
+        ));
+    }
+    finite_vec("controller.x0_next", &c.x0_next)?;
+    if c.centres.is_empty() || c.centres.len() > MAX_RULES {
+        return Err(invalid(
+            "controller.centres",
+            format!("needs 1..={MAX_RULES} centres, got {}", c.centres.len()),
+        ));
+    }
+    finite_vec("controller.centres", &c.centres)?;
+    finite("controller.width", c.width)?;
+    if c.width <= 0.0 {
+        return Err(invalid("controller.width", "must be > 0"));
+    }
+    if c.substeps == 0 {
+        return Err(invalid("controller.substeps", "must be >= 1"));
+    }
+    Ok(())
+}
+
+/// `[controller] kind = "pid"`: finite gains and v₀.
+fn check_pid(p: &PidSpec) -> Result<(), ScenarioError> {
+    for (f, v) in [
+        ("controller.kp", p.kp),
+        ("controller.ki", p.ki),
+        ("controller.kd", p.kd),
+        ("controller.v0", p.v0),
+    ] {
+        finite(f, v)?;
+    }
+    Ok(())
 }
 
 impl SwitchingSpec {

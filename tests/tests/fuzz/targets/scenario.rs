@@ -8,6 +8,7 @@ use crate::gen::{self, Edit, TreeEdit};
 use crate::material;
 use cosim::Simulation;
 use proptest::prelude::*;
+use shared_types::scenario::ControllerModel;
 use shared_types::{Overrides, Valid};
 
 /// One scenario input.
@@ -118,7 +119,9 @@ pub fn exercise(v: &Valid) {
     let _ = v.fingerprint();
     let mut s = v.scenario().clone();
     s.actuator.max_pieces = s.actuator.max_pieces.min(2000);
-    s.controller.substeps = s.controller.substeps.min(64);
+    if let ControllerModel::FuzzyBackstepping(c) = &mut s.controller {
+        c.substeps = c.substeps.min(64);
+    }
     let capped = s
         .into_valid()
         .unwrap_or_else(|e| panic!("a valid scenario with a smaller cap is refused: {e}"));
