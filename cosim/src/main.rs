@@ -110,6 +110,11 @@ struct SweepArgs {
     /// on the figure: its loop latency p50/p99 and miss rate (repeatable).
     #[arg(long, value_name = "RUN_DIR")]
     measured: Vec<PathBuf>,
+    /// A second scenario (built-in name or TOML file; e.g. the same plant
+    /// under another controller) swept at the same points with the same
+    /// flags: its sweep goes to OUT/compare/, both on OUT/compare.svg/png.
+    #[arg(long, value_name = "SCENARIO")]
+    compare: Option<String>,
     /// Output folder (default runs/<scenario>-sweep-seed<S>-n<N>).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -335,6 +340,19 @@ fn sweep(a: &SweepArgs) -> Result<u8> {
         measured: a.measured.clone(),
         progress: !a.ensemble.quiet,
     };
+    if let Some(other) = &a.compare {
+        let o = shared_types::scenario::load(other, &a.ensemble.scenario.overrides())?;
+        let (first, second) = cosim::sweep::compare::run(&cfg, &o)?;
+        cosim::sweep::compare::write(&first, &second, &out)?;
+        say(&first.human());
+        say(&second.human());
+        say(&format!(
+            "wrote {} (sweep.json, sweep_timing.json, sweep.svg/png; compare/: the same for {}; compare.svg/png: both)",
+            out.display(),
+            o.name
+        ));
+        return Ok(0);
+    }
     let report = cosim::sweep::run(&cfg)?;
     cosim::sweep::write(&report, &out)?;
     say(&report.human());

@@ -291,6 +291,9 @@ impl Controller {
 
 /// The controller a scenario chooses (`[controller] kind`): one of the
 /// models, stepped alike.
+// One per stage, built once: boxing the large variant would only add an
+// indirection to every step.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Model {
     /// `fuzzy-backstepping` (the default): the paper's controller.

@@ -6,7 +6,9 @@
 //!   (`cosim sim`) — over example2, example1-noise0.1 and a random
 //!   switching signal;
 //! - the Python PID (examples/pid.py) follows the law of docs/WIRE.md §8
-//!   bit for bit (re-computed here from the trace's t and x1);
+//!   bit for bit (re-computed here from the trace's t and x1), and gives
+//!   the trace of the Rust baseline (`[controller] kind = "pid"`, `cosim
+//!   sim`) byte for byte;
 //! - a client that speaks another protocol or runs another scenario is
 //!   refused in one line, by it and by the Rust processes.
 //!
@@ -133,12 +135,68 @@ fn a_real_time_run_with_the_python_paper_controller_equals_its_replay() {
     );
 }
 
+/// A folder removed on drop (also when the test fails).
+struct Scratch(std::path::PathBuf);
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
 #[test]
-#[ignore = "waits for the Rust PD/PID baseline (`[controller] kind`, issue 17 item 3)"]
 fn the_python_pid_equals_the_rust_baseline_byte_for_byte() {
-    // When the baseline lands: run examples/pid.py as above and compare
-    // its trace with `reference(&[.., scenario with kind = "pid" and the
-    // same gains])` via assert_same_trace.
+    let Some(py) = python() else { return };
+    // example2-pd as shipped (a PD), and a PID (ki != 0) under a random
+    // switching signal: the scenario's gains are the client's flags.
+    let dir = Scratch(cosim_tests::scratch("pid-scenario"));
+    let pid = dir.0.join("example2-pid.toml");
+    let text = shared_types::scenario::BUILTIN
+        .iter()
+        .find(|(n, _)| *n == "example2-pd")
+        .map(|(_, t)| *t)
+        .expect("example2-pd is built in");
+    let text = text
+        .replacen("kp = 40.0", "kp = 10.0", 1)
+        .replacen("ki = 0.0", "ki = 0.5", 1);
+    assert!(text.contains("ki = 0.5"), "the PID file changed its gains");
+    std::fs::write(&pid, text).expect("write the PID scenario");
+    let pid = pid.to_str().expect("a UTF-8 path");
+    let cases: [(&[&str], &[&str]); 2] = [
+        (
+            &[
+                "--scenario",
+                "example2-pd",
+                "--seed",
+                "2",
+                "--duration",
+                "3",
+            ],
+            &["--kp", "40", "--ki", "0", "--kd", "5"],
+        ),
+        (
+            &[
+                "--scenario",
+                pid,
+                "--seed",
+                "3",
+                "--duration",
+                "3",
+                "--switching",
+                "random:0.3",
+            ],
+            &["--kp", "10", "--ki", "0.5", "--kd", "5"],
+        ),
+    ];
+    for (args, gains) in cases {
+        let mut run = Run::start("py-pid-rs", py, "examples/pid.py", &lockstep(args), gains);
+        let ended = run.wait(DEADLINE);
+        assert_all_ok(&ended);
+        let got = run.trace();
+        let want = reference(args);
+        assert_eq!(rows(&want), 3000, "{args:?}");
+        assert_same_trace(&got, &want, &format!("pid.py over {args:?}"));
+    }
 }
 
 #[test]

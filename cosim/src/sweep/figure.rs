@@ -11,20 +11,27 @@ use super::report::{SweepJson, SweepPoint};
 use crate::plot::figure::{color, Band, Figure, Mark, Panel, Series, Style, FIG_SIZE};
 
 /// `x` with at most 3 decimals, trailing zeros dropped.
-fn short(x: f64) -> String {
+pub(crate) fn short(x: f64) -> String {
     let s = format!("{x:.3}");
     s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 /// The points sorted by `x`, as (x, point).
-fn by<'a>(ps: &[&'a SweepPoint], x: impl Fn(&SweepPoint) -> f64) -> Vec<(f64, &'a SweepPoint)> {
+pub(crate) fn by<'a>(
+    ps: &[&'a SweepPoint],
+    x: impl Fn(&SweepPoint) -> f64,
+) -> Vec<(f64, &'a SweepPoint)> {
     let mut v: Vec<(f64, &SweepPoint)> = ps.iter().map(|p| (x(p), *p)).collect();
     v.sort_by(|a, b| a.0.total_cmp(&b.0));
     v
 }
 
 /// The z1-RMS panel's series and band over `pts` (x, point).
-fn z1_curves(pts: &[(f64, &SweepPoint)], label: &str, c: usize) -> (Vec<Series>, Vec<Band>) {
+pub(crate) fn z1_curves(
+    pts: &[(f64, &SweepPoint)],
+    label: &str,
+    c: usize,
+) -> (Vec<Series>, Vec<Band>) {
     let mean = pts
         .iter()
         .filter_map(|(x, p)| Some((*x, p.z1_rms_second_half.summary.as_ref()?.mean)))
@@ -64,7 +71,7 @@ fn z1_curves(pts: &[(f64, &SweepPoint)], label: &str, c: usize) -> (Vec<Series>,
 }
 
 /// P(diverge) over `pts` with its interval.
-fn div_curves(pts: &[(f64, &SweepPoint)], label: &str, c: usize) -> (Series, Band) {
+pub(crate) fn div_curves(pts: &[(f64, &SweepPoint)], label: &str, c: usize) -> (Series, Band) {
     (
         Series {
             label: format!("{label}P(diverge)"),
@@ -88,7 +95,7 @@ fn div_curves(pts: &[(f64, &SweepPoint)], label: &str, c: usize) -> (Series, Ban
 /// the lower part of the axis, the legend's rows (about 8 % of the axis
 /// each) the upper. `floor`, if given, is included in the range (0 and 1
 /// for a probability). None when the panel has no finite value.
-fn legend_headroom(p: &Panel, floor: Option<(f64, f64)>) -> Option<(f64, f64)> {
+pub(crate) fn legend_headroom(p: &Panel, floor: Option<(f64, f64)>) -> Option<(f64, f64)> {
     let ys = p
         .series
         .iter()

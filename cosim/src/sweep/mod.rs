@@ -11,8 +11,10 @@
 //! `--measured` folder read, before any path runs) → per point, `mc::plan`
 //! and `mc::drive` → [`stats::PointStats`] → [`report::point`] →
 //! [`report::SweepJson`] → [`report::write`] (`sweep.json`,
-//! `sweep_timing.json`, the figure).
+//! `sweep_timing.json`, the figure). With `--compare OTHER`, [`compare`]
+//! runs the same sweep of a second scenario and draws both on one figure.
 
+pub mod compare;
 pub mod figure;
 pub mod measured;
 pub mod report;
@@ -158,8 +160,11 @@ pub fn write(report: &SweepReport, dir: &Path) -> Result<Vec<PathBuf>> {
 }
 
 /// Redraw `sweep.svg`/`sweep.png` from `sweep.json` (what `cosim plot DIR`
-/// does for a sweep folder).
+/// does for a sweep folder), and `compare.svg`/`.png` if it has a
+/// `compare/` sweep.
 pub fn replot(dir: &Path) -> Result<Vec<PathBuf>> {
     let j = report::read_sweep_json(dir)?;
-    crate::plot::save(&figure::figure(&j), dir, "sweep")
+    let mut files = crate::plot::save(&figure::figure(&j), dir, "sweep")?;
+    files.extend(compare::replot(dir)?);
+    Ok(files)
 }

@@ -63,7 +63,15 @@ pub const BUILTIN: &[(&str, &str)] = &[
         "example2-f12-printed",
         include_str!("../../../scenarios/example2-f12-printed.toml"),
     ),
+    (
+        "example2-pd",
+        include_str!("../../../scenarios/example2-pd.toml"),
+    ),
     ("linear1", include_str!("../../../scenarios/linear1.toml")),
+    (
+        "linear-pd",
+        include_str!("../../../scenarios/linear-pd.toml"),
+    ),
     ("diverge", include_str!("../../../scenarios/diverge.toml")),
 ];
 

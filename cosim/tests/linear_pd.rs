@@ -1,0 +1,75 @@
+//! `linear-pd` (scenarios/linear-pd.toml, docs/MODEL.md §11.3): the double
+//! integrator under a discrete PD keeps its closed-form latency margin.
+//! `cosim sim --latency const:L` without noise: below the margin the
+//! oscillation decays, above it grows. The continuous-time margin is
+//! L* = atan(kd·w_c/kp)/w_c with w_c² = (kd² + √(kd⁴ + 4kp²))/2; the sampled
+//! loop (input held over a step, derivative one step late) keeps it to
+//! 1.5 steps: stable at 354 ms, unstable at 355 ms.
+
+mod common;
+
+use common::TempDir;
+use shared_types::record::trace::read_trace;
+use std::process::Command;
+
+/// kp, kd of scenarios/linear-pd.toml.
+const KP: f64 = 4.0;
+const KD: f64 = 2.0;
+
+/// L* [s]: the largest constant latency of the continuous loop
+/// s² + (kd s + kp) e^{−sL} = 0.
+fn margin() -> f64 {
+    let wc = ((KD * KD + (KD.powi(4) + 4.0 * KP * KP).sqrt()) / 2.0).sqrt();
+    (KD * wc / KP).atan() / wc
+}
+
+/// max |x1| over the last 10 s of a 60 s noise-free run at latency
+/// `ms`, over max |x1| over the 10 s before: < 1 decays, > 1 grows.
+fn growth(ms: u32) -> f64 {
+    let dir = TempDir::new(&format!("linear-pd-{ms}"));
+    let out = Command::new(env!("CARGO_BIN_EXE_cosim"))
+        .args(["sim", "--scenario", "linear-pd", "--noise-scale", "0"])
+        .args(["--latency", &format!("const:{ms}ms"), "--out"])
+        .arg(dir.path())
+        .output()
+        .expect("run cosim sim");
+    assert!(
+        out.status.success(),
+        "cosim sim at {ms} ms: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let trace = read_trace(&dir.path().join("trace.csv")).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(trace.rows.len(), 60_000, "{ms} ms: the whole run");
+    let peak = |from: f64, to: f64| {
+        trace
+            .rows
+            .iter()
+            .filter(|r| r.t >= from && r.t < to)
+            .map(|r| r.x[0].abs())
+            .fold(0.0, f64::max)
+    };
+    peak(50.0, 60.0) / peak(40.0, 50.0)
+}
+
+#[test]
+fn the_closed_form_margin_is_the_documented_one() {
+    let l = margin();
+    assert!((l - 0.3556).abs() < 5e-5, "L* = {l}");
+}
+
+#[test]
+fn below_the_latency_margin_the_loop_is_stable_and_above_it_is_not() {
+    let l_ms = margin() * 1e3;
+    let below = growth((0.9 * l_ms).round() as u32);
+    let above = growth((1.1 * l_ms).round() as u32);
+    assert!(below < 0.5, "0.9 L*: growth {below}");
+    assert!(above > 2.0, "1.1 L*: growth {above}");
+}
+
+#[test]
+fn the_sampled_loop_loses_one_and_a_half_steps_of_the_margin() {
+    let stable = growth(354);
+    let unstable = growth(355);
+    assert!(stable < 1.0, "354 ms: growth {stable}");
+    assert!(unstable > 1.0, "355 ms: growth {unstable}");
+}
