@@ -8,8 +8,8 @@
 //! listed in [`ALLOWED`] with the reason. And the trace does not change when
 //! glibc picks other implementations of its functions for the CPU.
 
-use cosim_tests::{bins, cosim_bin, scratch};
-use std::path::{Path, PathBuf};
+use cosim_tests::{bins, cosim_bin, Scratch};
+use std::path::Path;
 use std::process::Command;
 
 /// The C library's transcendental functions (each also in its `f` and `l`
@@ -116,15 +116,6 @@ fn the_symbol_filter_knows_the_c_names() {
     }
 }
 
-/// Removes its folder on drop (also when the test fails).
-struct Scratch(PathBuf);
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 /// glibc chooses its sin, exp, pow … by CPU (on x86_64, variants that use
 /// FMA where the CPU has it), and they differ in last bits: before the
 /// models used `libm`, `example2` parted at step 518 between a plain run
@@ -133,9 +124,9 @@ impl Drop for Scratch {
 /// the two runs are equal anyway.)
 #[test]
 fn the_trace_does_not_depend_on_the_cpu_variant_glibc_picks() {
-    let dir = Scratch(scratch("glibc-variants"));
+    let dir = Scratch::new("glibc-variants");
     let run = |name: &str, tunables: Option<&str>| -> Vec<u8> {
-        let out = dir.0.join(name);
+        let out = dir.join(name);
         let mut c = Command::new(cosim_bin());
         c.args(["sim", "--scenario", "example2", "--duration", "5", "--out"])
             .arg(&out);

@@ -135,22 +135,13 @@ fn a_real_time_run_with_the_python_paper_controller_equals_its_replay() {
     );
 }
 
-/// A folder removed on drop (also when the test fails).
-struct Scratch(std::path::PathBuf);
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 #[test]
 fn the_python_pid_equals_the_rust_baseline_byte_for_byte() {
     let Some(py) = python() else { return };
     // example2-pd as shipped (a PD), and a PID (ki != 0) under a random
     // switching signal: the scenario's gains are the client's flags.
-    let dir = Scratch(cosim_tests::scratch("pid-scenario"));
-    let pid = dir.0.join("example2-pid.toml");
+    let dir = cosim_tests::Scratch::new("pid-scenario");
+    let pid = dir.join("example2-pid.toml");
     let text = shared_types::scenario::BUILTIN
         .iter()
         .find(|(n, _)| *n == "example2-pd")

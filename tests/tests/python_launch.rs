@@ -90,7 +90,6 @@ fn lockstep_with_the_python_paper_controller_through_the_supervisor_equals_the_i
         log.lines().all(|l| !l.starts_with("ctrl-proc:")),
         "no ctrl-proc ran: {log}"
     );
-    spec.done();
 }
 
 #[test]
@@ -143,8 +142,6 @@ fn a_real_time_run_with_the_python_pid_equals_its_replay_with_the_same_command()
         &got,
         "the replay of a real-time run with pid.py",
     );
-    r.done();
-    spec.done();
 }
 
 #[test]
@@ -183,7 +180,6 @@ fn sigkill_of_the_python_controller_mid_run_is_named_with_its_command() {
     let s = spec.summary();
     assert!(s.steps >= 300, "{} steps kept", s.steps);
     assert_eq!(rows(&t), s.steps as usize, "rows = committed steps");
-    spec.done();
 }
 
 #[test]
@@ -211,7 +207,6 @@ fn a_client_of_another_protocol_is_refused_in_one_line_naming_it() {
             && f.contains("v3"),
         "{f}"
     );
-    spec.done();
 }
 
 #[test]
@@ -239,7 +234,6 @@ fn a_client_of_another_payload_size_is_refused_in_one_line_naming_it() {
             && f.contains("gives 392 bytes"),
         "{f}"
     );
-    spec.done();
 }
 
 #[test]
@@ -272,6 +266,5 @@ fn a_client_that_never_joins_is_named_at_the_timeout() {
             o.proc(Role::Ctrl).signal.is_some() || ctrl == "true",
             "{o:?}"
         );
-        spec.done();
     }
 }

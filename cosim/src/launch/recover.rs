@@ -4,6 +4,7 @@
 //! Data path: `DIR/record.bin` → [`shared_types::record::log::render`] →
 //! the CSV files + a [`Summary`] built from what the record holds.
 
+use shared_types::latency::Actuation;
 use shared_types::record::summary::{EndedBy, RunFacts};
 use shared_types::record::{RunMode, Summary};
 use std::path::Path;
