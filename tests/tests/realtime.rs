@@ -221,7 +221,8 @@ fn the_plant_loop_allocates_nothing_after_warm_up_in_the_default_layout() {
         let ipc: u64 = line
             .rsplit("iceoryx2 ")
             .next()
-            .and_then(|n| n.trim().parse().ok())
+            .and_then(|n| n.split_whitespace().next())
+            .and_then(|n| n.parse().ok())
             .unwrap_or(0);
         assert!(ipc > 0, "{line}");
     }
@@ -485,7 +486,10 @@ fn duration_inf_is_refused_where_a_run_has_an_end() {
     for (what, args) in [
         ("sim", vec!["sim", "--duration", "inf"]),
         ("mc", vec!["mc", "--paths", "2", "--duration", "inf"]),
-        ("sweep", vec!["sweep", "--paths", "2", "--duration", "inf"]),
+        (
+            "sweep",
+            vec!["sweep", "--paths", "2", "--latency", "none", "--duration", "inf"],
+        ),
         (
             "lockstep",
             vec![

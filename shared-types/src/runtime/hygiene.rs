@@ -62,7 +62,7 @@ pub fn apply(cfg: &HygieneConfig) -> Applied {
         // SAFETY: sets this process's policy with a parameter we own.
         if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } != 0 {
             warnings.push(format!(
-                "SCHED_FIFO priority {prio} not permitted ({}); running SCHED_OTHER (--no-fifo silences this)",
+                "SCHED_FIFO not permitted ({}); running SCHED_OTHER (--no-fifo silences this)",
                 last_os()
             ));
         }

@@ -164,12 +164,17 @@ pub fn run(input: &Input) {
         Err(e) => return crate::one_line("--latency (model)", &e),
     };
     let _ = model.max_delay_ns(v.dt_ns());
+    // A replay takes its actuation from the run it replays (a conflicting
+    // one is refused, by design); the others take the input's.
+    let actuation = if spec.replayed().is_some() {
+        None
+    } else if input.arrival {
+        Some(Actuation::Arrival)
+    } else {
+        Some(Actuation::Ideal)
+    };
     let cfg = WorldConfig {
-        actuation: Some(if input.arrival {
-            Actuation::Arrival
-        } else {
-            Actuation::Ideal
-        }),
+        actuation,
         latency: spec,
     };
     let mut sim = Simulation::with_config(v, &cfg)
