@@ -1,7 +1,8 @@
 //! The user's command line over the co-simulation: the in-process run
 //! ([`sim`]), the supervisor of the three processes ([`launch`]), the
 //! benchmark ([`bench`]), the Monte Carlo ([`mc`]) and the latency sweep
-//! over it ([`sweep`]), the figures ([`plot`]).
+//! over it ([`sweep`]), the figures ([`plot`]), and the live tap on a
+//! running run (`top`, with the `top` feature).
 
 pub mod bench;
 pub mod launch;
@@ -9,6 +10,8 @@ pub mod mc;
 pub mod plot;
 pub mod sim;
 pub mod sweep;
+#[cfg(feature = "top")]
+pub mod top;
 
 pub use sim::{run_in_process, Next, RunOutcome, Simulation};
 

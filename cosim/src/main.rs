@@ -39,6 +39,18 @@ enum Cmd {
     Sweep(SweepArgs),
     /// The latency benchmark: bench.json and BENCHMARKS.md.
     Bench(BenchArgs),
+    /// Watch a running run from outside: one line a second (time, rate, misses, loop latency, σ, x, v, u).
+    Top(TopArgs),
+}
+
+#[derive(Args, Debug)]
+struct TopArgs {
+    /// The run's domain (`cosim launch --domain D`); default: the one domain that has a run.
+    #[arg(long)]
+    domain: Option<String>,
+    /// Seconds between lines.
+    #[arg(long, default_value_t = 1.0)]
+    every: f64,
 }
 
 #[derive(Args, Debug)]
@@ -516,6 +528,21 @@ fn recover(a: &RecoverArgs) -> Result<u8> {
     Ok(0)
 }
 
+#[cfg(feature = "top")]
+fn top(a: &TopArgs) -> Result<u8> {
+    if !(a.every.is_finite() && a.every >= 0.01) {
+        anyhow::bail!("--every {}: give at least 0.01 s", a.every);
+    }
+    let domain = cosim::top::pick_domain(a.domain.as_deref())?;
+    let every = std::time::Duration::from_secs_f64(a.every);
+    Ok(cosim::top::watch(&domain, every, &mut std::io::stdout().lock())?)
+}
+
+#[cfg(not(feature = "top"))]
+fn top(_: &TopArgs) -> Result<u8> {
+    anyhow::bail!("this cosim was built without the `top` feature (iceoryx2)")
+}
+
 fn main() -> ExitCode {
     let matches = Cli::command().get_matches();
     let cli = match Cli::from_arg_matches(&matches) {
@@ -535,6 +562,7 @@ fn main() -> ExitCode {
         Cmd::McMerge(a) => mc_merge(a),
         Cmd::Sweep(a) => sweep(a),
         Cmd::Bench(a) => bench(a),
+        Cmd::Top(a) => top(a),
     };
     match r {
         Ok(code) => ExitCode::from(code),

@@ -182,10 +182,9 @@ fn sigkill_of_the_python_controller_mid_run_is_named_with_its_command() {
     assert_eq!(rows(&t), s.steps as usize, "rows = committed steps");
 }
 
-#[test]
-fn a_client_of_another_protocol_is_refused_in_one_line_naming_it() {
-    let Some(py) = python() else { return };
-    let args = [
+/// example2 for 1 s in lockstep with peer timeout `timeout` [s].
+fn lockstep_example2(timeout: &str) -> [&str; 8] {
+    [
         "--scenario",
         "example2",
         "--duration",
@@ -193,8 +192,14 @@ fn a_client_of_another_protocol_is_refused_in_one_line_naming_it() {
         "--mode",
         "lockstep",
         "--timeout",
-        "20",
-    ];
+        timeout,
+    ]
+}
+
+#[test]
+fn a_client_of_another_protocol_is_refused_in_one_line_naming_it() {
+    let Some(py) = python() else { return };
+    let args = lockstep_example2("20");
     let ctrl = command(py, "examples/pid.py", "--protocol 2");
     let spec = Spec::new("pyl-proto", &args);
     let o = run(&spec, &ctrl);
@@ -212,16 +217,7 @@ fn a_client_of_another_protocol_is_refused_in_one_line_naming_it() {
 #[test]
 fn a_client_of_another_payload_size_is_refused_in_one_line_naming_it() {
     let Some(py) = python() else { return };
-    let args = [
-        "--scenario",
-        "example2",
-        "--duration",
-        "1",
-        "--mode",
-        "lockstep",
-        "--timeout",
-        "20",
-    ];
+    let args = lockstep_example2("20");
     let ctrl = command(py, "tests/wrong_size.py", "");
     let spec = Spec::new("pyl-size", &args);
     let o = run(&spec, &ctrl);
@@ -238,16 +234,7 @@ fn a_client_of_another_payload_size_is_refused_in_one_line_naming_it() {
 
 #[test]
 fn a_client_that_never_joins_is_named_at_the_timeout() {
-    let args = [
-        "--scenario",
-        "example2",
-        "--duration",
-        "1",
-        "--mode",
-        "lockstep",
-        "--timeout",
-        "1",
-    ];
+    let args = lockstep_example2("1");
     for (tag, ctrl) in [("pyl-sleep", "sleep 30"), ("pyl-true", "true")] {
         let spec = Spec::new(tag, &args);
         let o = run(&spec, ctrl);

@@ -92,6 +92,8 @@ pub struct RtRun {
     pub place: Placement,
     /// Its row in the layout study (what the layout is), if it has one.
     pub layout: Option<String>,
+    /// A foreign controller in the controller's role (`--ctrl-cmd`).
+    pub ctrl_cmd: Option<String>,
 }
 
 impl RtRun {
@@ -102,7 +104,10 @@ impl RtRun {
 
     /// Its flags as `cosim launch` takes them (`(defaults)` if none).
     pub fn flags_text(&self) -> String {
-        let f = format!("{} {}", self.flags.join(" "), self.place.flags());
+        let mut f = format!("{} {}", self.flags.join(" "), self.place.flags());
+        if let Some(c) = &self.ctrl_cmd {
+            f += &format!(" --ctrl-cmd \"{c}\"");
+        }
         match f.trim() {
             "" => "(defaults)".into(),
             t => t.to_string(),
@@ -120,6 +125,7 @@ pub fn realtime_runs(cpus: &[usize]) -> Vec<RtRun> {
         factor,
         place,
         layout: layout.map(String::from),
+        ctrl_cmd: None,
     };
     let old = [
         "--no-fifo",
@@ -246,6 +252,38 @@ pub fn realtime_runs(cpus: &[usize]) -> Vec<RtRun> {
     v
 }
 
+/// The Python controllers of the controller table: (key, script under
+/// clients/python/, its arguments). The PID has the gains of example2-pd.
+pub const PYTHON_CONTROLLERS: [(&str, &str, &str); 2] = [
+    ("python-pid-1khz", "examples/pid.py", " --kp 40 --kd 5"),
+    ("python-paper-1khz", "examples/paper.py", ""),
+];
+
+/// The controller table's rows beside ctrl-proc's ring layout on `cpu`:
+/// each Python controller of [`PYTHON_CONTROLLERS`] run by `python` from
+/// `client` (the clients/python folder) in the controller's role, in the
+/// same layout: on `cpu`, at the controller's FIFO priority of
+/// [`RING_PRIO`] (`taskset`/`chrt` in front of it, as docs/WIRE.md §7
+/// says a foreign command takes its placement).
+pub fn python_runs(cpu: usize, python: &Path, client: &Path) -> Vec<RtRun> {
+    PYTHON_CONTROLLERS
+        .iter()
+        .map(|(key, script, args)| RtRun {
+            key: key.to_string(),
+            flags: Vec::new(),
+            factor: 1.0,
+            place: Placement::ring(cpu),
+            layout: None,
+            ctrl_cmd: Some(format!(
+                "taskset -c {cpu} chrt -f {} {} {}{args}",
+                RING_PRIO[1],
+                python.display(),
+                client.join(script).display()
+            )),
+        })
+        .collect()
+}
+
 /// The benchmark's workload: example2 under random switching (rate 0.05 /s).
 pub const WORKLOAD: [&str; 4] = ["--scenario", "example2", "--switching", "random:0.05"];
 
@@ -269,6 +307,7 @@ pub fn launch_with(
     out: &Path,
     args: &[String],
     place: &Placement,
+    ctrl_cmd: Option<&str>,
 ) -> Result<Summary, BenchError> {
     let mut v = args.to_vec();
     v.extend(["--domain".into(), crate::launch::unique_domain()]);
@@ -276,6 +315,7 @@ pub fn launch_with(
     let mut spec = ProcessFlags::from_args(&v)?.into_spec();
     spec.pin = place.pin.clone();
     spec.prio = place.prio;
+    spec.foreign = crate::launch::Foreign::parse(ctrl_cmd, None)?;
     let o = spec.spawn(bins)?.wait();
     if let Some(f) = &o.fault {
         eprintln!("cosim bench: {f}");

@@ -104,6 +104,9 @@ pub struct Entry {
     /// x_k published → u_k received [ns].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub loop_latency_ns: Option<Q4>,
+    /// The controller's receive → send, its compute per sample [ns].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ctrl_compute_ns: Option<Q4>,
     /// From the scheduled tick [ns].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub loop_latency_co_ns: Option<Q4>,
@@ -206,6 +209,7 @@ impl Entry {
         if let Some(rt) = &s.realtime {
             e.loop_latency_ns = Q4::of(&rt.latency.loop_latency_ns);
             e.loop_latency_co_ns = Q4::of(&rt.latency.loop_latency_co_ns);
+            e.ctrl_compute_ns = Q4::of(&rt.latency.ctrl_compute_ns);
             e.tick_lateness_ns = Q4::of(&rt.latency.tick_lateness_ns);
             e.real_time_factor = Some(rt.real_time_factor);
             e.hygiene = Some(hygiene_report_line(&rt.rt));

@@ -34,7 +34,7 @@ pub use floor::TimerFloor;
 pub use report::{table, targets, write_markdown};
 
 use crate::launch::Bins;
-use configs::{launch_with, realtime_runs, strings, workload, WORKLOAD};
+use configs::{launch_with, python_runs, realtime_runs, strings, workload, WORKLOAD};
 use serde::{Deserialize, Serialize};
 use shared_types::record::Summary;
 use std::collections::BTreeMap;
@@ -147,6 +147,25 @@ fn drop_csv(dir: &Path) {
     }
 }
 
+/// The Python of the controller table and the clients/python folder:
+/// `COSIM_PYTHON`, or `.venv/bin/python` of the working folder (the
+/// README's), if it imports the iceoryx2 wheel.
+fn python_controllers() -> Option<(PathBuf, PathBuf)> {
+    let py = std::env::var_os("COSIM_PYTHON")
+        .map(PathBuf::from)
+        .or_else(|| Some(PathBuf::from(".venv/bin/python")).filter(|p| p.exists()))?;
+    // Absolute, but not resolved: a venv's python is a symlink out of it.
+    let py = std::path::absolute(&py).unwrap_or(py);
+    let client = std::fs::canonicalize("clients/python").ok()?;
+    let ok = Command::new(&py)
+        .args(["-c", "import iceoryx2"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    ok.then_some((py, client))
+}
+
 /// Run the benchmark; returns the figures.
 pub fn run(cfg: &BenchConfig) -> Result<Bench, BenchError> {
     std::fs::create_dir_all(&cfg.out).map_err(|source| BenchError::CreateDir {
@@ -155,7 +174,16 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, BenchError> {
     })?;
     let bins = Bins::in_dir(&cfg.bin_dir);
     let cpus = shared_types::runtime::hygiene::online_cpus();
-    let rts = realtime_runs(&cpus);
+    let mut rts = realtime_runs(&cpus);
+    match python_controllers() {
+        Some((py, client)) => {
+            let cpu = cpus.last().copied().unwrap_or(0);
+            rts.extend(python_runs(cpu, &py, &client));
+        }
+        None => eprintln!(
+            "cosim bench: no Python with the iceoryx2 wheel (COSIM_PYTHON, or .venv/bin/python): the controller table has ctrl-proc only"
+        ),
+    }
     let mut b = Bench {
         rounds: cfg.rounds.max(1),
         seconds: cfg.seconds,
@@ -177,7 +205,7 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, BenchError> {
             a.extend(strings(&rt.flags));
             let dir = cfg.out.join(format!("{key}-{round}"));
             settle();
-            match launch_with(&bins, &dir, &a, &rt.place) {
+            match launch_with(&bins, &dir, &a, &rt.place, rt.ctrl_cmd.as_deref()) {
                 Ok(s) => b.push(
                     key,
                     Entry {
@@ -208,7 +236,7 @@ pub fn run(cfg: &BenchConfig) -> Result<Bench, BenchError> {
                 .to_string(),
             layout: None,
         });
-        match launch_with(&bins, &dir, &a, &Placement::default()) {
+        match launch_with(&bins, &dir, &a, &Placement::default(), None) {
             Ok(s) => b.push(
                 key,
                 Entry {

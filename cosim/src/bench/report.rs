@@ -105,6 +105,50 @@ pub fn table(b: &Bench) -> String {
     t
 }
 
+/// The controllers side by side at 1 kHz, in one layout (all on the last
+/// CPU, FIFO along the ring): ctrl-proc and each Python controller that
+/// ran, each figure the median over the rounds.
+pub fn controller_table(b: &Bench) -> String {
+    let mut t = String::from(
+        "| controller | configuration | rounds | loop p50 | loop p99 | compute p50 | compute p99 | miss rate |\n|---|---|---:|---:|---:|---:|---:|---:|\n",
+    );
+    let ring = b
+        .configs
+        .iter()
+        .filter(|c| c.rate_hz == 1000 && c.key.starts_with("iceoryx2-1khz-ring-cpu"))
+        .map(|c| c.key.clone())
+        .last();
+    let rows = ring
+        .map(|k| ("ctrl-proc (Rust)", k))
+        .into_iter()
+        .chain(
+            super::configs::PYTHON_CONTROLLERS
+                .iter()
+                .map(|(k, script, _)| (*script, k.to_string())),
+        );
+    for (name, key) in rows {
+        let es = b.entries(&key);
+        if es.is_empty() {
+            continue;
+        }
+        let q = |f: fn(&super::Q4) -> u64, which: fn(&Entry) -> Option<super::Q4>| {
+            us(med(es, |e| which(e).map(|x| f(&x) as f64)))
+        };
+        let l = |e: &Entry| e.loop_latency_ns;
+        let c = |e: &Entry| e.ctrl_compute_ns;
+        t += &format!(
+            "| {name} | {key} | {} | {} | {} | {} | {} | {} |\n",
+            es.len(),
+            q(|x| x.p50, l),
+            q(|x| x.p99, l),
+            q(|x| x.p50, c),
+            q(|x| x.p99, c),
+            med(es, |e| e.miss_rate).map_or("-".to_string(), |m| format!("{m:.6}")),
+        );
+    }
+    t
+}
+
 /// The layout study at `rate_hz`: every round's miss rate, the floor of
 /// the CPUs each layout used, their ratio, and the loop latency.
 pub fn layout_table(b: &Bench, rate_hz: u64) -> String {
@@ -317,6 +361,7 @@ Hygiene per process: FIFO prio / OTHER, CPUs, mlock = mlockall, qos = a PM QoS r
 {}\n\
 ## Layout study, 1 kHz\n\n{}\n\
 ## Layout study, 10 kHz\n\n{}\n\
+## Controllers, 1 kHz (ctrl-proc and the Python clients in its role, one layout)\n\n{}\n\
 ## Targets (ratios to the floor, per round of this run)\n\n{}\n\
 {MARKER}{notes}",
         cfg.command,
@@ -333,6 +378,7 @@ Hygiene per process: FIFO prio / OTHER, CPUs, mlock = mlockall, qos = a PM QoS r
         table(b),
         layout_table(b, 1000),
         layout_table(b, 10_000),
+        controller_table(b),
         targets(b),
     );
     std::fs::write(path, md).map_err(|source| BenchError::Write {
@@ -365,6 +411,55 @@ mod tests {
             cpus: Some(cpus.to_vec()),
             ..Entry::default()
         }
+    }
+
+    /// The controller table: ctrl-proc's ring layout on the last CPU, then
+    /// each Python controller that ran, with its compute time.
+    #[test]
+    fn the_controller_table_puts_python_beside_ctrl_proc() {
+        let mut b = Bench {
+            rounds: 1,
+            seconds: 1.0,
+            ..Bench::default()
+        };
+        for key in ["iceoryx2-1khz-ring-cpu0", "iceoryx2-1khz-ring-cpu1", "python-pid-1khz"] {
+            b.configs.push(Config {
+                key: key.into(),
+                rate_hz: 1000,
+                flags: String::new(),
+                layout: None,
+            });
+        }
+        let compute = |p50| Q4 {
+            p50,
+            p99: 3 * p50,
+            p999: 4 * p50,
+            max: 5 * p50,
+        };
+        b.push(
+            "iceoryx2-1khz-ring-cpu1",
+            Entry {
+                ctrl_compute_ns: Some(compute(2_000)),
+                ..entry(1, 0.001, 20_000, &[1])
+            },
+        );
+        b.push(
+            "python-pid-1khz",
+            Entry {
+                ctrl_compute_ns: Some(compute(40_000)),
+                ..entry(1, 0.002, 90_000, &[1])
+            },
+        );
+        let t = controller_table(&b);
+        let rows: Vec<&str> = t.lines().skip(2).collect();
+        assert_eq!(
+            rows,
+            [
+                "| ctrl-proc (Rust) | iceoryx2-1khz-ring-cpu1 | 1 | 20.0 | 40.0 | 2.0 | 6.0 | 0.001000 |",
+                "| examples/pid.py | python-pid-1khz | 1 | 90.0 | 180.0 | 40.0 | 120.0 | 0.002000 |",
+            ],
+            "{t}"
+        );
     }
 
     /// The targets divide each round's figure by the floor of that round on

@@ -4,7 +4,7 @@
 //! `cosim sweep`). No IPC, no clock: the latency model says when each
 //! answer arrives.
 
-use super::{deliver, Peers, Tick};
+use super::{deliver, write_x, Peers, Tick};
 use crate::world::{Begun, World};
 use shared_types::record::{RecordError, Sink};
 use shared_types::ring::{self, Stage};
@@ -69,14 +69,8 @@ where
         world: &mut World,
         sink: &mut S,
     ) -> Result<(), RecordError> {
-        let p = &mut self.plant;
-        *p = PlantSample::zeroed();
-        p.header.k = b.k;
-        p.header.t = b.t;
-        p.header.n = self.n;
-        p.header.set_flags(b.skip.flags());
-        p.sigma = b.sigma;
-        p.x = b.x;
+        self.plant = PlantSample::zeroed();
+        write_x(b, self.n, &mut self.plant);
         self.control = ControlSample::zeroed();
         if ring::respond(
             &mut self.ctrl,

@@ -19,7 +19,7 @@ pub use in_process::InProcess;
 use crate::world::{Begun, World};
 use shared_types::record::{Divergence, RecordError, Sink};
 use shared_types::ring;
-use shared_types::wire::{ActuatorSample, ControlSample};
+use shared_types::wire::{ActuatorSample, ControlSample, PlantSample};
 
 /// What time it is for step k.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -138,6 +138,19 @@ pub fn run<P: Peers, C: Clock, S: Sink>(
             Err(Stop::Failed(e)) => return End::Failed(e),
         }
     }
+}
+
+/// x_k of step `b` into a zeroed PlantSample of an n-th order plant: the
+/// one place the ring's first sample is written, for every kind of
+/// [`Peers`] (the sender stamps `plant_send_ns` itself, at the send).
+#[inline]
+pub fn write_x(b: &Begun, n: u32, p: &mut PlantSample) {
+    p.header.k = b.k;
+    p.header.t = b.t;
+    p.header.n = n;
+    p.header.set_flags(b.skip.flags());
+    p.sigma = b.sigma;
+    p.x = b.x;
 }
 
 /// The answers to PlantSample k that came back together (in-process and

@@ -49,12 +49,7 @@ impl<Tr: Transport> Peers for Lockstep<'_, Tr> {
         }
         let (k, n) = (b.k, self.n);
         self.ports.tx.send_with(|p| {
-            p.header.k = k;
-            p.header.t = b.t;
-            p.header.n = n;
-            p.header.set_flags(b.skip.flags());
-            p.sigma = b.sigma;
-            p.x = b.x;
+            engine::write_x(b, n, p);
             p.header.stamps.plant_send_ns = mono_ns();
         })?;
         let peers = &self.ports.peers;

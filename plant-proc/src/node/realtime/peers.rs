@@ -11,7 +11,7 @@
 
 use super::skips::Skips;
 use super::stats::Hists;
-use crate::engine::{Peers, Tick};
+use crate::engine::{self, Peers, Tick};
 use crate::node::ports::Ports;
 use crate::node::PlantConfig;
 use crate::world::{Begun, World};
@@ -113,11 +113,7 @@ impl<'a, Tr: Transport> RealtimePeers<'a, Tr> {
     fn publish(&mut self, b: &Begun) -> Result<(), NodeError> {
         let n = self.n;
         self.ports.tx.send_with(|p| {
-            p.header.k = b.k;
-            p.header.t = b.t;
-            p.header.n = n;
-            p.sigma = b.sigma;
-            p.x = b.x;
+            engine::write_x(b, n, p);
             p.header.stamps.plant_send_ns = mono_ns();
         })
     }

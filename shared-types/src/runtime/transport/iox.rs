@@ -52,7 +52,7 @@ use iceoryx2::prelude::{
 };
 use std::time::{Duration, Instant};
 
-type IoxService = ipc::Service;
+pub(crate) type IoxService = ipc::Service;
 
 /// Subscriber buffer of a role on the data services: [`LOCKSTEP_BUFFER`]
 /// in lockstep; in real time [`RT_BUFFER`] for the peers and
@@ -132,39 +132,49 @@ fn service_name(s: &'static str, domain: &str) -> Result<ServiceName, NodeError>
     })
 }
 
+/// A node named `name` in `domain`'s prefix under [`services::iceoryx2_root`]
+/// (docs/WIRE.md §6), after removing the stale resources of the domain's
+/// dead nodes; and the config it was made with.
+pub(crate) fn domain_node(
+    domain: &str,
+    name: &str,
+) -> Result<(iceoryx2::node::Node<IoxService>, Config), NodeError> {
+    let node_err = |reason: String| NodeError::Node {
+        domain: domain.to_string(),
+        reason,
+    };
+    let mut config = Config::default();
+    let prefix = format!("{}{}_", services::DOMAIN_PREFIX, domain);
+    config.global.prefix =
+        FileName::new(prefix.as_bytes()).map_err(|e| node_err(format!("prefix: {e:?}")))?;
+    let root = services::iceoryx2_root();
+    config.global.set_root_path(
+        &iceoryx2::prelude::Path::new(root.as_bytes())
+            .map_err(|e| node_err(format!("root path {root}: {e:?}")))?,
+    );
+    config.global.node.cleanup_dead_nodes_on_creation = true;
+    config.global.node.cleanup_dead_nodes_on_destruction = true;
+    config.global.service.cleanup_dead_nodes_on_open = true;
+    let node_name = NodeName::new(name).map_err(|e| node_err(format!("node name: {e:?}")))?;
+    let node = NodeBuilder::new()
+        .name(&node_name)
+        .config(&config)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<IoxService>()
+        .map_err(|e| node_err(format!("{e:?}")))?;
+    // Explicit pass as well (creation already does one): a run after a
+    // kill -9 must not trip over the dead node's services.
+    let _ = node.try_cleanup_dead_nodes();
+    Ok((node, config))
+}
+
 impl Iox {
     /// Create the node of `opts.role` in `opts.domain`, after removing the
     /// stale resources of dead nodes of that domain.
     pub fn open(opts: &TransportOptions) -> Result<Self, NodeError> {
         super::validate_domain(&opts.domain)?;
         iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
-        let node_err = |reason: String| NodeError::Node {
-            domain: opts.domain.clone(),
-            reason,
-        };
-        let mut config = Config::default();
-        let prefix = format!("{}{}_", services::DOMAIN_PREFIX, opts.domain);
-        config.global.prefix =
-            FileName::new(prefix.as_bytes()).map_err(|e| node_err(format!("prefix: {e:?}")))?;
-        let root = services::iceoryx2_root();
-        config.global.set_root_path(
-            &iceoryx2::prelude::Path::new(root.as_bytes())
-                .map_err(|e| node_err(format!("root path {root}: {e:?}")))?,
-        );
-        config.global.node.cleanup_dead_nodes_on_creation = true;
-        config.global.node.cleanup_dead_nodes_on_destruction = true;
-        config.global.service.cleanup_dead_nodes_on_open = true;
-        let name = NodeName::new(opts.role.process_name())
-            .map_err(|e| node_err(format!("node name: {e:?}")))?;
-        let node = NodeBuilder::new()
-            .name(&name)
-            .config(&config)
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<IoxService>()
-            .map_err(|e| node_err(format!("{e:?}")))?;
-        // Explicit pass as well (creation already does one): a run after a
-        // kill -9 must not trip over the dead node's services.
-        let _ = node.try_cleanup_dead_nodes();
+        let (node, config) = domain_node(&opts.domain, opts.role.process_name())?;
         Ok(Iox {
             opts: opts.clone(),
             hello: None,

@@ -5,6 +5,9 @@
 //! - [`uds`]: Unix datagram sockets (the benchmark's baseline);
 //! - [`mem`]: threads of one process (the protocol tests, in milliseconds).
 //!
+//! and [`tap`], a read-only subscriber to a running run's data services
+//! (`cosim top`).
+//!
 //! Data path: a process opens its publisher(s) and subscriber(s) first,
 //! shakes hands ([`Transport::handshake`]), waits until every connection is
 //! there, then loops `send_with` / `try_recv`; [`super::wait::Waiter`]
@@ -19,6 +22,8 @@ use std::time::Duration;
 
 #[cfg(feature = "iceoryx2")]
 pub mod iox;
+#[cfg(feature = "iceoryx2")]
+pub mod tap;
 pub mod mem;
 pub mod uds;
 
