@@ -535,7 +535,11 @@ fn top(a: &TopArgs) -> Result<u8> {
     }
     let domain = cosim::top::pick_domain(a.domain.as_deref())?;
     let every = std::time::Duration::from_secs_f64(a.every);
-    Ok(cosim::top::watch(&domain, every, &mut std::io::stdout().lock())?)
+    Ok(cosim::top::watch(
+        &domain,
+        every,
+        &mut std::io::stdout().lock(),
+    )?)
 }
 
 #[cfg(not(feature = "top"))]

@@ -361,6 +361,9 @@ fn bad_input_is_one_line_and_non_zero() {
             s(&out),
         ];
         let err = assert_one_line_error(&args, flag);
-        assert!(err.contains("a replay takes them from the run folder"), "{err}");
+        assert!(
+            err.contains("a replay takes them from the run folder"),
+            "{err}"
+        );
     }
 }

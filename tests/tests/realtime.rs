@@ -488,7 +488,15 @@ fn duration_inf_is_refused_where_a_run_has_an_end() {
         ("mc", vec!["mc", "--paths", "2", "--duration", "inf"]),
         (
             "sweep",
-            vec!["sweep", "--paths", "2", "--latency", "none", "--duration", "inf"],
+            vec![
+                "sweep",
+                "--paths",
+                "2",
+                "--latency",
+                "none",
+                "--duration",
+                "inf",
+            ],
         ),
         (
             "lockstep",

@@ -103,7 +103,10 @@ fn the_tap_watches_leaves_rejoins_and_changes_nothing() {
     for part in ["steps/s", "RTF", "loop p50", "σ ", "x [", "u "] {
         assert!(line.contains(part), "{part}: {line}");
     }
-    assert!(!line.contains("misses -"), "real time counts misses: {line}");
+    assert!(
+        !line.contains("misses -"),
+        "real time counts misses: {line}"
+    );
     // Ctrl-C: it leaves, exit 0; the run goes on.
     // SAFETY: kill(2) on our own child, not yet reaped.
     unsafe {
@@ -116,13 +119,24 @@ fn the_tap_watches_leaves_rejoins_and_changes_nothing() {
     let o = run.wait();
     assert_ok(&o);
     let tail = second.read_until(|l| l.ends_with("ended"), "end of the run");
-    assert!(tail.last().is_some_and(|l| l.contains(&spec.domain)), "{tail:?}");
-    assert_eq!(second.exit_code(), Some(0), "cosim top at the end of the run");
+    assert!(
+        tail.last().is_some_and(|l| l.contains(&spec.domain)),
+        "{tail:?}"
+    );
+    assert_eq!(
+        second.exit_code(),
+        Some(0),
+        "cosim top at the end of the run"
+    );
     // The watched run equals its replay.
     let replay = format!("replay:{}", spec.out.display());
     let mut a = args.to_vec();
     a.extend(["--latency", &replay]);
-    assert_same_trace(&reference(&a), &spec.trace(), "the replay of the watched run");
+    assert_same_trace(
+        &reference(&a),
+        &spec.trace(),
+        "the replay of the watched run",
+    );
 }
 
 #[test]

@@ -102,7 +102,7 @@ pub fn run(bins: &Bins, out: &Path, repeats: usize, duration_s: f64) -> Result<S
             let mut a = workload("lockstep", duration_s);
             a.extend(strings(&c.flags));
             let dir = out.join(format!("{}-{}", c.key, r + 1));
-            let s = launch_with(bins, &dir, &a, &c.place)?;
+            let s = launch_with(bins, &dir, &a, &c.place, None)?;
             let rate = s.steps as f64 / s.wall_s;
             eprintln!(
                 "cosim bench: lockstep {} #{}: {rate:.0} steps/s",

@@ -117,15 +117,12 @@ pub fn controller_table(b: &Bench) -> String {
         .iter()
         .filter(|c| c.rate_hz == 1000 && c.key.starts_with("iceoryx2-1khz-ring-cpu"))
         .map(|c| c.key.clone())
-        .last();
-    let rows = ring
-        .map(|k| ("ctrl-proc (Rust)", k))
-        .into_iter()
-        .chain(
-            super::configs::PYTHON_CONTROLLERS
-                .iter()
-                .map(|(k, script, _)| (*script, k.to_string())),
-        );
+        .next_back();
+    let rows = ring.map(|k| ("ctrl-proc (Rust)", k)).into_iter().chain(
+        super::configs::PYTHON_CONTROLLERS
+            .iter()
+            .map(|(k, script, _)| (*script, k.to_string())),
+    );
     for (name, key) in rows {
         let es = b.entries(&key);
         if es.is_empty() {
@@ -422,7 +419,11 @@ mod tests {
             seconds: 1.0,
             ..Bench::default()
         };
-        for key in ["iceoryx2-1khz-ring-cpu0", "iceoryx2-1khz-ring-cpu1", "python-pid-1khz"] {
+        for key in [
+            "iceoryx2-1khz-ring-cpu0",
+            "iceoryx2-1khz-ring-cpu1",
+            "python-pid-1khz",
+        ] {
             b.configs.push(Config {
                 key: key.into(),
                 rate_hz: 1000,

@@ -5,7 +5,8 @@
 //! its `Display` line.
 
 use shared_types::record::hist::LatencyHist;
-use shared_types::wire::{ActuatorSample, ControlSample, Flags, Header, PlantSample, MAX_ORDER};
+use shared_types::scenario::MAX_ORDER;
+use shared_types::wire::{ActuatorSample, ControlSample, Flags, Header, PlantSample};
 use std::fmt;
 
 /// What one window holds.
@@ -114,11 +115,11 @@ impl Window {
         } else {
             (0.0, 0.0)
         };
-        let period_ns = if steps > 0 {
-            last.2.saturating_sub(first.2) / steps
-        } else {
-            0
-        };
+        let period_ns = last
+            .2
+            .saturating_sub(first.2)
+            .checked_div(steps)
+            .unwrap_or(0);
         let mut h = LatencyHist::new();
         for &ns in &self.loop_ns {
             h.record(ns);
@@ -157,7 +158,8 @@ impl fmt::Display for Figures {
             self.t,
             self.rate,
             self.rtf,
-            self.misses.map_or_else(|| "-".to_string(), |m| m.to_string()),
+            self.misses
+                .map_or_else(|| "-".to_string(), |m| m.to_string()),
             opt(self.p50_us, 1),
             opt(self.p99_us, 1),
             self.sigma,
@@ -209,13 +211,23 @@ mod tests {
         assert!((f.rtf - 1.0).abs() < 1e-9, "{}", f.rtf);
         assert_eq!(f.misses, Some(101));
         assert_eq!(f.round_trips, 1001);
-        assert!((f.p50_us.unwrap() - 50.0).abs() < 0.1, "{:?}", f.p50_us);
-        assert!(f.p99_us.unwrap() > 1400.0, "{:?}", f.p99_us);
+        assert!(
+            (f.p50_us.expect("p50") - 50.0).abs() < 0.1,
+            "{:?}",
+            f.p50_us
+        );
+        assert!(f.p99_us.expect("p99") > 1400.0, "{:?}", f.p99_us);
         assert_eq!(f.x, vec![0.5, -0.25]);
         assert_eq!((f.sigma, f.v, f.u), (2, None, Some(1.5)));
         let line = f.to_string();
-        assert!(line.starts_with("t 1.000 s  1000 steps/s  RTF 1.00  misses 101  loop p50 50."), "{line}");
-        assert!(line.ends_with("σ 2  x [+0.5000 -0.2500]  v -  u 1.5000"), "{line}");
+        assert!(
+            line.starts_with("t 1.000 s  1000 steps/s  RTF 1.00  misses 101  loop p50 50."),
+            "{line}"
+        );
+        assert!(
+            line.ends_with("σ 2  x [+0.5000 -0.2500]  v -  u 1.5000"),
+            "{line}"
+        );
         // The next window starts where this one ended and keeps the values.
         w.plant(&x(1001, 1_000_000_000 + 1001 * 1_000_000));
         let g = w.close().expect("figures");

@@ -22,9 +22,9 @@ use std::time::Duration;
 
 #[cfg(feature = "iceoryx2")]
 pub mod iox;
+pub mod mem;
 #[cfg(feature = "iceoryx2")]
 pub mod tap;
-pub mod mem;
 pub mod uds;
 
 /// What a transport needs to know to open ports and wait.

@@ -12,7 +12,7 @@ use super::iox::{domain_node, IoxService};
 use crate::runtime::error::NodeError;
 use crate::services::{ACTUATOR, CONTROL, PLANT_STATE};
 use crate::wire::{ActuatorSample, ControlSample, PlantSample};
-use iceoryx2::prelude::ServiceName;
+use iceoryx2::prelude::{PortFactory as _, ServiceName};
 use iceoryx2::service::builder::publish_subscribe::PublishSubscribeOpenError;
 
 type Factory<T> =
@@ -70,7 +70,12 @@ fn open<T: super::Wire>(
         .subscriber_builder()
         .buffer_size(depth)
         .create()
-        .map_err(|e| err("subscriber", format!("{e:?} (is another tap already attached?)")))?;
+        .map_err(|e| {
+            err(
+                "subscriber",
+                format!("{e:?} (is another tap already attached?)"),
+            )
+        })?;
     Ok(Some(Port {
         name: service,
         service: service_port,
@@ -138,7 +143,10 @@ impl Tap {
     /// The plant service's subscriber buffer: [`super::iox::LOCKSTEP_BUFFER`]
     /// in lockstep, [`super::iox::RT_BUFFER_PLANT`] in real time.
     pub fn plant_buffer(&self) -> usize {
-        self.plant.service.static_config().subscriber_max_buffer_size()
+        self.plant
+            .service
+            .static_config()
+            .subscriber_max_buffer_size()
     }
 
     /// Whether the run is a lockstep run (told by the plant service's
