@@ -335,7 +335,8 @@ fn ctrl_c_to_the_supervisor_stops_all_three_cleanly() {
         );
         let said: Vec<&str> = log
             .lines()
-            .filter(|l| l.starts_with(&format!("{me}: ")) && !l.contains(": ended with "))
+            .filter(|l| l.starts_with(&format!("{me}: ")))
+            .filter(|l| !l.contains(": ended with ") && !l.contains(": allocations after warm-up"))
             .filter(|l| !l.contains(": warning: ") && !l.contains(": note: "))
             .collect();
         assert!(

@@ -156,36 +156,26 @@ impl Tap {
     }
 }
 
-/// The domains that have iceoryx2 files under [`crate::services::iceoryx2_root`]
-/// (a run, or what a dead one left), sorted. A file of domain D is named
-/// `cosim_D_…` (the prefix of [`domain_node`]), in the root or one folder
-/// below it.
+/// The domains that have services under [`crate::services::iceoryx2_root`]
+/// (a run, or what a dead one left), sorted. iceoryx2 0.10 keeps a
+/// service of domain D as `services/cosim_D_<hash>.service` (the prefix of
+/// [`domain_node`]).
 pub fn domains_in_use() -> Vec<String> {
-    let root = std::path::PathBuf::from(crate::services::iceoryx2_root());
-    let mut names = Vec::new();
-    let mut dirs = vec![root.clone()];
-    if let Ok(rd) = std::fs::read_dir(&root) {
-        dirs.extend(
-            rd.flatten()
-                .filter(|e| e.file_type().is_ok_and(|t| t.is_dir()))
-                .map(|e| e.path()),
-        );
-    }
-    for d in dirs {
-        let Ok(rd) = std::fs::read_dir(&d) else {
-            continue;
-        };
-        for e in rd.flatten() {
+    let dir = std::path::Path::new(&crate::services::iceoryx2_root()).join("services");
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
             let name = e.file_name().to_string_lossy().into_owned();
-            if let Some(rest) = name.strip_prefix(crate::services::DOMAIN_PREFIX) {
-                if let Some((domain, _)) = rest.rsplit_once('_') {
-                    if !domain.is_empty() && !names.iter().any(|n| n == domain) {
-                        names.push(domain.to_string());
-                    }
-                }
-            }
-        }
-    }
+            let rest = name
+                .strip_prefix(crate::services::DOMAIN_PREFIX)?
+                .strip_suffix(".service")?;
+            let (domain, _hash) = rest.rsplit_once('_')?;
+            (!domain.is_empty()).then(|| domain.to_string())
+        })
+        .collect();
     names.sort();
+    names.dedup();
     names
 }
