@@ -10,6 +10,8 @@
 #   sweep  the latency sweep (cosim sweep) of example2 and example1-noise0.1: constant
 #          latency 0..5 dt and i.i.d. loss 0..50 % (no delay), arrival actuation, the
 #          two real-time runs of example2 marked;
+#   compare the paper's controller against a PD (example2 --compare example2-pd): the
+#          example2 sweep's points, SWEEP_PATHS_E2 paths x 40 s, one figure with both;
 #   speed  the Monte Carlo speed: cosim mc --scenario example2 --paths 200 --duration 40
 #          --threads 2, three times: the median paths/s, and paths per CPU second;
 # and copies the figures and data into docs/figures/. Full outputs (traces, SVG
@@ -29,7 +31,7 @@ cd "$(dirname "$0")/.."
 PATHS=${PATHS:-1000}
 SEED=${SEED:-1}
 OUT=${OUT:-runs/results}
-STEPS=${STEPS:-sim mc rt sweep speed}
+STEPS=${STEPS:-sim mc rt sweep compare speed}
 SWEEP_PATHS_E2=${SWEEP_PATHS_E2:-200}
 SWEEP_PATHS_E1=${SWEEP_PATHS_E1:-100}
 SWEEP_DURATION_E1=${SWEEP_DURATION_E1:-20}
@@ -113,6 +115,26 @@ if step sweep; then
     rm -rf "${FIG:?}/sweep-$sc" && mkdir -p "$FIG/sweep-$sc"
     cp "$OUT/sweep-$sc"/{sweep.json,sweep_timing.json,sweep.png,sweep.svg} "$FIG/sweep-$sc/"
   done
+fi
+
+# The paper's controller against a PD tuned for the same plant, at the
+# example2 sweep's points (docs/RESULTS.md, "against a plain PD").
+if step compare; then
+  args=()
+  for k in 0 0.25 0.5 0.75 1 1.25 1.5 1.75 2 2.25 2.5 3 4 5; do
+    args+=(--latency "const:$(awk "BEGIN { print $k * 1000 }")us")
+  done
+  for p in 0.01 0.02 0.05 0.1 0.2 0.3 0.4 0.5; do
+    args+=(--latency "none,loss:$p")
+  done
+  echo "compare: load before $(load)"
+  "$B" sweep --scenario example2 --compare example2-pd --paths "$SWEEP_PATHS_E2" --duration 40 \
+    --seed "$SEED" "${THREAD_ARGS[@]}" "${args[@]}" --out "$OUT/compare"
+  echo "compare: load after $(load)"
+  rm -rf "${FIG:?}/compare-example2-pd" && mkdir -p "$FIG/compare-example2-pd"
+  cp "$OUT/compare"/compare.{png,svg} "$FIG/compare-example2-pd/"
+  cp "$OUT/compare/sweep.json" "$FIG/compare-example2-pd/sweep-example2.json"
+  cp "$OUT/compare/compare/sweep.json" "$FIG/compare-example2-pd/sweep-pd.json"
 fi
 
 # Monte Carlo speed: median paths/s of three identical runs, and paths per

@@ -73,3 +73,42 @@ fn the_sampled_loop_loses_one_and_a_half_steps_of_the_margin() {
     assert!(stable < 1.0, "354 ms: growth {stable}");
     assert!(unstable > 1.0, "355 ms: growth {unstable}");
 }
+
+/// A PD has none of the paper's diagnostics: its z2, θ̂, ι and v̄ columns
+/// are empty in trace.csv (read back as NaN), yd, z1 and v are numbers,
+/// and `cosim plot` draws no θ̂ or ι figure for it.
+#[test]
+fn a_pd_leaves_the_diagnostic_columns_empty_and_gets_no_figures_for_them() {
+    let dir = TempDir::new("pd-columns");
+    let out = Command::new(env!("CARGO_BIN_EXE_cosim"))
+        .args(["sim", "--scenario", "example2-pd", "--duration", "0.05"])
+        .args(["--plot", "--out"])
+        .arg(dir.path())
+        .output()
+        .expect("run cosim sim");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(dir.path().join("trace.csv")).expect("trace.csv");
+    let mut lines = text.lines();
+    let names: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let row: Vec<&str> = lines.nth(3).expect("row 3").split(',').collect();
+    let cell = |name: &str| row[names.iter().position(|n| *n == name).expect(name)];
+    for empty in ["z2", "theta1", "theta2", "iota", "vbar"] {
+        assert_eq!(cell(empty), "", "{empty}: {row:?}");
+    }
+    for number in ["yd", "z1", "v", "u"] {
+        assert!(cell(number).parse::<f64>().is_ok_and(f64::is_finite), "{number}: {row:?}");
+    }
+    let tr = read_trace(&dir.path().join("trace.csv")).expect("reads back");
+    let c = tr.rows[3].ctrl.expect("the controller's sample arrived");
+    assert!(c.theta[0].is_nan() && c.iota.is_nan() && c.z[0].is_finite());
+    for absent in ["theta1.svg", "theta2.svg", "iota.svg"] {
+        assert!(!dir.path().join(absent).exists(), "{absent} drawn");
+    }
+    for drawn in ["v.svg", "z1.svg", "u.svg"] {
+        assert!(dir.path().join(drawn).exists(), "{drawn} missing");
+    }
+}

@@ -11,8 +11,8 @@
 //! | `y_yd` | y = x1 and the reference y_d against t |
 //! | `z1` | tracking error z1 = x1 − y_d |
 //! | `x1` … `xn` | each state |
-//! | `theta1` … `thetan` | each adaptive parameter θhat_i |
-//! | `iota` | the Nussbaum argument ι |
+//! | `theta1` … `thetan` | each adaptive parameter θhat_i (not for a controller without them) |
+//! | `iota` | the Nussbaum argument ι (likewise) |
 //! | `sigma` | the switching signal σ(t) |
 //! | `v`, `u` | controller output v and actuator output u |
 //! | `hysteresis` | the loop u against v (whole run, and t ≥ T/2) |
@@ -430,7 +430,10 @@ pub fn trace_figures(tr: &Trace, info: &RunInfo) -> Vec<(String, Figure)> {
             ),
         ));
     }
-    for i in 1..=tr.n {
+    // A column a controller does not have (a PID's θ̂ and ι: all empty in a
+    // trace with rows) gets no figure.
+    let absent = |col: &str| tr.rows() > 0 && tr.col(col).iter().all(|v| v.is_nan());
+    for i in (1..=tr.n).filter(|i| !absent(&format!("theta{i}"))) {
         figs.push((
             format!("theta{i}"),
             fig(
@@ -442,13 +445,15 @@ pub fn trace_figures(tr: &Trace, info: &RunInfo) -> Vec<(String, Figure)> {
             ),
         ));
     }
-    figs.push((
-        "iota".to_string(),
-        fig(
-            "Nussbaum argument ι (gain N(ι) = ι² cos ι)",
-            panel("ι [rad]", vec![line("ι", "iota", 4)]),
-        ),
-    ));
+    if !absent("iota") {
+        figs.push((
+            "iota".to_string(),
+            fig(
+                "Nussbaum argument ι (gain N(ι) = ι² cos ι)",
+                panel("ι [rad]", vec![line("ι", "iota", 4)]),
+            ),
+        ));
+    }
     figs.push((
         "sigma".to_string(),
         fig(

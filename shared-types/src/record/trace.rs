@@ -6,7 +6,10 @@
 //! the ΔW_k that steps x_k to x_{k+1}. The controller's fields (yd, z, θ̂,
 //! ι, v̄, v) and the actuator's (ς, u) are those of step k's own samples,
 //! whether or not they acted; a sample that never reached the plant leaves
-//! its fields empty. Floats are written exactly as Rust's `{}` writes them
+//! its fields empty. A controller that does not have the paper's
+//! diagnostics (z2..zn, θ̂, ι, v̄; a PID, a foreign client) sends them as
+//! NaN, and they are written empty too: yd, z1 and v are every
+//! controller's. Floats are written exactly as Rust's `{}` writes them
 //! (shortest round trip, fixed notation), so equal trajectories give equal
 //! files and [`read_trace`] gets every f64 back bit for bit.
 //!
@@ -162,18 +165,14 @@ pub fn push_row(b: &mut Vec<u8>, r: &StepRecord, n: usize) {
         Some(c) => {
             b.push(b',');
             float::push_f64(b, c.yd);
-            for z in &c.z[..n] {
+            b.push(b',');
+            float::push_f64(b, c.z[0]);
+            for d in c.z[1..n].iter().chain(&c.theta[..n]).chain([&c.iota, &c.vbar]) {
                 b.push(b',');
-                float::push_f64(b, *z);
+                push_diagnostic(b, *d);
             }
-            for th in &c.theta[..n] {
-                b.push(b',');
-                float::push_f64(b, *th);
-            }
-            for v in [c.iota, c.vbar, c.v] {
-                b.push(b',');
-                float::push_f64(b, v);
-            }
+            b.push(b',');
+            float::push_f64(b, c.v);
         }
         None => b.extend(std::iter::repeat_n(b',', 2 * n + 4)),
     }
@@ -189,6 +188,15 @@ pub fn push_row(b: &mut Vec<u8>, r: &StepRecord, n: usize) {
     b.push(b',');
     float::push_f64(b, r.dw);
     b.push(b'\n');
+}
+
+/// A controller diagnostic (z2..zn, θ̂, ι, v̄): empty where the controller
+/// has none (NaN).
+#[inline]
+fn push_diagnostic(b: &mut Vec<u8>, v: f64) {
+    if !v.is_nan() {
+        float::push_f64(b, v);
+    }
 }
 
 /// A trace read back: its order and rows (every float bit for bit).
@@ -297,6 +305,14 @@ pub fn parse_row(line: &str, n: usize) -> Result<StepRecord, String> {
             )
         })
     };
+    // A controller diagnostic: empty is a controller without it (NaN).
+    let diag = |j: usize| -> Result<f64, String> {
+        if f[j].is_empty() {
+            Ok(f64::NAN)
+        } else {
+            num(j)
+        }
+    };
     let int = |j: usize| -> Result<u64, String> {
         f[j].parse::<u64>().map_err(|_| {
             format!(
@@ -328,13 +344,16 @@ pub fn parse_row(line: &str, n: usize) -> Result<StepRecord, String> {
             yd: num(c0)?,
             z: [0.0; MAX_ORDER],
             theta: [0.0; MAX_ORDER],
-            iota: num(c0 + 1 + 2 * n)?,
-            vbar: num(c0 + 2 + 2 * n)?,
+            iota: diag(c0 + 1 + 2 * n)?,
+            vbar: diag(c0 + 2 + 2 * n)?,
             v: num(c0 + 3 + 2 * n)?,
         };
+        c.z[0] = num(c0 + 1)?;
         for i in 0..n {
-            c.z[i] = num(c0 + 1 + i)?;
-            c.theta[i] = num(c0 + 1 + n + i)?;
+            if i > 0 {
+                c.z[i] = diag(c0 + 1 + i)?;
+            }
+            c.theta[i] = diag(c0 + 1 + n + i)?;
         }
         Some(c)
     };
