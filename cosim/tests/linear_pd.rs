@@ -100,7 +100,10 @@ fn a_pd_leaves_the_diagnostic_columns_empty_and_gets_no_figures_for_them() {
         assert_eq!(cell(empty), "", "{empty}: {row:?}");
     }
     for number in ["yd", "z1", "v", "u"] {
-        assert!(cell(number).parse::<f64>().is_ok_and(f64::is_finite), "{number}: {row:?}");
+        assert!(
+            cell(number).parse::<f64>().is_ok_and(f64::is_finite),
+            "{number}: {row:?}"
+        );
     }
     let tr = read_trace(&dir.path().join("trace.csv")).expect("reads back");
     let c = tr.rows[3].ctrl.expect("the controller's sample arrived");

@@ -167,7 +167,11 @@ pub fn push_row(b: &mut Vec<u8>, r: &StepRecord, n: usize) {
             float::push_f64(b, c.yd);
             b.push(b',');
             float::push_f64(b, c.z[0]);
-            for d in c.z[1..n].iter().chain(&c.theta[..n]).chain([&c.iota, &c.vbar]) {
+            for d in c.z[1..n]
+                .iter()
+                .chain(&c.theta[..n])
+                .chain([&c.iota, &c.vbar])
+            {
                 b.push(b',');
                 push_diagnostic(b, *d);
             }
