@@ -52,8 +52,9 @@ pub struct PeriodStats {
     pub p50: u64,
     /// 99th percentile.
     pub p99: u64,
-    /// Standard deviation (absent where the summary has none).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Standard deviation (absent where the summary has none; summary.json
+    /// calls it `stddev`, as its every histogram).
+    #[serde(default, alias = "stddev", skip_serializing_if = "Option::is_none")]
     pub stdev: Option<f64>,
 }
 
@@ -269,9 +270,13 @@ mod tests {
         write(r#"{"scenario": "s", "latency": {"loop_latency_ns": {"p50": 1}}}"#);
         assert_eq!(Jitter::of_run(&dir), None);
         write(
-            r#"{"latency": {"u_period_steady_ns": {"p50": 1000000, "p99": 1020000, "p90": 1, "stdev": 4000.5},
+            r#"{"latency": {"u_period_steady_ns": {"p50": 1000000, "p99": 1020000, "p90": 1, "stddev": 4000.5},
                 "u_period_after_switch_ns": {"p50": 1000000, "p99": 1100000}}}"#,
         );
+        // The key is the plant's own: HistStats as summary.json has it.
+        let plant = serde_json::to_value(shared_types::record::hist::HistStats::default())
+            .expect("HistStats as JSON");
+        assert!(plant.get("stddev").is_some(), "{plant}");
         let j = Jitter::of_run(&dir).expect("read");
         assert_eq!(
             j.steady,
