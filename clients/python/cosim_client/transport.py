@@ -34,6 +34,9 @@ BLOCK_SLICE = 0.020
 LIVENESS_EVERY = 0.050
 #: How long a refusing process keeps its Hello visible [s].
 HELLO_LINGER = 0.100
+#: The shortest wait handed to iceoryx2's listener [s] (whole microseconds;
+#: 0 would mean no timeout).
+MIN_WAIT = 1e-6
 
 
 def _err(what, service, e, payload=None):
@@ -98,10 +101,15 @@ class Rx:
     def block(self, seconds):
         """Sleep on the link's event (or briefly) for at most ``seconds``."""
         if self.listener is None:
-            time.sleep(min(seconds, 50e-6))
+            time.sleep(min(max(seconds, 0.0), 50e-6))
+            return
+        if seconds < MIN_WAIT:
+            # iceoryx2 0.10 cuts the timeout to whole microseconds and 0
+            # means none: the wait would last until the next event (forever
+            # if the publisher is dead). Nothing is left to wait for.
             return
         try:
-            self.listener.timed_wait(iox2.Duration.from_secs_f64(max(seconds, 0.0)))
+            self.listener.timed_wait(iox2.Duration.from_secs_f64(seconds))
         except iox2.ListenerWaitError:
             pass  # a signal woke the wait: the caller looks at the stop flag
 

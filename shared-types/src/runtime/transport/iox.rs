@@ -106,6 +106,10 @@ type PsFactory<T> =
     iceoryx2::service::port_factory::publish_subscribe::PortFactory<IoxService, T, ()>;
 type EvFactory = iceoryx2::service::port_factory::event::PortFactory<IoxService>;
 
+/// The shortest wait [`Rx::block`] hands to iceoryx2: its listener's
+/// timeout is whole µs, and 0 µs would mean none.
+const MIN_WAIT: Duration = Duration::from_micros(1);
+
 /// The iceoryx2 transport: one node per process in the domain's prefix.
 #[derive(Debug)]
 pub struct Iox {
@@ -315,6 +319,13 @@ impl<T: Wire> Rx<T> for IoxRx<T> {
 
     fn block(&mut self, max: Duration) -> Result<(), NodeError> {
         use iceoryx2::port::listener::ListenerWaitError;
+        // iceoryx2 0.10 waits on a Unix datagram socket with SO_RCVTIMEO
+        // set to `max` cut to whole µs, and a zero timeval means "no
+        // timeout": below 1 µs the wait would last until the next event,
+        // forever if the publisher is dead. Nothing is left to wait for.
+        if max < MIN_WAIT {
+            return Ok(());
+        }
         match &self.listener {
             Some(l) => match l.timed_wait(|_| {}, max) {
                 Ok(_) => Ok(()),
@@ -565,5 +576,52 @@ impl Transport for Iox {
 
     fn name(&self) -> &'static str {
         "iceoryx2"
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A wait shorter than 1 µs with no publisher at all returns (it used
+    /// to become a wait without a timeout, and a plant whose actuator was
+    /// SIGKILLed hung in it instead of naming the dead peer).
+    #[test]
+    fn a_sub_microsecond_block_returns_without_a_publisher() {
+        let domain = format!("t-block-{}", std::process::id());
+        let opts = TransportOptions {
+            role: Role::Plant,
+            domain: domain.clone(),
+            timeout: Duration::from_secs(1),
+            mode: Mode::Realtime,
+            blocking: true,
+        };
+        let (done_tx, done) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut tr = Iox::open(&opts).expect("a node");
+            let link = &crate::services::LINKS[2];
+            let mut rx = tr
+                .subscriber::<crate::wire::ActuatorSample>(link)
+                .expect("a subscriber");
+            for ns in [0, 1, 999] {
+                rx.block(Duration::from_nanos(ns)).expect("a wait");
+            }
+            rx.block(Duration::from_micros(50)).expect("a timed wait");
+            // The ports and the node go (with their files) before we say so.
+            drop(rx);
+            drop(tr);
+            let _ = done_tx.send(());
+        });
+        let returned = done.recv_timeout(Duration::from_secs(30)).is_ok();
+        // What iceoryx2 keeps of the domain after its node left.
+        let prefix = format!("{}{domain}_", services::DOMAIN_PREFIX);
+        for dir in ["/dev/shm".to_string(), services::iceoryx2_root()] {
+            for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+                if e.file_name().to_string_lossy().starts_with(&prefix) {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+        assert!(returned, "block(< 1 µs) did not return");
     }
 }
