@@ -44,7 +44,7 @@ use shared_types::runtime::NodeError;
 use shared_types::services::Role;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// The flags of the three processes, parsed as `cosim launch` parses them.
 pub use cosim::launch::ProcessFlags as Flags;
@@ -619,4 +619,46 @@ pub fn until_steps(r: &Running, steps: u64, deadline: Duration) -> Result<(), St
         }
         std::thread::sleep(Duration::from_millis(5));
     }
+}
+
+/// Ctrl-C to a `cosim launch` child (its stderr piped) once the record in
+/// `out` has `steps` committed steps — by progress, failing after
+/// `progress` without it or if the child ends first — then its output once
+/// it has ended (failing 30 s after the signal).
+pub fn interrupt_at_step(
+    mut child: std::process::Child,
+    out: &Path,
+    steps: u64,
+    progress: Duration,
+) -> std::process::Output {
+    let start = Instant::now();
+    while LogView::open(out).map_or(0, |v| v.committed()) < steps {
+        if let Ok(Some(st)) = child.try_wait() {
+            let o = child.wait_with_output().expect("output");
+            panic!(
+                "cosim launch ended before step {steps}: {st}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+        }
+        if start.elapsed() > progress {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("no progress in {progress:?}");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // SAFETY: kill(2) on our own child, not yet reaped.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGINT);
+    }
+    let at = Instant::now();
+    while child.try_wait().ok().flatten().is_none() {
+        if at.elapsed() > Duration::from_secs(30) {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("cosim launch did not end 30 s after Ctrl-C");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.wait_with_output().expect("cosim launch's output")
 }

@@ -280,10 +280,9 @@ fn ctrl_c_stops_all_three_cleanly() {
 /// fault.
 #[test]
 fn ctrl_c_to_the_supervisor_stops_all_three_cleanly() {
-    use shared_types::record::log::LogView;
     let dir = Scratch::new("sup-ctrl-c");
     let out = dir.join("run");
-    let mut child = Command::new(cosim_tests::cosim_bin())
+    let child = Command::new(cosim_tests::cosim_bin())
         .arg("launch")
         .args(long("lockstep", "13"))
         .arg("--no-status")
@@ -294,30 +293,7 @@ fn ctrl_c_to_the_supervisor_stops_all_three_cleanly() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("runs cosim launch");
-    let start = Instant::now();
-    while LogView::open(&out).map_or(0, |v| v.committed()) < 500 {
-        if let Ok(Some(st)) = child.try_wait() {
-            panic!("cosim launch ended before step 500: {st}");
-        }
-        if start.elapsed() > Duration::from_secs(60) {
-            let _ = child.kill();
-            panic!("no progress in 60 s");
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    // SAFETY: kill(2) on our own child, not yet reaped.
-    unsafe {
-        libc::kill(child.id() as i32, libc::SIGINT);
-    }
-    let at = Instant::now();
-    while child.try_wait().ok().flatten().is_none() {
-        if at.elapsed() > Duration::from_secs(30) {
-            let _ = child.kill();
-            panic!("cosim launch did not end 30 s after Ctrl-C");
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let o = child.wait_with_output().expect("cosim launch's output");
+    let o = cosim_tests::interrupt_at_step(child, &out, 500, Duration::from_secs(60));
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{err}");
     assert_eq!(

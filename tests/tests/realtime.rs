@@ -17,7 +17,7 @@ use shared_types::record::hist::Hgrm;
 use shared_types::record::summary::EndedBy;
 use shared_types::services::Role;
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// A real-time run of example2 at `rate` × real time (1000·rate Hz).
 fn rt(tag: &str, seed: &str, duration: &str, rate: &str, transport: &str) -> Spec {
@@ -371,7 +371,6 @@ fn a_non_root_user_gets_warnings_not_failures() {
 /// under the supervisor), makes exactly those steps, byte for byte.
 #[test]
 fn a_run_until_stopped_ends_on_ctrl_c_and_equals_its_replay() {
-    use shared_types::record::log::LogView;
     let dir = Scratch::new("rt-inf");
     // example2 with a scenario duration of 1 s (1000 steps).
     let text = shared_types::scenario::BUILTIN
@@ -383,7 +382,7 @@ fn a_run_until_stopped_ends_on_ctrl_c_and_equals_its_replay() {
     let file = dir.join("short.toml");
     std::fs::write(&file, text).expect("write the scenario");
     let out = dir.join("run");
-    let mut child = Command::new(cosim_bin())
+    let child = Command::new(cosim_bin())
         .arg("launch")
         .arg("--scenario")
         .arg(&file)
@@ -395,36 +394,7 @@ fn a_run_until_stopped_ends_on_ctrl_c_and_equals_its_replay() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("runs cosim launch");
-    let start = Instant::now();
-    while LogView::open(&out).map_or(0, |v| v.committed()) < 2000 {
-        if let Ok(Some(st)) = child.try_wait() {
-            let o = child.wait_with_output().expect("output");
-            panic!(
-                "cosim launch ended before step 2000: {st}: {}",
-                String::from_utf8_lossy(&o.stderr)
-            );
-        }
-        if start.elapsed() > Duration::from_secs(120) {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("no progress in 120 s");
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    // SAFETY: kill(2) on our own child, not yet reaped.
-    unsafe {
-        libc::kill(child.id() as i32, libc::SIGINT);
-    }
-    let at = Instant::now();
-    while child.try_wait().ok().flatten().is_none() {
-        if at.elapsed() > Duration::from_secs(30) {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("cosim launch did not end 30 s after Ctrl-C");
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let o = child.wait_with_output().expect("cosim launch's output");
+    let o = cosim_tests::interrupt_at_step(child, &out, 2000, Duration::from_secs(120));
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{err}");
     let said: Vec<&str> = err

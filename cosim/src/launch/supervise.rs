@@ -16,11 +16,11 @@ use super::{Bins, LaunchError, LaunchSpec};
 use shared_types::record::log::LogView;
 use shared_types::record::Summary;
 use shared_types::runtime::args::Mode;
+use shared_types::runtime::signals::{install_signal_handlers, stop_requested};
 use shared_types::services::Role;
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::atomic::{AtomicI32, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -195,24 +195,10 @@ pub(super) struct FirstFailure {
     pub(super) committed: u64,
 }
 
-/// The signal the supervisor received (SIGINT/SIGTERM), 0 if none.
-static SUPERVISOR_SIGNAL: AtomicI32 = AtomicI32::new(0);
-
-extern "C" fn on_signal(sig: libc::c_int) {
-    SUPERVISOR_SIGNAL.store(sig, Ordering::Relaxed);
-}
-
-/// Catch SIGINT/SIGTERM in the supervisor (they are forwarded).
+/// Catch SIGINT/SIGTERM in the supervisor (they are forwarded): the one
+/// handler of the runtime, read with [`stop_requested`].
 pub fn catch_signals() {
-    for sig in [libc::SIGINT, libc::SIGTERM] {
-        // SAFETY: a handler that only stores an atomic.
-        unsafe {
-            let mut sa: libc::sigaction = std::mem::zeroed();
-            sa.sa_sigaction = on_signal as *const () as libc::sighandler_t;
-            libc::sigemptyset(&mut sa.sa_mask);
-            libc::sigaction(sig, &sa, std::ptr::null_mut());
-        }
-    }
+    install_signal_handlers();
 }
 
 impl Running {
@@ -296,7 +282,7 @@ impl Running {
             }
             rounds += 1;
             self.reap();
-            let sig = SUPERVISOR_SIGNAL.load(Ordering::Relaxed);
+            let sig = stop_requested().unwrap_or(0);
             if sig != 0 && !forwarded {
                 forwarded = true;
                 self.stop_all(sig);
@@ -384,7 +370,7 @@ impl Running {
             }
         }
         let warnings = fault::shared_warnings(&procs);
-        let interrupted = SUPERVISOR_SIGNAL.load(Ordering::Relaxed) != 0;
+        let interrupted = stop_requested().is_some();
         let steps = summary.as_ref().map_or(0, |s| s.steps);
         let (exit, fault) = fault::verdict(
             first.as_ref(),
