@@ -20,8 +20,8 @@
 //!   after the warm-up, "end" the median of the last [`MEDIAN_OF`] samples;
 //!   growth = end − after warm-up;
 //! - memory growth is allowed up to [`SLACK_KB`] + [`SLACK_FRACTION`] of the
-//!   after-warm-up value, plus for the plant its planned per-step state
-//!   ([`PLANT_STATE_BYTES_PER_STEP`] a step over the steps in between);
+//!   after-warm-up value, for every process alike (the plant's skip chains
+//!   are a fixed window, allocated before the loop);
 //! - descriptor growth is allowed up to [`FD_SLACK`].
 
 use cosim::launch::{Bins, LaunchOutcome};
@@ -38,9 +38,6 @@ pub const SLACK_KB: i64 = 2048;
 pub const SLACK_FRACTION: f64 = 0.01;
 /// Descriptor growth allowed.
 pub const FD_SLACK: i64 = 2;
-/// Bytes of planned state the plant's loop touches per step beyond the
-/// record: the skip chains, one byte per step for each peer.
-pub const PLANT_STATE_BYTES_PER_STEP: u64 = 2;
 
 /// The three, in the order of every table.
 pub const ROLES: [Role; 3] = [Role::Plant, Role::Ctrl, Role::Actuator];
@@ -58,15 +55,23 @@ pub struct SoakConfig {
     pub out: PathBuf,
     /// Built-in scenario name or path.
     pub scenario: String,
+    /// Wall rate over the scenario's (`--rate-scale`: 10 runs example2's
+    /// 1 kHz at 10 kHz).
+    pub rate_scale: f64,
 }
 
 impl SoakConfig {
     /// `minutes` of real time in `out`, sampled every 10 s, warm-up
     /// min(60 s, a quarter of the run).
-    pub fn new(minutes: f64, out: PathBuf) -> Result<SoakConfig, String> {
+    pub fn new(minutes: f64, rate_scale: f64, out: PathBuf) -> Result<SoakConfig, String> {
         if !(minutes.is_finite() && minutes > 0.0 && minutes <= 10_000.0) {
             return Err(format!(
                 "--minutes {minutes}: expected a number of minutes in (0, 10000]"
+            ));
+        }
+        if !(rate_scale.is_finite() && rate_scale > 0.0 && rate_scale <= 100.0) {
+            return Err(format!(
+                "--rate-scale {rate_scale}: expected a number in (0, 100]"
             ));
         }
         Ok(SoakConfig {
@@ -75,6 +80,7 @@ impl SoakConfig {
             warmup: Duration::from_secs_f64((minutes * 60.0 / 4.0).min(60.0)),
             out,
             scenario: "example2".into(),
+            rate_scale,
         })
     }
 }
@@ -273,13 +279,6 @@ pub fn judge(samples: &[Sample], warmup: Duration) -> Vec<Result<Verdict, String
                 median(v) as i64
             };
             let (jw, je) = (judged(head), judged(tail));
-            let steps = median(tail.iter().map(|s| s.step).collect())
-                .saturating_sub(median(head.iter().map(|s| s.step).collect()));
-            let planned = if role == Role::Plant {
-                (steps * PLANT_STATE_BYTES_PER_STEP / 1024) as i64
-            } else {
-                0
-            };
             Ok(Verdict {
                 role,
                 start: all[0].probe,
@@ -291,7 +290,7 @@ pub fn judge(samples: &[Sample], warmup: Duration) -> Vec<Result<Verdict, String
                     .map(|s| s.probe.judged_kb() - jw)
                     .max()
                     .unwrap_or(0),
-                allowed_kb: SLACK_KB + (SLACK_FRACTION * jw as f64) as i64 + planned,
+                allowed_kb: SLACK_KB + (SLACK_FRACTION * jw as f64) as i64,
                 fd_growth: end.fds as i64 - warm.fds as i64,
                 samples: after.len(),
             })
@@ -346,12 +345,15 @@ impl SoakReport {
 /// Start the run of `cfg` with the executables of `bins`, sample it until
 /// its loop is done, and judge the samples.
 pub fn run(bins: &Bins, cfg: &SoakConfig) -> Result<SoakReport, String> {
-    let secs = cfg.minutes * 60.0;
+    // Simulated seconds: the wall minutes at the wall rate.
+    let secs = cfg.minutes * 60.0 * cfg.rate_scale;
     let args: Vec<String> = [
         "--scenario",
         &cfg.scenario,
         "--duration",
         &format!("{secs}"),
+        "--rate-scale",
+        &format!("{}", cfg.rate_scale),
         "--mode",
         "realtime",
         "--out",

@@ -19,6 +19,9 @@ struct Args {
     /// Length of the run [min].
     #[arg(long, default_value_t = 60.0)]
     minutes: f64,
+    /// Wall rate over the scenario's: 10 runs example2 (dt = 1 ms) at 10 kHz.
+    #[arg(long, default_value_t = 1.0)]
+    rate_scale: f64,
     /// Run folder (default runs/soak-<unix seconds>).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -34,15 +37,16 @@ fn run(a: &Args) -> Result<Conclusion, String> {
             .map_or(0, |d| d.as_secs());
         PathBuf::from(format!("runs/soak-{secs}"))
     });
-    let cfg = SoakConfig::new(a.minutes, out)?;
+    let cfg = SoakConfig::new(a.minutes, a.rate_scale, out)?;
     let bins = match &a.bin_dir {
         Some(d) => Bins::in_dir(d),
         None => Bins::beside_me()?,
     };
     eprintln!(
-        "soak: {} min of {} in real time, sampled every {} s (warm-up {} s); samples in {}",
+        "soak: {} min of {} in real time at {}× its rate, sampled every {} s (warm-up {} s); samples in {}",
         cfg.minutes,
         cfg.scenario,
+        cfg.rate_scale,
         cfg.every.as_secs(),
         cfg.warmup.as_secs(),
         cfg.out.join("soak.csv").display()

@@ -144,6 +144,22 @@ fn recv_dontwait<T: Pod + Zeroed>(
     Ok(Some(v))
 }
 
+/// Longest wait of a real-time send for room in a full receive queue.
+const FULL_QUEUE_WAIT: Duration = Duration::from_millis(1);
+
+/// Whether `sock`'s peer has room for a datagram within `max`.
+fn poll_out(sock: &UnixDatagram, max: Duration) -> bool {
+    let mut fd = libc::pollfd {
+        fd: sock.as_raw_fd(),
+        events: libc::POLLOUT,
+        revents: 0,
+    };
+    let ms = max.as_millis().clamp(1, i32::MAX as u128) as i32;
+    // SAFETY: one valid pollfd.
+    let r = unsafe { libc::poll(&mut fd, 1, ms) };
+    r > 0 && fd.revents & libc::POLLOUT != 0
+}
+
 fn poll_in(sock: &UnixDatagram, max: Duration) -> Result<(), std::io::Error> {
     let mut fd = libc::pollfd {
         fd: sock.as_raw_fd(),
@@ -168,11 +184,25 @@ impl<T: Wire> Tx<T> for UdsTx<T> {
         let mut v = T::zeroed();
         fill(&mut v);
         let bytes = v.as_bytes();
-        for s in &self.socks {
-            match s.send(bytes) {
+        for (s, (_, to)) in self.socks.iter().zip(&self.dests) {
+            let mut r = s.send(bytes);
+            if *to == Role::Plant && matches!(&r, Err(e) if e.kind() == ErrorKind::WouldBlock) {
+                // Real time, the plant's queue full (the kernel holds
+                // net.unix.max_dgram_qlen datagrams, 10 by default, where
+                // iceoryx2 keeps 64 for it): a burst after a stall, sent at
+                // a higher priority than the plant's on its CPU, so that the
+                // plant cannot drain it until we wait. Losing it would lose
+                // the skip chains the samples carry. Wait for room,
+                // [`FULL_QUEUE_WAIT`] at most, then drop it. (The plant's own
+                // sends never wait: its tick comes first.)
+                if poll_out(s, FULL_QUEUE_WAIT) {
+                    r = s.send(bytes);
+                }
+            }
+            match r {
                 Ok(_) => {}
                 // A subscriber that went away, or (real time) one whose
-                // queue is full: as with iceoryx2, not an error of the
+                // queue stayed full: as with iceoryx2, not an error of the
                 // sender (the waits notice the silent peer).
                 Err(e)
                     if matches!(
