@@ -49,7 +49,7 @@ fn lockstep(tag: &str, args: &[&str]) -> Spec {
 }
 
 #[test]
-fn three_processes_equal_the_in_process_run_over_iceoryx2_and_unix_sockets() {
+fn three_processes_equal_the_in_process_run_over_iceoryx2_unix_sockets_and_zenoh() {
     for (args, transport) in [
         (
             &["--scenario", "example2", "--seed", "1", "--duration", "6"][..],
@@ -62,6 +62,10 @@ fn three_processes_equal_the_in_process_run_over_iceoryx2_and_unix_sockets() {
         (
             &["--scenario", "example2", "--seed", "3", "--duration", "3"][..],
             "uds",
+        ),
+        (
+            &["--scenario", "example2", "--seed", "4", "--duration", "3"][..],
+            "zenoh",
         ),
     ] {
         let mut a = args.to_vec();

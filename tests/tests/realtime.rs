@@ -170,7 +170,7 @@ fn a_real_time_run_equals_its_replay() {
 
 #[test]
 fn a_real_time_run_with_forced_misses_equals_its_replay() {
-    for transport in ["iceoryx2", "uds"] {
+    for transport in ["iceoryx2", "uds", "zenoh"] {
         // The controller is stopped at step 300 while the plant ticks 30
         // more steps (progress, not time): those steps miss on any
         // machine, the late samples arrive after them and the samples the

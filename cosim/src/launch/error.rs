@@ -76,6 +76,9 @@ pub enum LaunchError {
     /// The record cannot be read or rendered.
     #[error(transparent)]
     Record(#[from] RecordError),
+    /// No loopback port for the zenoh router of the run.
+    #[error("cannot find a free loopback port for zenoh")]
+    ZenohPort(#[source] std::io::Error),
     /// The recovered summary cannot be written.
     #[error("cannot write {}", path.display())]
     WriteSummary {

@@ -27,6 +27,7 @@
 //! [`fault`] names the fault and picks the exit code; [`status`] draws the
 //! live status line; [`recover`] renders the record of a dead writer;
 //! [`foreign`] runs a foreign command in a role (`--ctrl-cmd`);
+//! [`zenoh`] wires the three over zenoh (`--transport zenoh`);
 //! [`cleanup`] removes a domain's iceoryx2 files. Data path: flags →
 //! [`LaunchSpec`] → [`LaunchSpec::start`] → [`Running`] →
 //! [`Running::wait`] → [`LaunchOutcome`].
@@ -38,6 +39,7 @@ mod foreign;
 mod recover;
 mod status;
 mod supervise;
+mod zenoh;
 
 pub use cleanup::cleanup_domain;
 pub use error::LaunchError;
@@ -47,6 +49,7 @@ pub use supervise::{catch_signals, LaunchOutcome, ProcEnd, Running};
 
 use shared_types::runtime::args::{CommonArgs, PeerArgs, PlantArgs};
 use shared_types::runtime::mode::Mode;
+use shared_types::runtime::transport::ZenohOptions;
 use shared_types::runtime::wait::WaitStrategy;
 use shared_types::services::Role;
 use std::path::{Path, PathBuf};
@@ -245,8 +248,9 @@ impl LaunchSpec {
         )))
     }
 
-    fn args(&self, role: Role, out: &Path) -> Vec<String> {
+    fn args(&self, role: Role, out: &Path, zenoh: &[ZenohOptions; 3]) -> Vec<String> {
         let mut a = self.common.to_args_shared();
+        a.extend(CommonArgs::zenoh_args(zenoh::of(zenoh, role)));
         let wait = match role {
             Role::Plant => self.plant_wait.or(self.common.wait),
             _ => self.common.wait,

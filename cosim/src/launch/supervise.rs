@@ -33,13 +33,14 @@ impl LaunchSpec {
         } else {
             foreign::environment(self, bins)?
         };
+        let zenoh = self.zenoh_wiring()?;
         let mut children = Vec::new();
         for role in [Role::Ctrl, Role::Actuator, Role::Plant] {
             let (mut cmd, path) = match self.foreign.of(role) {
                 Some(f) => (foreign::command(f, &env), PathBuf::from(&f.argv[0])),
                 None => {
                     let mut c = Command::new(bins.of(role));
-                    c.args(self.args(role, &out));
+                    c.args(self.args(role, &out, &zenoh));
                     (c, bins.of(role).to_path_buf())
                 }
             };

@@ -164,6 +164,10 @@ pub fn main(c: &CommonArgs, p: &PlantArgs, ctx: &Context) -> Result<Finish, Node
     let outcome = match c.transport {
         TransportKind::Iceoryx2 => run_opened(Iox::open(&opts), &cfg),
         TransportKind::Uds => run_opened(Uds::open(&opts), &cfg),
+        TransportKind::Zenoh => run_opened(
+            shared_types::runtime::transport::zenoh::Zenoh::open(&opts),
+            &cfg,
+        ),
     }?;
     Ok(outcome.report(&cfg))
 }
@@ -219,5 +223,6 @@ pub fn mem_options(cfg: &PlantConfig) -> TransportOptions {
         timeout: cfg.timeout,
         mode: cfg.mode,
         blocking: cfg.wait.block,
+        zenoh: Default::default(),
     }
 }

@@ -7,7 +7,7 @@
 use super::error::NodeError;
 use super::hygiene::HygieneConfig;
 pub use super::mode::Mode;
-use super::transport::{validate_domain, TransportOptions};
+use super::transport::{validate_domain, TransportOptions, ZenohOptions};
 use super::wait::WaitStrategy;
 use crate::scenario::{Overrides, RunLength, ScenarioError, Valid, UNTIL_STOPPED_REFUSED};
 use crate::services::Role;
@@ -22,6 +22,8 @@ pub enum TransportKind {
     Iceoryx2,
     /// Unix datagram sockets (the benchmark's baseline).
     Uds,
+    /// zenoh over TCP: the ring across machines (docs/WIRE.md §7).
+    Zenoh,
 }
 
 impl TransportKind {
@@ -30,6 +32,7 @@ impl TransportKind {
         match self {
             TransportKind::Iceoryx2 => "iceoryx2",
             TransportKind::Uds => "uds",
+            TransportKind::Zenoh => "zenoh",
         }
     }
 }
@@ -40,8 +43,9 @@ impl std::str::FromStr for TransportKind {
         match s {
             "iceoryx2" | "iox2" | "iox" => Ok(TransportKind::Iceoryx2),
             "uds" | "unix" => Ok(TransportKind::Uds),
+            "zenoh" => Ok(TransportKind::Zenoh),
             _ => Err(format!(
-                "unknown transport `{s}` (expected iceoryx2 or uds)"
+                "unknown transport `{s}` (expected iceoryx2, uds or zenoh)"
             )),
         }
     }
@@ -255,9 +259,20 @@ pub struct CommonArgs {
     /// given; a process started by hand uses `default`.
     #[arg(long, default_value = defaults::DOMAIN, hide_default_value = true)]
     pub domain: String,
-    /// iceoryx2 (default) or uds (Unix datagram sockets, the baseline).
+    /// iceoryx2 (default), uds (Unix datagram sockets, the baseline) or
+    /// zenoh (TCP, across machines).
     #[arg(long, default_value = "iceoryx2")]
     pub transport: TransportKind,
+    /// zenoh: listen on this endpoint (e.g. `tcp/0.0.0.0:7447`); the
+    /// process becomes the router the others connect to. Repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub zenoh_listen: Vec<String>,
+    /// zenoh: connect to this endpoint (e.g. `tcp/SIM_HOST:7447`). Repeatable.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub zenoh_connect: Vec<String>,
+    /// zenoh: a zenoh configuration file, instead of the two lists.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["zenoh_listen", "zenoh_connect"])]
+    pub zenoh_config: Option<PathBuf>,
     /// Seconds without an answer after which a peer counts as failed.
     #[arg(long, default_value_t = defaults::TIMEOUT_S)]
     pub timeout: f64,
@@ -458,9 +473,42 @@ impl CommonArgs {
         a
     }
 
+    /// The zenoh flags as options.
+    pub fn zenoh_options(&self) -> ZenohOptions {
+        ZenohOptions {
+            listen: self.zenoh_listen.clone(),
+            connect: self.zenoh_connect.clone(),
+            config: self.zenoh_config.clone(),
+        }
+    }
+
+    /// The zenoh flags as arguments.
+    pub fn zenoh_args(z: &ZenohOptions) -> Vec<String> {
+        let mut a = Vec::new();
+        for e in &z.listen {
+            a.extend(["--zenoh-listen".into(), e.clone()]);
+        }
+        for e in &z.connect {
+            a.extend(["--zenoh-connect".into(), e.clone()]);
+        }
+        if let Some(c) = &z.config {
+            a.extend(["--zenoh-config".into(), c.display().to_string()]);
+        }
+        a
+    }
+
     /// Check the flags; returns the timeout.
     pub fn check(&self) -> Result<Duration, NodeError> {
         validate_domain(&self.domain)?;
+        let zenoh_flags = !(self.zenoh_listen.is_empty()
+            && self.zenoh_connect.is_empty()
+            && self.zenoh_config.is_none());
+        if zenoh_flags && self.transport != TransportKind::Zenoh {
+            return Err(NodeError::Flag {
+                flag: "--zenoh-listen/--zenoh-connect/--zenoh-config",
+                message: format!("apply to --transport zenoh, not {}", self.transport.name()),
+            });
+        }
         if self.mode == Mode::Lockstep {
             self.scenario.refuse_until_stopped()?;
         }
@@ -504,6 +552,7 @@ impl CommonArgs {
             timeout,
             mode: self.mode,
             blocking: wait.block,
+            zenoh: self.zenoh_options(),
         })
     }
 

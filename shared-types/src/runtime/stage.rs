@@ -335,6 +335,14 @@ where
     let (report, res) = match c.transport {
         TransportKind::Iceoryx2 => run(Iox::open(&opts)?, &cfg, stage),
         TransportKind::Uds => run(Uds::open(&opts)?, &cfg, stage),
+        #[cfg(feature = "zenoh")]
+        TransportKind::Zenoh => run(
+            super::transport::zenoh::Zenoh::open(&opts)?,
+            &cfg,
+            stage,
+        ),
+        #[cfg(not(feature = "zenoh"))]
+        TransportKind::Zenoh => return Err(super::transport::zenoh_missing()),
     };
     for line in report.lines(c.mode, skipped_what) {
         eprintln!("{}: {line}", S::ROLE.process_name());

@@ -595,6 +595,7 @@ mod tests {
             timeout: Duration::from_secs(1),
             mode: Mode::Realtime,
             blocking: true,
+            zenoh: Default::default(),
         };
         let (done_tx, done) = std::sync::mpsc::channel();
         std::thread::spawn(move || {

@@ -18,6 +18,7 @@ use super::mode::Mode;
 use crate::services::{Link, Role};
 use crate::wire::{Hello, Pod};
 use std::fmt::Debug;
+use std::path::PathBuf;
 use std::time::Duration;
 
 #[cfg(feature = "iceoryx2")]
@@ -26,6 +27,8 @@ pub mod mem;
 #[cfg(feature = "iceoryx2")]
 pub mod tap;
 pub mod uds;
+#[cfg(feature = "zenoh")]
+pub mod zenoh;
 
 /// What a transport needs to know to open ports and wait.
 #[derive(Debug, Clone)]
@@ -40,6 +43,30 @@ pub struct TransportOptions {
     pub mode: Mode,
     /// Whether our subscribers will block on events (they need listeners).
     pub blocking: bool,
+    /// How the zenoh transport joins its network (unused by the others).
+    pub zenoh: ZenohOptions,
+}
+
+/// How a process joins the zenoh network (`--zenoh-listen`,
+/// `--zenoh-connect`, `--zenoh-config`).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct ZenohOptions {
+    /// Endpoints to listen on, e.g. `tcp/0.0.0.0:7447` (makes this process
+    /// the router of the star).
+    pub listen: Vec<String>,
+    /// Endpoints to connect to, e.g. `tcp/SIM_HOST:7447`.
+    pub connect: Vec<String>,
+    /// A zenoh configuration file used instead of the two lists.
+    pub config: Option<PathBuf>,
+}
+
+
+/// The error of `--transport zenoh` in a build without the zenoh feature.
+pub fn zenoh_missing() -> NodeError {
+    NodeError::Flag {
+        flag: "--transport",
+        message: "zenoh: this build has no zenoh transport (feature `zenoh`)".into(),
+    }
 }
 
 /// Check a `--domain` name: 1..=64 characters of `[A-Za-z0-9._-]`.

@@ -1,0 +1,181 @@
+//! The zenoh transport (`--transport zenoh`): a real-time run whose
+//! controller is SIGKILLed is named by its survivors; and, where root and
+//! `ip netns` are there, the controller in a network namespace of its own,
+//! joined to the plant's by a veth pair this test makes, gives the
+//! in-process bytes in lockstep. (Lockstep over zenoh on loopback equals
+//! in-process in lockstep.rs; a real-time run over zenoh with forced misses
+//! equals its replay in realtime.rs.) All traffic stays on loopback or
+//! inside the namespaces made here.
+
+use cosim_tests::{
+    assert_same_trace, bins, reference, trace, unique_domain, wait_for_steps, Scratch, Spec,
+};
+use shared_types::services::Role;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+#[test]
+fn a_killed_controller_over_zenoh_is_named_by_the_survivors() {
+    let spec = Spec::new(
+        "zn-kill",
+        &[
+            "--scenario",
+            "example2",
+            "--seed",
+            "6",
+            "--duration",
+            "100000",
+            "--mode",
+            "realtime",
+            "--transport",
+            "zenoh",
+            "--timeout",
+            "2",
+            "--grace",
+            "0.5",
+        ],
+    );
+    let r = spec.start();
+    wait_for_steps(&r, 1500, Duration::from_secs(60));
+    r.signal(Role::Ctrl, libc::SIGKILL);
+    let o = r.wait();
+    let fault = o.fault.clone().unwrap_or_default();
+    assert!(
+        fault.contains("ctrl-proc was killed by signal 9 (SIGKILL) at step"),
+        "{fault}"
+    );
+    assert_eq!(o.exit, 128 + 9, "{o:?}");
+    for p in o.procs.iter().filter(|p| p.role != Role::Ctrl) {
+        assert!(
+            p.code.is_some_and(|c| c != 0 && c != 130),
+            "{} noticed by itself: {p:?}",
+            p.role
+        );
+    }
+    let s = spec.summary();
+    assert!(s.steps >= 1500, "{s:?}");
+}
+
+/// Two network namespaces joined by a veth pair, removed on drop.
+struct Netns {
+    names: [String; 2],
+}
+
+impl Netns {
+    fn ip(args: &[&str]) -> Result<(), String> {
+        let o = Command::new("ip")
+            .args(args)
+            .stdin(Stdio::null())
+            .output()
+            .map_err(|e| format!("ip: {e}"))?;
+        if o.status.success() {
+            Ok(())
+        } else {
+            Err(format!(
+                "ip {}: {}",
+                args.join(" "),
+                String::from_utf8_lossy(&o.stderr).trim()
+            ))
+        }
+    }
+
+    /// `A` (10.231.X.1) and `B` (10.231.X.2), or why not.
+    fn make(net: u8) -> Result<Netns, String> {
+        // SAFETY: geteuid has no preconditions.
+        if unsafe { libc::geteuid() } != 0 {
+            return Err("not root".into());
+        }
+        let id = std::process::id() % 100_000;
+        let names = [format!("cza{id}"), format!("czb{id}")];
+        let ns = Netns {
+            names: names.clone(),
+        };
+        let [a, b] = [names[0].as_str(), names[1].as_str()];
+        Netns::ip(&["netns", "add", a])?;
+        Netns::ip(&["netns", "add", b])?;
+        Netns::ip(&[
+            "link", "add", a, "netns", a, "type", "veth", "peer", "name", b, "netns", b,
+        ])?;
+        let (ia, ib) = (format!("10.231.{net}.1/24"), format!("10.231.{net}.2/24"));
+        for (n, addr) in [(a, &ia), (b, &ib)] {
+            Netns::ip(&["-n", n, "addr", "add", addr, "dev", n])?;
+            Netns::ip(&["-n", n, "link", "set", n, "up"])?;
+            Netns::ip(&["-n", n, "link", "set", "lo", "up"])?;
+        }
+        Ok(ns)
+    }
+}
+
+impl Drop for Netns {
+    fn drop(&mut self) {
+        for n in &self.names {
+            let _ = Netns::ip(&["netns", "del", n]);
+        }
+    }
+}
+
+#[test]
+fn lockstep_over_zenoh_between_two_network_namespaces_equals_in_process() {
+    let ns = match Netns::make(7) {
+        Ok(ns) => ns,
+        Err(why) => {
+            eprintln!("skipped: no network namespaces here ({why})");
+            return;
+        }
+    };
+    let dir = Scratch::new("zn-netns");
+    let out = dir.join("run");
+    let domain = unique_domain("zn-netns");
+    let run = [
+        "--scenario",
+        "example2",
+        "--seed",
+        "5",
+        "--duration",
+        "2",
+        "--mode",
+        "lockstep",
+        "--transport",
+        "zenoh",
+        "--timeout",
+        "10",
+        "--domain",
+        &domain,
+    ];
+    let router = "tcp/10.231.7.1:7447";
+    let b = bins();
+    let start = |netns: &str, exe: &std::path::Path, extra: &[&str]| {
+        Command::new("ip")
+            .args(["netns", "exec", netns])
+            .arg(exe)
+            .args(run)
+            .args(extra)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("ip netns exec")
+    };
+    let out_s = out.display().to_string();
+    let (a, bb) = (ns.names[0].as_str(), ns.names[1].as_str());
+    let children = [
+        ("plant-proc", start(a, &b.plant, &["--zenoh-listen", router, "--out", &out_s])),
+        ("hysteresis-proc", start(a, &b.act, &["--zenoh-connect", router])),
+        ("ctrl-proc", start(bb, &b.ctrl, &["--zenoh-connect", router])),
+    ];
+    for (name, c) in children {
+        let o = c.wait_with_output().expect("wait");
+        assert!(
+            o.status.success(),
+            "{name}: {:?}: {}",
+            o.status,
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
+    assert_same_trace(
+        &trace(&out),
+        &reference(&["--scenario", "example2", "--seed", "5", "--duration", "2"]),
+        "lockstep over zenoh across two namespaces",
+    );
+    drop(ns);
+}
