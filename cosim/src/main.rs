@@ -218,6 +218,11 @@ struct LaunchArgs {
     /// Run this command in the actuator's role instead of hysteresis-proc.
     #[arg(long, value_name = "COMMAND")]
     act_cmd: Option<String>,
+    /// `ctrl` or `act`: that process runs on another host (with
+    /// --transport zenoh and --zenoh-listen); the launch prints its command
+    /// line and waits up to --timeout for it.
+    #[arg(long, value_parser = launch::parse_remote, value_name = "ROLE")]
+    remote: Option<shared_types::services::Role>,
 }
 
 #[derive(Args, Debug)]
@@ -479,7 +484,9 @@ fn launch_cmd(a: &LaunchArgs, domain_given: bool) -> Result<u8> {
         generated_domain: !domain_given,
         status: !a.no_status,
         foreign: launch::Foreign::parse(a.ctrl_cmd.as_deref(), a.act_cmd.as_deref())?,
+        remote: a.remote,
     };
+    spec.check_remote()?;
     let bins = match &a.bin_dir {
         Some(d) => Bins::in_dir(d),
         None => Bins::beside_me()?,

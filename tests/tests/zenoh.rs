@@ -8,7 +8,8 @@
 //! inside the namespaces made here.
 
 use cosim_tests::{
-    assert_same_trace, bins, reference, trace, unique_domain, wait_for_steps, Scratch, Spec,
+    assert_same_trace, bins, cosim_bin, reference, trace, unique_domain, wait_for_steps, Scratch,
+    Spec,
 };
 use shared_types::services::Role;
 use std::process::{Command, Stdio};
@@ -114,8 +115,12 @@ impl Drop for Netns {
     }
 }
 
+/// Hardware in the loop as the README gives it, with a network namespace
+/// for each host: `cosim launch --remote ctrl` in one, the controller by
+/// hand in the other, joined only by the veth pair. Lockstep: the in-process
+/// bytes.
 #[test]
-fn lockstep_over_zenoh_between_two_network_namespaces_equals_in_process() {
+fn a_remote_controller_in_another_network_namespace_gives_the_in_process_bytes() {
     let ns = match Netns::make(7) {
         Ok(ns) => ns,
         Err(why) => {
@@ -125,6 +130,7 @@ fn lockstep_over_zenoh_between_two_network_namespaces_equals_in_process() {
     };
     let dir = Scratch::new("zn-netns");
     let out = dir.join("run");
+    let out_s = out.display().to_string();
     let domain = unique_domain("zn-netns");
     let run = [
         "--scenario",
@@ -138,32 +144,48 @@ fn lockstep_over_zenoh_between_two_network_namespaces_equals_in_process() {
         "--transport",
         "zenoh",
         "--timeout",
-        "10",
-        "--domain",
-        &domain,
+        "20",
     ];
-    let router = "tcp/10.231.7.1:7447";
-    let b = bins();
-    let start = |netns: &str, exe: &std::path::Path, extra: &[&str]| {
-        Command::new("ip")
-            .args(["netns", "exec", netns])
-            .arg(exe)
-            .args(run)
-            .args(extra)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("ip netns exec")
-    };
-    let out_s = out.display().to_string();
-    let (a, bb) = (ns.names[0].as_str(), ns.names[1].as_str());
-    let children = [
-        ("plant-proc", start(a, &b.plant, &["--zenoh-listen", router, "--out", &out_s])),
-        ("hysteresis-proc", start(a, &b.act, &["--zenoh-connect", router])),
-        ("ctrl-proc", start(bb, &b.ctrl, &["--zenoh-connect", router])),
-    ];
-    for (name, c) in children {
+    let (a, b) = (ns.names[0].as_str(), ns.names[1].as_str());
+    let launch = Command::new("ip")
+        .args(["netns", "exec", a])
+        .arg(cosim_bin())
+        .arg("launch")
+        .args(run)
+        .args(["--domain", &domain])
+        .args(["--zenoh-listen", "tcp/0.0.0.0:7447", "--remote", "ctrl"])
+        .args(["--no-status", "--out", &out_s])
+        .arg("--bin-dir")
+        .arg(bins().plant.parent().expect("a folder"))
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("ip netns exec cosim launch");
+    // What the launch prints for the other host, with SIM_HOST filled in.
+    let mut flags = Spec::at(
+        run.iter().map(|s| s.to_string()).collect(),
+        out.clone(),
+        domain.clone(),
+    )
+    .launch_spec();
+    flags.common.zenoh_listen = vec!["tcp/0.0.0.0:7447".into()];
+    let wiring = flags.zenoh_wiring().expect("wiring");
+    let line = flags
+        .remote_command(Role::Ctrl, &wiring)
+        .replace("SIM_HOST", "10.231.7.1");
+    let argv = shell_words::split(&line).expect("one command line");
+    assert_eq!(argv[0], "ctrl-proc");
+    let ctrl = Command::new("ip")
+        .args(["netns", "exec", b])
+        .arg(&bins().ctrl)
+        .args(&argv[1..])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("ip netns exec ctrl-proc");
+    for (name, c) in [("cosim launch", launch), ("ctrl-proc", ctrl)] {
         let o = c.wait_with_output().expect("wait");
         assert!(
             o.status.success(),
@@ -175,7 +197,7 @@ fn lockstep_over_zenoh_between_two_network_namespaces_equals_in_process() {
     assert_same_trace(
         &trace(&out),
         &reference(&["--scenario", "example2", "--seed", "5", "--duration", "2"]),
-        "lockstep over zenoh across two namespaces",
+        "lockstep, the controller across a veth pair",
     );
     drop(ns);
 }

@@ -76,6 +76,14 @@ pub enum LaunchError {
     /// The record cannot be read or rendered.
     #[error(transparent)]
     Record(#[from] RecordError),
+    /// `--remote` without what it needs.
+    #[error("--remote {}: {reason}", .role.process_name())]
+    Remote {
+        /// The remote role.
+        role: shared_types::services::Role,
+        /// What is missing.
+        reason: String,
+    },
     /// No loopback port for the zenoh router of the run.
     #[error("cannot find a free loopback port for zenoh")]
     ZenohPort(#[source] std::io::Error),

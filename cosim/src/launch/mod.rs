@@ -46,6 +46,7 @@ pub use error::LaunchError;
 pub use foreign::{Foreign, ForeignCmd};
 pub use recover::{recover, recover_dir, Recovered};
 pub use supervise::{catch_signals, LaunchOutcome, ProcEnd, Running};
+pub use zenoh::parse_remote;
 
 use shared_types::runtime::args::{CommonArgs, PeerArgs, PlantArgs};
 use shared_types::runtime::mode::Mode;
@@ -126,6 +127,8 @@ pub struct LaunchSpec {
     pub status: bool,
     /// Foreign processes in the controller's or actuator's role.
     pub foreign: Foreign,
+    /// The process started by hand on another host (`--remote`), if any.
+    pub remote: Option<Role>,
 }
 
 /// The flags of the three processes, as a user hands them to
@@ -179,6 +182,7 @@ impl ProcessFlags {
             generated_domain: true,
             status: false,
             foreign: Foreign::default(),
+            remote: None,
         }
     }
 }

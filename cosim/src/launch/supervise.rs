@@ -35,7 +35,18 @@ impl LaunchSpec {
         };
         let zenoh = self.zenoh_wiring()?;
         let mut children = Vec::new();
+        if let Some(role) = self.remote {
+            eprintln!(
+                "cosim launch: waiting up to {} s for {} on the other host; run there:\n  {}",
+                self.common.timeout,
+                role.process_name(),
+                self.remote_command(role, &zenoh)
+            );
+        }
         for role in [Role::Ctrl, Role::Actuator, Role::Plant] {
+            if self.remote == Some(role) {
+                continue;
+            }
             let (mut cmd, path) = match self.foreign.of(role) {
                 Some(f) => (foreign::command(f, &env), PathBuf::from(&f.argv[0])),
                 None => {
@@ -177,11 +188,10 @@ pub struct LaunchOutcome {
 impl LaunchOutcome {
     /// The process of `role`.
     pub fn proc(&self, role: Role) -> &ProcEnd {
-        &self.procs[match role {
-            Role::Plant => 0,
-            Role::Ctrl => 1,
-            Role::Actuator => 2,
-        }]
+        self.procs
+            .iter()
+            .find(|p| p.role == role)
+            .unwrap_or_else(|| panic!("{role} ran on another host (--remote)"))
     }
 }
 

@@ -28,7 +28,7 @@ fn free_port() -> Result<u16, LaunchError> {
 impl LaunchSpec {
     /// The zenoh options of plant, controller and actuator (all default
     /// unless the transport is zenoh).
-    pub(super) fn zenoh_wiring(&self) -> Result<[ZenohOptions; 3], LaunchError> {
+    pub fn zenoh_wiring(&self) -> Result<[ZenohOptions; 3], LaunchError> {
         let c = &self.common;
         if c.transport != TransportKind::Zenoh {
             return Ok(Default::default());
@@ -55,6 +55,72 @@ impl LaunchSpec {
             config: None,
         };
         Ok([plant, peer.clone(), peer])
+    }
+}
+
+/// Parse `--remote ctrl|act`.
+pub fn parse_remote(s: &str) -> Result<Role, String> {
+    match s {
+        "ctrl" | "ctrl-proc" => Ok(Role::Ctrl),
+        "act" | "hysteresis-proc" => Ok(Role::Actuator),
+        _ => Err(format!(
+            "`{s}`: expected ctrl or act (the plant is the one that records)"
+        )),
+    }
+}
+
+impl LaunchSpec {
+    /// A `--remote` launch needs zenoh and an endpoint the other host can
+    /// reach, and no foreign command in that role.
+    pub fn check_remote(&self) -> Result<(), LaunchError> {
+        let Some(role) = self.remote else {
+            return Ok(());
+        };
+        let bad = |reason: &str| LaunchError::Remote {
+            role,
+            reason: reason.to_string(),
+        };
+        if self.common.transport != TransportKind::Zenoh {
+            return Err(bad("needs --transport zenoh"));
+        }
+        if self.common.zenoh_listen.is_empty() && self.common.zenoh_config.is_none() {
+            return Err(bad(
+                "needs --zenoh-listen ENDPOINT that the other host can reach, e.g. tcp/0.0.0.0:7447",
+            ));
+        }
+        if self.foreign.of(role).is_some() {
+            return Err(bad("conflicts with a foreign command in that role"));
+        }
+        Ok(())
+    }
+
+    /// The command line the other host runs for the `--remote` role:
+    /// the shared flags, the peer's own, and a connect to our listen
+    /// endpoint (its host part left for the user where it is a wildcard).
+    pub fn remote_command(&self, role: Role, wiring: &[ZenohOptions; 3]) -> String {
+        let mut a = vec![role.process_name().to_string()];
+        let mut shared = self.common.to_args_shared();
+        // The scenario by name or path as given; the other host needs the
+        // same file (the fingerprint refuses any other).
+        a.append(&mut shared);
+        a.extend(self.peer.to_args());
+        let z = of(wiring, Role::Plant);
+        match &z.config {
+            Some(c) => a.extend(["--zenoh-config".into(), c.display().to_string()]),
+            None => {
+                for l in &z.listen {
+                    a.extend([
+                        "--zenoh-connect".into(),
+                        l.replacen("/0.0.0.0:", "/SIM_HOST:", 1).replacen(
+                            "/[::]:",
+                            "/SIM_HOST:",
+                            1,
+                        ),
+                    ]);
+                }
+            }
+        }
+        shell_words::join(a)
     }
 }
 

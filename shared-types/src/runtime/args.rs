@@ -22,7 +22,7 @@ pub enum TransportKind {
     Iceoryx2,
     /// Unix datagram sockets (the benchmark's baseline).
     Uds,
-    /// zenoh over TCP: the ring across machines (docs/WIRE.md §7).
+    /// zenoh over TCP: the ring across machines (docs/WIRE.md §10).
     Zenoh,
 }
 

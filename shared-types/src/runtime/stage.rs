@@ -336,11 +336,7 @@ where
         TransportKind::Iceoryx2 => run(Iox::open(&opts)?, &cfg, stage),
         TransportKind::Uds => run(Uds::open(&opts)?, &cfg, stage),
         #[cfg(feature = "zenoh")]
-        TransportKind::Zenoh => run(
-            super::transport::zenoh::Zenoh::open(&opts)?,
-            &cfg,
-            stage,
-        ),
+        TransportKind::Zenoh => run(super::transport::zenoh::Zenoh::open(&opts)?, &cfg, stage),
         #[cfg(not(feature = "zenoh"))]
         TransportKind::Zenoh => return Err(super::transport::zenoh_missing()),
     };

@@ -60,7 +60,6 @@ pub struct ZenohOptions {
     pub config: Option<PathBuf>,
 }
 
-
 /// The error of `--transport zenoh` in a build without the zenoh feature.
 pub fn zenoh_missing() -> NodeError {
     NodeError::Flag {

@@ -3,7 +3,7 @@
 //! of its wire type (docs/WIRE.md §2), put on the key
 //! `cosim/<domain>/<service>`; there is no second serialization.
 //!
-//! Topology (docs/WIRE.md §7): a star. The process given `--zenoh-listen`
+//! Topology (docs/WIRE.md §10): a star. The process given `--zenoh-listen`
 //! (the plant, when `cosim launch` wires it) opens its session as a zenoh
 //! router; the others are clients that `--zenoh-connect` to it. Multicast
 //! scouting is off: nothing is discovered on the network, every link is
@@ -33,10 +33,10 @@ use crate::runtime::handshake::{check_peers, HelloCollector, HELLO_LINGER};
 use crate::runtime::signals::stop_requested;
 use crate::services::{Link, Role};
 use crate::wire::{Hello, Pod, Zeroed};
+use ::zenoh::Wait as _;
 use std::collections::VecDeque;
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
-use ::zenoh::Wait as _;
 
 /// How long one liveliness or Hello query waits for its replies.
 const QUERY_TIMEOUT: Duration = Duration::from_millis(200);
@@ -62,7 +62,12 @@ impl std::fmt::Debug for Zenoh {
     }
 }
 
-fn open_err(what: &'static str, service: &'static str, domain: &str, e: impl std::fmt::Display) -> NodeError {
+fn open_err(
+    what: &'static str,
+    service: &'static str,
+    domain: &str,
+    e: impl std::fmt::Display,
+) -> NodeError {
     NodeError::Open {
         what,
         service,
@@ -87,18 +92,30 @@ fn config(z: &ZenohOptions) -> Result<::zenoh::Config, String> {
     }
     let mut c = ::zenoh::Config::default();
     let json = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
-    let mode = if z.listen.is_empty() { "client" } else { "router" };
+    let mode = if z.listen.is_empty() {
+        "client"
+    } else {
+        "router"
+    };
     let set = |c: &mut ::zenoh::Config, k: &str, v: &str| {
         c.insert_json5(k, v).map_err(|e| format!("{k} = {v}: {e}"))
     };
     set(&mut c, "mode", &format!("\"{mode}\""))?;
     set(&mut c, "scouting/multicast/enabled", "false")?;
     set(&mut c, "scouting/gossip/enabled", "false")?;
-    set(&mut c, "timestamping/enabled", "{ router: false, peer: false, client: false }")?;
+    set(
+        &mut c,
+        "timestamping/enabled",
+        "{ router: false, peer: false, client: false }",
+    )?;
     set(&mut c, "listen/endpoints", &json(&z.listen))?;
     set(&mut c, "connect/endpoints", &json(&z.connect))?;
     // A client waits for its router up to the timeout, not forever.
-    set(&mut c, "connect/timeout_ms", "{ router: -1, peer: -1, client: 0 }")?;
+    set(
+        &mut c,
+        "connect/timeout_ms",
+        "{ router: -1, peer: -1, client: 0 }",
+    )?;
     Ok(c)
 }
 
@@ -195,7 +212,9 @@ pub struct ZenohTx<T: Wire> {
 
 impl<T: Wire> std::fmt::Debug for ZenohTx<T> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ZenohTx").field("link", &self.link.service).finish_non_exhaustive()
+        f.debug_struct("ZenohTx")
+            .field("link", &self.link.service)
+            .finish_non_exhaustive()
     }
 }
 
@@ -214,7 +233,9 @@ pub struct ZenohRx<T: Wire> {
 
 impl<T: Wire> std::fmt::Debug for ZenohRx<T> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ZenohRx").field("link", &self.link.service).finish_non_exhaustive()
+        f.debug_struct("ZenohRx")
+            .field("link", &self.link.service)
+            .finish_non_exhaustive()
     }
 }
 
@@ -324,7 +345,12 @@ impl Transport for Zenoh {
         let tokens = link
             .subscribers
             .iter()
-            .map(|r| (format!("{}/sub/{}/{}", self.root, link.service, r.process_name()), *r))
+            .map(|r| {
+                (
+                    format!("{}/sub/{}/{}", self.root, link.service, r.process_name()),
+                    *r,
+                )
+            })
             .collect();
         Ok(ZenohTx {
             publisher,
@@ -390,7 +416,11 @@ impl Transport for Zenoh {
         let mine = me.as_bytes().to_vec();
         let queryable = self
             .session
-            .declare_queryable(format!("{}/hello/{}", self.root, self.opts.role.process_name()))
+            .declare_queryable(format!(
+                "{}/hello/{}",
+                self.root,
+                self.opts.role.process_name()
+            ))
             .callback(move |q: ::zenoh::query::Query| {
                 let _ = q.reply(q.key_expr().clone(), mine.as_slice()).wait();
             })
