@@ -23,6 +23,15 @@ thread_local! {
     static IPC: Cell<u64> = const { Cell::new(0) };
 }
 
+/// What the transport's own allocation count means, for the report lines.
+pub fn transport_note(transport: &str) -> &'static str {
+    match transport {
+        "iceoryx2" => "one per loan, by design in 0.10",
+        "zenoh" => "zenoh's own, per put",
+        _ => "the transport's own",
+    }
+}
+
 /// The system allocator, counting allocations (and reallocations).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct CountingAlloc;

@@ -56,16 +56,18 @@ pub struct StageReport {
 }
 
 impl StageReport {
-    /// The stderr lines of the allocations (ours must be 0; iceoryx2 0.10
-    /// allocates once per loan, by design) and of the skips.
-    pub fn lines(&self, mode: Mode, skipped_what: &str) -> Vec<String> {
+    /// The stderr lines of the allocations (ours must be 0; the
+    /// transport's are counted apart, see [`super::alloc_count::transport_note`])
+    /// and of the skips.
+    pub fn lines(&self, mode: Mode, skipped_what: &str, transport: &str) -> Vec<String> {
         let mut v = Vec::new();
         if let Some(d) = self.alloc {
             v.push(format!(
-                "allocations after warm-up ({} samples): ours {}, iceoryx2 {} (one per loan, by design in 0.10)",
+                "allocations after warm-up ({} samples): ours {}, {transport} {} ({})",
                 self.handled.saturating_sub(WARMUP),
                 d.ours,
-                d.ipc
+                d.ipc,
+                super::alloc_count::transport_note(transport)
             ));
         }
         if mode == Mode::Realtime && self.skipped > 0 {
@@ -340,7 +342,7 @@ where
         #[cfg(not(feature = "zenoh"))]
         TransportKind::Zenoh => return Err(super::transport::zenoh_missing()),
     };
-    for line in report.lines(c.mode, skipped_what) {
+    for line in report.lines(c.mode, skipped_what, c.transport.name()) {
         eprintln!("{}: {line}", S::ROLE.process_name());
     }
     res.map(|()| super::process::Finish::Completed)

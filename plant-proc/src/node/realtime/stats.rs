@@ -173,10 +173,18 @@ pub fn table(rt: &RealtimeStats, s: &Summary) -> String {
         tm.late_samples,
         tm.never_arrived
     );
+    let transport = s
+        .process
+        .as_ref()
+        .map_or("iceoryx2", |p| p.transport.as_str());
     t += &match rt.alloc {
         Some(a) => format!(
-            "allocations after warm-up (tick {}, {} ticks): ours {}; iceoryx2 {} (0.10 allocates once per loan, by design)\n",
-            a.after_tick, a.ticks, a.ours, a.ipc
+            "allocations after warm-up (tick {}, {} ticks): ours {}; {transport} {} ({})\n",
+            a.after_tick,
+            a.ticks,
+            a.ours,
+            a.ipc,
+            shared_types::runtime::alloc_count::transport_note(transport)
         ),
         None => "allocations after warm-up: n/a (the run was shorter than the warm-up)\n".into(),
     };
