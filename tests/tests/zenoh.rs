@@ -87,7 +87,7 @@ impl Netns {
             return Err("not root".into());
         }
         let id = std::process::id() % 100_000;
-        let names = [format!("cza{id}"), format!("czb{id}")];
+        let names = [format!("cza{net}{id}"), format!("czb{net}{id}")];
         let ns = Netns {
             names: names.clone(),
         };
@@ -107,6 +107,27 @@ impl Netns {
     }
 }
 
+impl Netns {
+    /// `tc` in namespace `n`.
+    fn tc(n: &str, args: &[&str]) -> Result<(), String> {
+        let o = Command::new("tc")
+            .args(["-n", n])
+            .args(args)
+            .stdin(Stdio::null())
+            .output()
+            .map_err(|e| format!("tc: {e}"))?;
+        if o.status.success() {
+            Ok(())
+        } else {
+            Err(format!(
+                "tc {}: {}",
+                args.join(" "),
+                String::from_utf8_lossy(&o.stderr).trim()
+            ))
+        }
+    }
+}
+
 impl Drop for Netns {
     fn drop(&mut self) {
         for n in &self.names {
@@ -115,43 +136,22 @@ impl Drop for Netns {
     }
 }
 
-/// Hardware in the loop as the README gives it, with a network namespace
-/// for each host: `cosim launch --remote ctrl` in one, the controller by
-/// hand in the other, joined only by the veth pair. Lockstep: the in-process
-/// bytes.
-#[test]
-fn a_remote_controller_in_another_network_namespace_gives_the_in_process_bytes() {
-    let ns = match Netns::make(7) {
-        Ok(ns) => ns,
-        Err(why) => {
-            eprintln!("skipped: no network namespaces here ({why})");
-            return;
-        }
-    };
-    let dir = Scratch::new("zn-netns");
-    let out = dir.join("run");
+/// One run as the README's "Hardware in the loop" gives it, a network
+/// namespace for each host: `cosim launch --remote ctrl` in `ns`'s first
+/// namespace (the router on 10.231.NET.1:7447), the controller by hand in
+/// the second, joined only by the veth pair. `extra` goes to both. The
+/// run folder is `out`.
+fn remote_run(ns: &Netns, net: u8, extra: &[&str], out: &std::path::Path) {
     let out_s = out.display().to_string();
     let domain = unique_domain("zn-netns");
-    let run = [
-        "--scenario",
-        "example2",
-        "--seed",
-        "5",
-        "--duration",
-        "2",
-        "--mode",
-        "lockstep",
-        "--transport",
-        "zenoh",
-        "--timeout",
-        "20",
-    ];
+    let mut run: Vec<&str> = vec!["--scenario", "example2", "--timeout", "20"];
+    run.extend_from_slice(extra);
     let (a, b) = (ns.names[0].as_str(), ns.names[1].as_str());
     let launch = Command::new("ip")
         .args(["netns", "exec", a])
         .arg(cosim_bin())
         .arg("launch")
-        .args(run)
+        .args(&run)
         .args(["--domain", &domain])
         .args(["--zenoh-listen", "tcp/0.0.0.0:7447", "--remote", "ctrl"])
         .args(["--no-status", "--out", &out_s])
@@ -165,7 +165,7 @@ fn a_remote_controller_in_another_network_namespace_gives_the_in_process_bytes()
     // What the launch prints for the other host, with SIM_HOST filled in.
     let mut flags = Spec::at(
         run.iter().map(|s| s.to_string()).collect(),
-        out.clone(),
+        out.to_path_buf(),
         domain.clone(),
     )
     .launch_spec();
@@ -173,7 +173,7 @@ fn a_remote_controller_in_another_network_namespace_gives_the_in_process_bytes()
     let wiring = flags.zenoh_wiring().expect("wiring");
     let line = flags
         .remote_command(Role::Ctrl, &wiring)
-        .replace("SIM_HOST", "10.231.7.1");
+        .replace("SIM_HOST", &format!("10.231.{net}.1"));
     let argv = shell_words::split(&line).expect("one command line");
     assert_eq!(argv[0], "ctrl-proc");
     let ctrl = Command::new("ip")
@@ -194,10 +194,117 @@ fn a_remote_controller_in_another_network_namespace_gives_the_in_process_bytes()
             String::from_utf8_lossy(&o.stderr)
         );
     }
+}
+
+/// Lockstep, the controller across the veth pair: the in-process bytes.
+#[test]
+fn a_remote_controller_in_another_network_namespace_gives_the_in_process_bytes() {
+    let ns = match Netns::make(7) {
+        Ok(ns) => ns,
+        Err(why) => {
+            eprintln!("skipped: no network namespaces here ({why})");
+            return;
+        }
+    };
+    let dir = Scratch::new("zn-netns");
+    let out = dir.join("run");
+    let run = [
+        "--seed",
+        "5",
+        "--duration",
+        "2",
+        "--mode",
+        "lockstep",
+        "--transport",
+        "zenoh",
+    ];
+    remote_run(&ns, 7, &run, &out);
     assert_same_trace(
         &trace(&out),
         &reference(&["--scenario", "example2", "--seed", "5", "--duration", "2"]),
         "lockstep, the controller across a veth pair",
     );
+    drop(ns);
+}
+
+/// Real time, the controller across the veth pair, without and then with
+/// `tc netem delay 200us 50us` on the simulation host's side: the loop
+/// latency's median moves up, to at least 150 µs (the figures are printed;
+/// how far it moves beyond the delay is the benchmark's to say), and each
+/// run equals its replay byte for byte.
+#[test]
+fn netem_delay_on_the_veth_moves_the_loop_latency_and_the_run_still_replays() {
+    let ns = match Netns::make(8) {
+        Ok(ns) => ns,
+        Err(why) => {
+            eprintln!("skipped: no network namespaces here ({why})");
+            return;
+        }
+    };
+    let dir = Scratch::new("zn-netem");
+    let run = [
+        "--seed",
+        "2",
+        "--duration",
+        "3",
+        "--mode",
+        "realtime",
+        "--transport",
+        "zenoh",
+        "--grace",
+        "5",
+    ];
+    let p50 = |out: &std::path::Path| {
+        let s = cosim_tests::summary(out);
+        s.realtime.expect("real-time stats").loop_latency_ns.p50
+    };
+    let plain = dir.join("plain");
+    remote_run(&ns, 8, &run, &plain);
+    if let Err(why) = Netns::tc(
+        &ns.names[0],
+        &[
+            "qdisc",
+            "add",
+            "dev",
+            &ns.names[0],
+            "root",
+            "netem",
+            "delay",
+            "200us",
+            "50us",
+        ],
+    ) {
+        eprintln!("skipped the delayed run: {why}");
+        return;
+    }
+    let delayed = dir.join("delayed");
+    remote_run(&ns, 8, &run, &delayed);
+    let (a, b) = (p50(&plain), p50(&delayed));
+    eprintln!(
+        "loop latency p50: {} µs plain, {} µs with netem 200us±50us",
+        a / 1000,
+        b / 1000
+    );
+    // Every packet out of the simulation host waits 200 ± 50 µs, x_k's
+    // among them: the loop's median cannot be under 150 µs, nor under the
+    // plain run's.
+    assert!(b >= 150_000 && b > a, "p50 {a} ns → {b} ns");
+    for out in [&plain, &delayed] {
+        let replay = format!("replay:{}", out.display());
+        assert_same_trace(
+            &reference(&[
+                "--scenario",
+                "example2",
+                "--seed",
+                "2",
+                "--duration",
+                "3",
+                "--latency",
+                &replay,
+            ]),
+            &trace(out),
+            &format!("replay of {}", out.display()),
+        );
+    }
     drop(ns);
 }
