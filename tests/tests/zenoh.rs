@@ -62,22 +62,27 @@ struct Netns {
     names: [String; 2],
 }
 
+/// Run `cmd args`; its stderr as the error.
+fn run_cmd(cmd: &str, args: &[&str]) -> Result<(), String> {
+    let o = Command::new(cmd)
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .map_err(|e| format!("{cmd}: {e}"))?;
+    if o.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "{cmd} {}: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&o.stderr).trim()
+        ))
+    }
+}
+
 impl Netns {
     fn ip(args: &[&str]) -> Result<(), String> {
-        let o = Command::new("ip")
-            .args(args)
-            .stdin(Stdio::null())
-            .output()
-            .map_err(|e| format!("ip: {e}"))?;
-        if o.status.success() {
-            Ok(())
-        } else {
-            Err(format!(
-                "ip {}: {}",
-                args.join(" "),
-                String::from_utf8_lossy(&o.stderr).trim()
-            ))
-        }
+        run_cmd("ip", args)
     }
 
     /// `A` (10.231.X.1) and `B` (10.231.X.2), or why not.
@@ -110,21 +115,9 @@ impl Netns {
 impl Netns {
     /// `tc` in namespace `n`.
     fn tc(n: &str, args: &[&str]) -> Result<(), String> {
-        let o = Command::new("tc")
-            .args(["-n", n])
-            .args(args)
-            .stdin(Stdio::null())
-            .output()
-            .map_err(|e| format!("tc: {e}"))?;
-        if o.status.success() {
-            Ok(())
-        } else {
-            Err(format!(
-                "tc {}: {}",
-                args.join(" "),
-                String::from_utf8_lossy(&o.stderr).trim()
-            ))
-        }
+        let mut a = vec!["-n", n];
+        a.extend_from_slice(args);
+        run_cmd("tc", &a)
     }
 }
 
@@ -256,7 +249,11 @@ fn netem_delay_on_the_veth_moves_the_loop_latency_and_the_run_still_replays() {
     ];
     let p50 = |out: &std::path::Path| {
         let s = cosim_tests::summary(out);
-        s.realtime.expect("real-time stats").loop_latency_ns.p50
+        s.realtime
+            .expect("real-time stats")
+            .latency
+            .loop_latency_ns
+            .p50
     };
     let plain = dir.join("plain");
     remote_run(&ns, 8, &run, &plain);

@@ -31,6 +31,7 @@ use crate::runtime::args::Mode;
 use crate::runtime::error::NodeError;
 use crate::runtime::handshake::{check_peers, HelloCollector, HELLO_LINGER};
 use crate::runtime::signals::stop_requested;
+use crate::runtime::wait::poll_until;
 use crate::services::{Link, Role};
 use crate::wire::{Hello, Pod, Zeroed};
 use ::zenoh::Wait as _;
@@ -40,7 +41,7 @@ use std::time::{Duration, Instant};
 
 /// How long one liveliness or Hello query waits for its replies.
 const QUERY_TIMEOUT: Duration = Duration::from_millis(200);
-/// Pause between two tries of a wait for peers.
+/// Pause of a refusing process's linger.
 const RETRY: Duration = Duration::from_millis(5);
 
 /// The zenoh transport of one process.
@@ -250,21 +251,19 @@ impl<T: Wire> Tx<T> for ZenohTx<T> {
     }
 
     fn wait_connected(&mut self, timeout: Duration) -> Result<(), NodeError> {
+        // One timeout for all the link's subscribers.
         let start = Instant::now();
         for (key, role) in &self.tokens {
-            while !token_present(&self.session, key) {
-                if let Some(sig) = stop_requested() {
-                    return Err(NodeError::Interrupted(sig));
-                }
-                if start.elapsed() >= timeout {
-                    return Err(NodeError::ConnectTimeout {
-                        peer: *role,
-                        service: self.link.service,
-                        timeout,
-                    });
-                }
-                std::thread::sleep(RETRY);
-            }
+            let left = timeout.saturating_sub(start.elapsed());
+            poll_until(
+                left,
+                || Ok(token_present(&self.session, key)),
+                || NodeError::ConnectTimeout {
+                    peer: *role,
+                    service: self.link.service,
+                    timeout,
+                },
+            )?;
         }
         Ok(())
     }
@@ -293,21 +292,15 @@ impl<T: Wire> Rx<T> for ZenohRx<T> {
     }
 
     fn wait_connected(&mut self, timeout: Duration) -> Result<(), NodeError> {
-        let start = Instant::now();
-        while !token_present(&self.session, &self.publisher_key) {
-            if let Some(sig) = stop_requested() {
-                return Err(NodeError::Interrupted(sig));
-            }
-            if start.elapsed() >= timeout {
-                return Err(NodeError::ConnectTimeout {
-                    peer: self.link.publisher,
-                    service: self.link.service,
-                    timeout,
-                });
-            }
-            std::thread::sleep(RETRY);
-        }
-        Ok(())
+        poll_until(
+            timeout,
+            || Ok(token_present(&self.session, &self.publisher_key)),
+            || NodeError::ConnectTimeout {
+                peer: self.link.publisher,
+                service: self.link.service,
+                timeout,
+            },
+        )
     }
 
     fn publisher_alive(&mut self) -> bool {
