@@ -4,10 +4,10 @@
 # (/proc/PID/status VmRSS, RssAnon, RssFile, RssShmem; the plant's mapped
 # record from /proc/PID/smaps) and open descriptors (/proc/PID/fd):
 #
-#   scripts/soak.sh [--minutes M] [--rate-scale R] [--out DIR] [--no-build]
+#   scripts/soak.sh [--minutes M] [--rate-scale R] [--scenario NAME] [--out DIR] [--no-build]
 #
 # M defaults to 60; R (the wall rate over example2's 1 kHz) to 1, so 10 is
-# a 10 kHz soak. The samples go to DIR/soak.csv (default DIR
+# a 10 kHz soak; NAME defaults to example2. The samples go to DIR/soak.csv (default DIR
 # runs/soak-<unix seconds>, which also holds the run); the summary table
 # is printed. Growth = median of the last 3 samples − median of the first
 # 3 after the warm-up (min(60 s, a quarter of the run)), of VmRSS less the

@@ -19,6 +19,11 @@ struct Args {
     /// Length of the run [min].
     #[arg(long, default_value_t = 60.0)]
     minutes: f64,
+    /// Built-in scenario name or path (example2-pd: the PD baseline on
+    /// example2's plant, which rides out stalls the paper's controller
+    /// diverges on).
+    #[arg(long, default_value = "example2")]
+    scenario: String,
     /// Wall rate over the scenario's: 10 runs example2 (dt = 1 ms) at 10 kHz.
     #[arg(long, default_value_t = 1.0)]
     rate_scale: f64,
@@ -37,7 +42,8 @@ fn run(a: &Args) -> Result<Conclusion, String> {
             .map_or(0, |d| d.as_secs());
         PathBuf::from(format!("runs/soak-{secs}"))
     });
-    let cfg = SoakConfig::new(a.minutes, a.rate_scale, out)?;
+    let mut cfg = SoakConfig::new(a.minutes, a.rate_scale, out)?;
+    cfg.scenario = a.scenario.clone();
     let bins = match &a.bin_dir {
         Some(d) => Bins::in_dir(d),
         None => Bins::beside_me()?,
