@@ -4,7 +4,7 @@
 //!
 //! Reads `nm -D --undefined-only` of the built `plant-proc`, `ctrl-proc`
 //! and `hysteresis-proc`; skipped, with the reason printed, where `nm` is
-//! not installed. The one import a dependency keeps outside the models is
+//! not installed. The imports dependencies keep outside the models are
 //! listed in [`ALLOWED`] with the reason. And the trace does not change when
 //! glibc picks other implementations of its functions for the CPU.
 
@@ -22,12 +22,23 @@ const TRANSCENDENTAL: &[&str] = &[
 ];
 
 /// (binary, symbol, why): imports a dependency needs outside the models.
-const ALLOWED: &[(&str, &str, &str)] = &[(
-    "plant-proc",
-    "log2",
-    "hdrhistogram 7.5 `iter_quantiles` (`.hgrm` percentile rows, \
-     ⌊log2(1/(1−q))⌋ halvings): real-time output only, never the trace",
-)];
+const ALLOWED: &[(&str, &str, &str)] = &[
+    (
+        "plant-proc",
+        "log2",
+        "hdrhistogram 7.5 `iter_quantiles` (`.hgrm` percentile rows, \
+         ⌊log2(1/(1−q))⌋ halvings): real-time output only, never the trace",
+    ),
+    ("plant-proc", "pow", TOKIO_POW),
+    ("ctrl-proc", "pow", TOKIO_POW),
+    ("hysteresis-proc", "pow", TOKIO_POW),
+];
+
+/// Why `pow` is there: the zenoh transport runs on tokio, whose
+/// multi-thread scheduler keeps an exponentially weighted mean of its task
+/// poll times (`tokio/src/runtime/scheduler/multi_thread/stats.rs`,
+/// `f64::powf`): scheduling only, never the trace.
+const TOKIO_POW: &str = "tokio (zenoh's runtime): its scheduler's poll-time EWMA";
 
 /// Undefined dynamic symbols of `bin`, without their version (`pow@GLIBC_2.29` → `pow`).
 /// None if `nm` cannot be run.
