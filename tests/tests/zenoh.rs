@@ -255,38 +255,7 @@ fn netem_delay_on_the_veth_moves_the_loop_latency_and_the_run_still_replays() {
             .loop_latency_ns
             .p50
     };
-    let plain = dir.join("plain");
-    remote_run(&ns, 8, &run, &plain);
-    if let Err(why) = Netns::tc(
-        &ns.names[0],
-        &[
-            "qdisc",
-            "add",
-            "dev",
-            &ns.names[0],
-            "root",
-            "netem",
-            "delay",
-            "200us",
-            "50us",
-        ],
-    ) {
-        eprintln!("skipped the delayed run: {why}");
-        return;
-    }
-    let delayed = dir.join("delayed");
-    remote_run(&ns, 8, &run, &delayed);
-    let (a, b) = (p50(&plain), p50(&delayed));
-    eprintln!(
-        "loop latency p50: {} µs plain, {} µs with netem 200us±50us",
-        a / 1000,
-        b / 1000
-    );
-    // Every packet out of the simulation host waits 200 ± 50 µs, x_k's
-    // among them: the loop's median cannot be under 150 µs, nor under the
-    // plain run's.
-    assert!(b >= 150_000 && b > a, "p50 {a} ns → {b} ns");
-    for out in [&plain, &delayed] {
+    let replays = |out: &std::path::Path| {
         let replay = format!("replay:{}", out.display());
         assert_same_trace(
             &reference(&[
@@ -302,6 +271,37 @@ fn netem_delay_on_the_veth_moves_the_loop_latency_and_the_run_still_replays() {
             &trace(out),
             &format!("replay of {}", out.display()),
         );
+    };
+    let plain = dir.join("plain");
+    remote_run(&ns, 8, &run, &plain);
+    replays(&plain);
+    let delay = [
+        "qdisc",
+        "add",
+        "dev",
+        &ns.names[0],
+        "root",
+        "netem",
+        "delay",
+        "200us",
+        "50us",
+    ];
+    if let Err(why) = Netns::tc(&ns.names[0], &delay) {
+        eprintln!("skipped the delayed run (the plain one ran and replays): {why}");
+        return;
     }
+    let delayed = dir.join("delayed");
+    remote_run(&ns, 8, &run, &delayed);
+    replays(&delayed);
+    let (a, b) = (p50(&plain), p50(&delayed));
+    eprintln!(
+        "loop latency p50: {} µs plain, {} µs with netem 200us±50us",
+        a / 1000,
+        b / 1000
+    );
+    // Every packet out of the simulation host waits 200 ± 50 µs, x_k's
+    // among them: the loop's median cannot be under 150 µs, nor under the
+    // plain run's.
+    assert!(b >= 150_000 && b > a, "p50 {a} ns → {b} ns");
     drop(ns);
 }
