@@ -153,11 +153,6 @@ impl Zenoh {
     fn key(&self, service: &str) -> String {
         format!("{}/{service}", self.root)
     }
-
-    /// Whether a liveliness token matching `key` is there.
-    fn token_present(&self, key: &str) -> bool {
-        token_present(&self.session, key)
-    }
 }
 
 /// Open a session, retrying a client's connection up to `timeout` (a
@@ -225,10 +220,10 @@ pub struct ZenohRx<T: Wire> {
     _subscriber: ::zenoh::pubsub::Subscriber<()>,
     _token: ::zenoh::liveliness::LivelinessToken,
     session: ::zenoh::Session,
-    /// The publisher's liveliness key (empty until the handshake named it).
-    publisher_alive_key: String,
     /// The publisher's liveliness key, known from the link.
     publisher_key: String,
+    /// Whether the handshake named the publisher (until then it counts as alive).
+    publisher_named: bool,
     link: &'static Link,
 }
 
@@ -304,14 +299,11 @@ impl<T: Wire> Rx<T> for ZenohRx<T> {
     }
 
     fn publisher_alive(&mut self) -> bool {
-        if self.publisher_alive_key.is_empty() {
-            return true;
-        }
-        token_present(&self.session, &self.publisher_alive_key)
+        !self.publisher_named || token_present(&self.session, &self.publisher_key)
     }
 
     fn set_publisher(&mut self, _hello: &Hello) {
-        self.publisher_alive_key = self.publisher_key.clone();
+        self.publisher_named = true;
     }
 }
 
@@ -397,7 +389,7 @@ impl Transport for Zenoh {
             _subscriber: subscriber,
             _token: token,
             session: self.session.clone(),
-            publisher_alive_key: String::new(),
+            publisher_named: false,
             publisher_key: format!("{}/alive/{}", self.root, link.publisher.process_name()),
             link,
         })
@@ -470,13 +462,5 @@ impl Transport for Zenoh {
 
     fn name(&self) -> &'static str {
         "zenoh"
-    }
-}
-
-impl Zenoh {
-    /// Whether the process of `role` in this domain holds its liveliness
-    /// token (a remote peer is up).
-    pub fn peer_present(&self, role: Role) -> bool {
-        self.token_present(&format!("{}/alive/{}", self.root, role.process_name()))
     }
 }
