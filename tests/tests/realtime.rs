@@ -4,10 +4,11 @@
 //! lockstep under the supervisor and in-process. A run's histograms hold
 //! the counts its summary gives, and `cosim sweep --measured` reads the
 //! run folder. The plant's loop allocates nothing after warm-up with the
-//! hygiene on, and each hygiene item can be turned off and is reported as
-//! it is in force. A run with `--duration inf` goes until Ctrl-C, is
-//! rendered, and its replay (as the README writes it) equals it. No
-//! assertion depends on how fast the machine is.
+//! hygiene on, nor while it catches up after a stall of its own, and each
+//! hygiene item can be turned off and is reported as it is in force. A
+//! run with `--duration inf` goes until Ctrl-C, is rendered, and its
+//! replay (as the README writes it) equals it. No assertion depends on
+//! how fast the machine is.
 
 use cosim_tests::{
     assert_ok, assert_same_trace, cosim_bin, reference, rows, summary, trace, wait_for_steps,
@@ -245,6 +246,43 @@ fn the_plant_loop_allocates_nothing_after_warm_up_in_the_default_layout() {
         assert_eq!(got, RING_PRIO, "{h:?}");
         assert!(RING_PRIO[0] < RING_PRIO[1] && RING_PRIO[1] < RING_PRIO[2]);
     }
+}
+
+/// A plant stalled for 300 ms catches up on the 300 ticks it missed, and
+/// each of them adds a ControlSample and an ActuatorSample that are due
+/// together, later: the world holds them without allocating (it once grew
+/// its arrival heaps here, 64 samples deep). linear-pd, whose plant holds
+/// a 300 ms old input without diverging.
+#[test]
+fn the_plant_loop_allocates_nothing_while_it_catches_up_after_a_stall() {
+    let spec = Spec::new(
+        "rt-stall",
+        &[
+            "--scenario",
+            "linear-pd",
+            "--seed",
+            "3",
+            "--duration",
+            "3",
+            "--grace",
+            "5",
+        ],
+    );
+    let r = spec.start();
+    // After the warm-up (1,000 ticks), where the count starts.
+    wait_for_steps(&r, 1200, Duration::from_secs(60));
+    r.signal(Role::Plant, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(300));
+    r.signal(Role::Plant, libc::SIGCONT);
+    let o = r.wait();
+    assert_ok(&o);
+    let s = spec.summary();
+    let rt = s.realtime.expect("real-time stats");
+    // The stall happened: the ticks caught up on all missed.
+    assert!(s.timing.deadline_misses >= 250, "{:?}", s.timing);
+    let a = rt.alloc.expect("counted after warm-up");
+    assert_eq!(a.ours, 0, "{a:?}");
+    assert!(a.ipc >= a.ticks && a.ticks > 0, "{a:?}");
 }
 
 #[test]

@@ -37,6 +37,16 @@ use std::collections::BinaryHeap;
 /// Most input pieces in one step (a burst of more arrivals folds into the last).
 pub const MAX_PIECES: usize = 32;
 
+/// Samples of each kind the world holds without allocating: the capacity
+/// of its arrival window and of its two heaps of later arrivals. In real
+/// time a plant that was stalled catches up on every tick it missed (the
+/// pacer never skips one), and each of those ticks adds one ControlSample
+/// and one ActuatorSample stamped with the time of the catch-up, so due
+/// together at a later step: a stall of L holds about L/T of each. 1,024
+/// ticks are 1.02 s at 1 kHz and 102 ms at 10 kHz; a longer stall grows
+/// them once (an allocation, counted in the loop's report).
+const IN_FLIGHT: usize = 1024;
+
 /// How many steps a run makes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Steps {
@@ -174,9 +184,9 @@ impl World {
             limit: s.sim.divergence_limit,
             sigma: None,
             in_force: (NONE, 0.0),
-            window: Vec::with_capacity(64),
-            pending: BinaryHeap::with_capacity(256),
-            late_controls: BinaryHeap::with_capacity(64),
+            window: Vec::with_capacity(IN_FLIGHT),
+            pending: BinaryHeap::with_capacity(IN_FLIGHT),
+            late_controls: BinaryHeap::with_capacity(IN_FLIGHT),
             seq: 0,
             misses: 0,
         })
