@@ -506,7 +506,10 @@ fn launch_cmd(a: &LaunchArgs, domain_given: bool) -> Result<u8> {
     } else if o.exit == exit_code::DIVERGED {
         if let Some(s) = &o.summary {
             if let (Some(t), Some(sig)) = (s.diverged_at, s.diverged_signal) {
-                eprintln!("cosim launch: the run diverged at t = {t} s ({sig})");
+                eprintln!(
+                    "cosim launch: the run diverged at t = {} s ({sig})",
+                    shared_types::record::Brief(t)
+                );
             }
         }
     } else if o.exit == exit_code::INTERRUPTED {

@@ -29,6 +29,7 @@ use super::decimate::{decimate_curve, decimate_minmax, MAX_POINTS};
 use super::figure::{color, Figure, Panel, Series, Style, FIG_SIZE};
 use super::render::save;
 use anyhow::{bail, Context, Result};
+use shared_types::record::Brief;
 use std::path::{Path, PathBuf};
 
 /// A trace, column by column.
@@ -379,10 +380,12 @@ pub fn trace_figures(tr: &Trace, info: &RunInfo) -> Vec<(String, Figure)> {
     let mut suffix = String::new();
     if let Some((td, sig)) = &info.diverged {
         vlines.push((*td, format!("diverged ({sig})")));
-        suffix = format!("  [DIVERGED at t = {td} s: {sig}]");
+        suffix = format!("  [DIVERGED at t = {} s: {sig}]", Brief(*td));
     }
     let empty_note = match (&info.diverged, tr.rows()) {
-        (Some((td, sig)), 0) => format!("no rows: the run diverged at t = {td} s ({sig})"),
+        (Some((td, sig)), 0) => {
+            format!("no rows: the run diverged at t = {} s ({sig})", Brief(*td))
+        }
         (None, 0) => "no rows in trace.csv".to_string(),
         _ => String::new(),
     };

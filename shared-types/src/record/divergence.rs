@@ -71,8 +71,33 @@ impl std::fmt::Display for Divergence {
         write!(
             f,
             "diverged at t = {} s (step {}): {} = {}",
-            self.t, self.k, self.signal, self.value
+            Brief(self.t),
+            self.k,
+            self.signal,
+            Brief(self.value)
         )
+    }
+}
+
+/// A number as a message shows it: at most 9 decimals with the trailing
+/// zeros dropped (t = 4.677, not 4.6770000000000005), and 7 significant
+/// digits in scientific notation at and above 10⁶ or below 10⁻³ in
+/// magnitude (x1 = 7.557180e301, not 302 digits). `summary.json` keeps
+/// the exact value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Brief(pub f64);
+
+impl std::fmt::Display for Brief {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let x = self.0;
+        if !x.is_finite() || x == 0.0 {
+            return write!(f, "{x}");
+        }
+        if !(1e-3..1e6).contains(&x.abs()) {
+            return write!(f, "{x:.6e}");
+        }
+        let s = format!("{x:.9}");
+        f.write_str(s.trim_end_matches('0').trim_end_matches('.'))
     }
 }
 
@@ -98,4 +123,27 @@ pub fn check_state(k: u64, t: f64, x: &[f64], limit: f64) -> Result<(), Divergen
         check(k, t, Signal::X(i), *xi, limit)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Brief;
+
+    #[test]
+    fn brief_numbers_read_as_a_person_writes_them() {
+        for (x, s) in [
+            (4.6770000000000005, "4.677"),
+            (685.371, "685.371"),
+            (2.0, "2"),
+            (-0.25, "-0.25"),
+            (0.0, "0"),
+            (3197296.3880285746, "3.197296e6"),
+            (-7.557180278093254e301, "-7.557180e301"),
+            (1.5e-7, "1.500000e-7"),
+            (f64::NAN, "NaN"),
+            (f64::NEG_INFINITY, "-inf"),
+        ] {
+            assert_eq!(Brief(x).to_string(), s, "{x:e}");
+        }
+    }
 }

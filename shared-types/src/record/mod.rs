@@ -27,7 +27,7 @@ pub mod summary;
 pub mod timing;
 pub mod trace;
 
-pub use divergence::{Divergence, Signal};
+pub use divergence::{Brief, Divergence, Signal};
 pub use error::RecordError;
 pub use log::{LogMeta, Recorder};
 pub use rows::RowAssembler;

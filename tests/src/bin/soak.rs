@@ -80,7 +80,8 @@ fn run(a: &Args) -> Result<Conclusion, String> {
         .and_then(|s| s.diverged_at.zip(s.diverged_signal))
     {
         eprintln!(
-            "soak: the run diverged at t = {t} s ({sig}), after {covered:.1} of {} min",
+            "soak: the run diverged at t = {} s ({sig}), after {covered:.1} of {} min",
+            shared_types::record::Brief(t),
             cfg.minutes
         );
     } else if r.outcome.exit != 0 {
