@@ -147,23 +147,13 @@ fn recv_dontwait<T: Pod + Zeroed>(
 /// Longest wait of a real-time send for room in a full receive queue.
 const FULL_QUEUE_WAIT: Duration = Duration::from_millis(1);
 
-/// Whether `sock`'s peer has room for a datagram within `max`.
-fn poll_out(sock: &UnixDatagram, max: Duration) -> bool {
+/// Wait up to `max` (at least 1 ms: poll's unit) for `events` on `sock`:
+/// whether they came. An interrupted wait counts as a wake-up without
+/// them; another poll error is returned.
+fn poll_fd(sock: &UnixDatagram, events: libc::c_short, max: Duration) -> std::io::Result<bool> {
     let mut fd = libc::pollfd {
         fd: sock.as_raw_fd(),
-        events: libc::POLLOUT,
-        revents: 0,
-    };
-    let ms = max.as_millis().clamp(1, i32::MAX as u128) as i32;
-    // SAFETY: one valid pollfd.
-    let r = unsafe { libc::poll(&mut fd, 1, ms) };
-    r > 0 && fd.revents & libc::POLLOUT != 0
-}
-
-fn poll_in(sock: &UnixDatagram, max: Duration) -> Result<(), std::io::Error> {
-    let mut fd = libc::pollfd {
-        fd: sock.as_raw_fd(),
-        events: libc::POLLIN,
+        events,
         revents: 0,
     };
     let ms = max.as_millis().clamp(1, i32::MAX as u128) as i32;
@@ -171,11 +161,13 @@ fn poll_in(sock: &UnixDatagram, max: Duration) -> Result<(), std::io::Error> {
     let r = unsafe { libc::poll(&mut fd, 1, ms) };
     if r < 0 {
         let e = std::io::Error::last_os_error();
-        if e.kind() != ErrorKind::Interrupted {
-            return Err(e);
-        }
+        return if e.kind() == ErrorKind::Interrupted {
+            Ok(false)
+        } else {
+            Err(e)
+        };
     }
-    Ok(())
+    Ok(r > 0 && fd.revents & events != 0)
 }
 
 impl<T: Wire> Tx<T> for UdsTx<T> {
@@ -195,7 +187,7 @@ impl<T: Wire> Tx<T> for UdsTx<T> {
                 // the skip chains the samples carry. Wait for room,
                 // [`FULL_QUEUE_WAIT`] at most, then drop it. (The plant's own
                 // sends never wait: its tick comes first.)
-                if poll_out(s, FULL_QUEUE_WAIT) {
+                if matches!(poll_fd(s, libc::POLLOUT, FULL_QUEUE_WAIT), Ok(true)) {
                     r = s.send(bytes);
                 }
             }
@@ -256,7 +248,9 @@ impl<T: Wire> Rx<T> for UdsRx<T> {
     }
 
     fn block(&mut self, max: Duration) -> Result<(), NodeError> {
-        poll_in(&self.sock, max).map_err(|e| transport_err("wait", self.link.service, e))
+        poll_fd(&self.sock, libc::POLLIN, max)
+            .map(|_| ())
+            .map_err(|e| transport_err("wait", self.link.service, e))
     }
 
     fn wait_connected(&mut self, _timeout: Duration) -> Result<(), NodeError> {
