@@ -14,9 +14,7 @@
 # temporary folder, removed at the end) holds both runs of every case and
 # the operator scenarios. Exit 0 when every case is equal; 1 on a
 # difference or a missing tool, named in one line.
-set -euo pipefail
-ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 TRIPLE=aarch64-unknown-linux-gnu
 OUT=""
 BUILD=1
@@ -52,8 +50,8 @@ if [ "$BUILD" = 1 ]; then
     cargo build --release --quiet -p cosim --no-default-features --target "$TRIPLE") \
     || { echo "cross-check.sh: the $TRIPLE build failed" >&2; exit 1; }
 fi
-host="$TARGET_DIR/release/cosim"
-cross="$TARGET_DIR/$TRIPLE/release/cosim"
+host="$BIN/cosim"
+cross="${BIN%/release}/$TRIPLE/release/cosim"
 for b in "$host" "$cross"; do
   [ -x "$b" ] || { echo "cross-check.sh: missing $b (run without --no-build)" >&2; exit 1; }
 done
