@@ -7,7 +7,8 @@
 //! then the delay (uniform or hgrm). ControlSamples arrive at their own
 //! step unless replayed. Arrivals are ns of simulated time since tick 0.
 
-use crate::noise::{stream_rng, uniform_01, LATENCY_STREAM};
+use crate::noise::{stream_rng, LATENCY_STREAM};
+use crate::uniform::uniform_01;
 use rand_pcg::Lcg128Xsl64;
 use shared_types::latency::{Actuation, Delay, LatencySpec};
 use shared_types::record::hist::Hgrm;
@@ -255,21 +256,26 @@ mod tests {
         assert_eq!(mean("none"), Some(0.0));
         assert_eq!(mean("const:2ms,loss:0.5"), Some(2e6));
         assert_eq!(mean("uniform:100us:300us"), Some(2e5));
-        let dir = std::env::temp_dir().join(format!("latency-mean-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).expect("temp dir");
+        let tmp = tempfile::Builder::new()
+            .prefix("latency-mean-")
+            .tempdir()
+            .expect("temp dir");
+        let dir = tmp.path();
         let f = dir.join("l.hgrm");
         // Half the mass at 10 µs, half at 30 µs: mean 20 µs.
         let text = "       Value     Percentile TotalCount 1/(1-Percentile)\n\n      10.000 0.500000000000          5           2.00\n      30.000 1.000000000000         10\n#[Mean    =       20.000, StdDeviation   =       10.000]\n#[Max     =       30.000, Total count    =           10]\n#[Buckets =           20, SubBuckets     =         2048]\n";
         std::fs::write(&f, text).expect("write hgrm");
         let m = mean(&format!("hgrm:{}", f.display())).expect("hgrm model");
         assert!((m - 20_000.0).abs() < 1e-6, "{m}");
-        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
     fn missing_or_malformed_hgrm_is_one_line() {
-        let dir = std::env::temp_dir().join(format!("latency-bad-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).expect("temp dir");
+        let tmp = tempfile::Builder::new()
+            .prefix("latency-bad-")
+            .tempdir()
+            .expect("temp dir");
+        let dir = tmp.path();
         let bad = dir.join("bad.hgrm");
         std::fs::write(&bad, "hello\n").expect("write");
         for spec in [
@@ -279,6 +285,5 @@ mod tests {
             let e = model(&spec).expect_err(&spec);
             assert!(e.starts_with("--latency hgrm") && !e.contains('\n'), "{e}");
         }
-        let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -4,7 +4,8 @@
 //! Models (pure: no IPC, clocks or files): [`plant`] — the switched Itô
 //! plant and its integrators; [`expr`] — its compiled expressions;
 //! [`noise`] and [`switching`] — the seeded ΔW_k and σ_k streams (the
-//! normal draws: `normal.rs`); [`latency`] — when samples reach the plant.
+//! normal draws: `normal.rs`, the uniform ones: `uniform.rs`); [`latency`]
+//! — when samples reach the plant.
 //! Every transcendental function is the `libm` crate's (docs/MODEL.md,
 //! "The math library"). [`world`] composes them into the one step of
 //! docs/MODEL.md, and [`engine`] is the one loop around it that `cosim
@@ -19,6 +20,7 @@ pub mod noise;
 mod normal;
 pub mod plant;
 pub mod switching;
+mod uniform;
 pub mod world;
 
 #[cfg(feature = "process")]

@@ -10,14 +10,14 @@
 //! the tail depend on the host's libm. The two samplers consume the
 //! generator alike and agree draw for draw, except that a tail draw
 //! (|Z| > R, about 1 in 4,000) is computed from ln and may differ in its
-//! last bits (`tests/noise.rs` checks a million draws).
+//! last bits (`tests/it/noise.rs` checks a million draws).
 //!
 //! Data path: [`crate::noise::NoiseStream`] → [`standard_normal`] → Z_k.
 
 use rand::Rng;
 use rand_pcg::Lcg128Xsl64;
 
-use crate::noise::uniform_01;
+use crate::uniform::uniform_01;
 
 /// One standard normal draw from `rng`.
 #[inline]

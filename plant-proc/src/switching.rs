@@ -11,7 +11,8 @@
 use rand_pcg::Lcg128Xsl64;
 use shared_types::scenario::SwitchingSpec;
 
-use crate::noise::{exponential, stream_rng, uniform_01, uniform_index, SWITCH_STREAM};
+use crate::noise::{stream_rng, SWITCH_STREAM};
+use crate::uniform::{exponential, uniform_01, uniform_index};
 
 /// Relative tolerance (in units of dt) of "t_k ≥ switch time".
 pub const SWITCH_TOLERANCE: f64 = 1e-9;

@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{status_kb, step, Scratch};
+use common::{scratch, status_kb, step};
 use shared_types::record::Recorder;
 
 /// The most of `record.bin` that may be resident [kB]: the window the
@@ -17,24 +17,7 @@ const RECORD_KB: u64 = 16 << 10;
 /// Resident kB of the mappings of a `record.bin` (from `/proc/self/smaps`).
 fn record_kb() -> u64 {
     let smaps = std::fs::read_to_string("/proc/self/smaps").expect("/proc/self/smaps");
-    let mut inside = false;
-    let mut kb = 0;
-    for l in smaps.lines() {
-        let first = l.split_whitespace().next().unwrap_or("");
-        // A mapping's header line starts with its address range.
-        if first.contains('-') && first.chars().all(|c| c.is_ascii_hexdigit() || c == '-') {
-            inside = l.trim_end().ends_with("/record.bin");
-        } else if inside {
-            if let Some(v) = l.strip_prefix("Rss:") {
-                kb += v
-                    .split_whitespace()
-                    .next()
-                    .and_then(|v| v.parse::<u64>().ok())
-                    .unwrap_or(0);
-            }
-        }
-    }
-    kb
+    shared_types::record::log::resident_kb(&smaps)
 }
 
 /// What is resident now [kB].
@@ -74,8 +57,8 @@ fn the_records_resident_memory_does_not_grow_with_the_run() {
     }
     const SHORT: u64 = 2_000_000;
     const LONG: u64 = 8_000_000;
-    let dir = Scratch::new("record-memory");
-    let mut rec = Recorder::create(&dir.0, &common::meta(LONG)).expect("record");
+    let dir = scratch("record-memory");
+    let mut rec = Recorder::create(dir.path(), &common::meta(LONG)).expect("record");
     for k in 0..SHORT {
         step(&mut rec, k);
     }
@@ -122,14 +105,14 @@ fn the_records_resident_memory_does_not_grow_with_the_run() {
     // Rendering a long record: the peak of the whole process stays bounded
     // (the rows are formatted a block at a time, and their pages dropped).
     const RENDERED: u64 = 1_000_000;
-    let dir = Scratch::new("record-memory-render");
-    let mut rec = Recorder::create(&dir.0, &common::meta(RENDERED)).expect("record");
+    let dir = scratch("record-memory-render");
+    let mut rec = Recorder::create(dir.path(), &common::meta(RENDERED)).expect("record");
     for k in 0..RENDERED {
         step(&mut rec, k);
     }
     let r = rec.finish().expect("render");
     assert_eq!(r.committed, RENDERED);
-    let trace_mib = std::fs::metadata(dir.0.join("trace.csv"))
+    let trace_mib = std::fs::metadata(dir.path().join("trace.csv"))
         .expect("trace.csv")
         .len()
         >> 20;

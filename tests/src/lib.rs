@@ -43,6 +43,7 @@ use shared_types::runtime::transport::mem::{Mem, MemDomain};
 use shared_types::runtime::NodeError;
 use shared_types::services::Role;
 use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
 use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
@@ -142,48 +143,60 @@ fn keep() -> bool {
     std::env::var_os("COSIM_TEST_KEEP").is_some_and(|v| !v.is_empty() && v != "0")
 }
 
-/// `cosim-tests/` under the system temp dir: the parent of every
-/// [`Scratch`] folder.
-fn scratch_root() -> PathBuf {
-    std::env::temp_dir().join("cosim-tests")
-}
-
-/// A fresh, empty folder under the system temp dir, removed with all it
-/// holds when dropped, also when the test panics (`COSIM_TEST_KEEP=1`
-/// keeps it and prints where).
+/// A fresh, empty folder under the system temp dir (`cosim-tests-TAG-…`),
+/// removed with all it holds when dropped, also when the test panics
+/// (`COSIM_TEST_KEEP=1` keeps it and prints where).
 #[derive(Debug)]
-pub struct Scratch(PathBuf);
+pub struct Scratch(tempfile::TempDir);
 
 impl Scratch {
     /// A new folder whose name holds `tag`.
     pub fn new(tag: &str) -> Scratch {
-        let d = scratch_root().join(unique_domain(tag));
-        std::fs::create_dir_all(&d)
-            .unwrap_or_else(|e| panic!("cannot create {}: {e}", d.display()));
+        let d = tempfile::Builder::new()
+            .prefix(&format!("cosim-tests-{tag}-"))
+            .disable_cleanup(keep())
+            .tempdir()
+            .unwrap_or_else(|e| panic!("cannot create a folder for {tag}: {e}"));
         Scratch(d)
     }
 
     /// The folder.
     pub fn path(&self) -> &Path {
-        &self.0
+        self.0.path()
     }
 
     /// `path/p`.
     pub fn join(&self, p: impl AsRef<Path>) -> PathBuf {
-        self.0.join(p)
+        self.0.path().join(p)
     }
 }
 
 impl Drop for Scratch {
     fn drop(&mut self) {
         if keep() {
-            eprintln!("kept {}", self.0.display());
-            return;
+            eprintln!("kept {}", self.path().display());
         }
-        let _ = std::fs::remove_dir_all(&self.0);
-        // The common parent, once no test uses it.
-        let _ = std::fs::remove_dir(scratch_root());
     }
+}
+
+/// Run `cmd` to its end (stdin and stdout closed): `Ok` if it succeeded,
+/// else the command, how it ended and the last line of its stderr.
+pub fn run_ok(cmd: &mut Command) -> Result<(), String> {
+    let out = cmd
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .output()
+        .map_err(|e| format!("{cmd:?}: {e}"))?;
+    if out.status.success() {
+        return Ok(());
+    }
+    let err = String::from_utf8_lossy(&out.stderr);
+    Err(format!(
+        "{cmd:?} failed ({}): {}",
+        out.status,
+        err.trim().lines().last().unwrap_or("")
+    ))
 }
 
 /// Flags as owned strings.
@@ -325,9 +338,7 @@ impl std::ops::Deref for Started {
 impl Drop for Started {
     fn drop(&mut self) {
         if let Some(r) = self.0.take() {
-            for role in Role::ALL {
-                r.signal(role, libc::SIGKILL);
-            }
+            r.signal_all(libc::SIGKILL);
             let _ = r.wait();
         }
     }
@@ -597,7 +608,7 @@ pub fn wait_for_steps(r: &Running, steps: u64, deadline: Duration) {
 /// one line if a process ended first or `deadline` passed first.
 pub fn until_steps(r: &Running, steps: u64, deadline: Duration) -> Result<(), String> {
     let start = std::time::Instant::now();
-    let roles = [Role::Plant, Role::Ctrl, Role::Actuator];
+    let roles = Role::ALL;
     loop {
         let c = r.committed();
         if c >= steps {
@@ -621,16 +632,26 @@ pub fn until_steps(r: &Running, steps: u64, deadline: Duration) -> Result<(), St
     }
 }
 
-/// Ctrl-C to a `cosim launch` child (its stderr piped) once the record in
-/// `out` has `steps` committed steps — by progress, failing after
-/// `progress` without it or if the child ends first — then its output once
-/// it has ended (failing 30 s after the signal).
-pub fn interrupt_at_step(
-    mut child: std::process::Child,
+/// `cosim launch ARGS --no-status --out OUT`, Ctrl-C to it once the record
+/// in `out` has `steps` committed steps — by progress, failing after
+/// `progress` without it or if it ends first — then how it ended and its
+/// stderr (failing 30 s after the signal).
+pub fn interrupt_launch<S: AsRef<std::ffi::OsStr>>(
+    args: impl IntoIterator<Item = S>,
     out: &Path,
     steps: u64,
     progress: Duration,
-) -> std::process::Output {
+) -> (std::process::ExitStatus, String) {
+    let mut child = Command::new(cosim_bin())
+        .arg("launch")
+        .args(args)
+        .args(["--no-status", "--out"])
+        .arg(out)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("runs cosim launch");
     let start = Instant::now();
     while LogView::open(out).map_or(0, |v| v.committed()) < steps {
         if let Ok(Some(st)) = child.try_wait() {
@@ -660,5 +681,6 @@ pub fn interrupt_at_step(
         }
         std::thread::sleep(Duration::from_millis(5));
     }
-    child.wait_with_output().expect("cosim launch's output")
+    let o = child.wait_with_output().expect("cosim launch's output");
+    (o.status, String::from_utf8_lossy(&o.stderr).into_owned())
 }

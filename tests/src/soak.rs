@@ -39,9 +39,6 @@ pub const SLACK_FRACTION: f64 = 0.01;
 /// Descriptor growth allowed.
 pub const FD_SLACK: i64 = 2;
 
-/// The three, in the order of every table.
-pub const ROLES: [Role; 3] = [Role::Plant, Role::Ctrl, Role::Actuator];
-
 /// What to soak.
 #[derive(Debug, Clone)]
 pub struct SoakConfig {
@@ -151,28 +148,8 @@ pub fn probe(pid: u32) -> Result<Probe, String> {
 
 /// The resident KiB of the mappings of a `record.bin` in `/proc/PID/smaps`.
 fn record_rss_kb(pid: u32) -> u64 {
-    let Ok(smaps) = std::fs::read_to_string(format!("/proc/{pid}/smaps")) else {
-        return 0;
-    };
-    let suffix = format!("/{}", shared_types::record::log::LOG_FILE);
-    let mut inside = false;
-    let mut kb = 0;
-    for l in smaps.lines() {
-        let first = l.split_whitespace().next().unwrap_or("");
-        // A mapping's header line starts with its address range.
-        if first.contains('-') && first.chars().all(|c| c.is_ascii_hexdigit() || c == '-') {
-            inside = l.trim_end().ends_with(&suffix);
-        } else if inside {
-            if let Some(v) = l.strip_prefix("Rss:") {
-                kb += v
-                    .split_whitespace()
-                    .next()
-                    .and_then(|v| v.parse::<u64>().ok())
-                    .unwrap_or(0);
-            }
-        }
-    }
-    kb
+    std::fs::read_to_string(format!("/proc/{pid}/smaps"))
+        .map_or(0, |smaps| shared_types::record::log::resident_kb(&smaps))
 }
 
 /// The header of `soak.csv`.
@@ -249,7 +226,7 @@ fn median_probe(s: &[&Sample]) -> Probe {
 /// Judge the samples of each process (module doc); an error for a process
 /// with fewer than 2 × [`MEDIAN_OF`] samples after warm-up.
 pub fn judge(samples: &[Sample], warmup: Duration) -> Vec<Result<Verdict, String>> {
-    ROLES
+    Role::ALL
         .iter()
         .map(|&role| {
             let all: Vec<&Sample> = samples.iter().filter(|s| s.role == role).collect();
@@ -305,7 +282,7 @@ pub struct SoakReport {
     pub outcome: LaunchOutcome,
     /// Every sample, in time order.
     pub samples: Vec<Sample>,
-    /// One per process, in [`ROLES`] order.
+    /// One per process, in [`Role::ALL`] order.
     pub verdicts: Vec<Result<Verdict, String>>,
 }
 
@@ -375,7 +352,7 @@ pub fn run(bins: &Bins, cfg: &SoakConfig) -> Result<SoakReport, String> {
     let write_err = |e: std::io::Error| format!("cannot write {}: {e}", csv_path.display());
     writeln!(csv, "{CSV_HEADER}").map_err(write_err)?;
     let running = spec.start(bins)?;
-    let pids: Vec<(Role, u32)> = ROLES.iter().map(|r| (*r, running.pid(*r))).collect();
+    let pids: Vec<(Role, u32)> = Role::ALL.iter().map(|r| (*r, running.pid(*r))).collect();
     let out = running.out().to_path_buf();
     let waiter = std::thread::spawn(move || running.wait());
     let samples = sample_loop(&out, &pids, steps, cfg, &mut csv, &write_err);

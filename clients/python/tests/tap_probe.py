@@ -1,5 +1,5 @@
 """A read-only tap for the tests of the spare subscriber slot
-(tests/tests/python_tap.rs): it joins a domain, subscribes to the three
+(tests/tests/it/python_tap.rs): it joins a domain, subscribes to the three
 data services with the settings of docs/WIRE.md section 6, prints
 ``ready``, then either reads every sample it can (``--read``) or never
 reads (``--hold``: a full buffer that must not hold up the ring) until

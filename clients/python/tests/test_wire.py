@@ -1,6 +1,6 @@
 """The ctypes structures, constants, flags, service names and iceoryx2
 settings of cosim_client agree with docs/WIRE.md (which the Rust test
-shared-types/tests/wire_doc.rs checks against wire.rs)."""
+shared-types/tests/it/wire_doc.rs checks against wire.rs)."""
 
 import ctypes
 import unittest

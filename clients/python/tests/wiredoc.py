@@ -1,5 +1,5 @@
 """Reading the tables of docs/WIRE.md (the same rules as
-shared-types/tests/wire_doc.rs): a section runs from its heading to the
+shared-types/tests/it/wire_doc.rs): a section runs from its heading to the
 next heading; a table's cells are trimmed and unquoted from backticks."""
 
 import os

@@ -1,6 +1,6 @@
 """A client whose ControlSample is 8 bytes longer than the contract's
 (same type name): iceoryx2 must refuse it, and the run with it
-(tests/tests/python_launch.rs). Otherwise examples/pid.py.
+(tests/tests/it/python_launch.rs). Otherwise examples/pid.py.
 """
 
 import ctypes

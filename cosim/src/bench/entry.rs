@@ -7,7 +7,6 @@
 //! [ns]); a summary without them leaves the columns empty. Data path:
 //! `DIR/summary.json` → [`Summary`] (+ [`Jitter`]) → [`Entry`].
 
-use super::floor::TimerFloor;
 use serde::{Deserialize, Serialize};
 use shared_types::record::hist::HistStats;
 use shared_types::record::summary::{Hygiene, HygieneReport, SchedPolicy, Summary};
@@ -233,20 +232,6 @@ impl Entry {
             ..Entry::of_summary(s)
         }
     }
-
-    /// The entry of a timer floor.
-    pub fn of_floor(f: &TimerFloor) -> Entry {
-        Entry {
-            tick_lateness_ns: Some((&f.tick_lateness_ns).into()),
-            miss_rate: Some(f.miss_rate),
-            deadline_misses: Some(f.missed_slots),
-            steps: Some(f.ticks),
-            steps_per_s: Some(f.rate_hz),
-            hygiene: Some(hygiene_line(&f.hygiene)),
-            cpus: Some(f.hygiene.cpus.clone()),
-            ..Entry::default()
-        }
-    }
 }
 
 #[cfg(test)]
@@ -257,18 +242,14 @@ mod tests {
     /// it does not (summaries from before the plant recorded it).
     #[test]
     fn jitter_is_read_where_the_summary_has_it() {
-        let dir = std::env::temp_dir().join(format!("cosim-bench-jitter-{}", std::process::id()));
-        struct Gone(std::path::PathBuf);
-        impl Drop for Gone {
-            fn drop(&mut self) {
-                let _ = std::fs::remove_dir_all(&self.0);
-            }
-        }
-        let _gone = Gone(dir.clone());
-        std::fs::create_dir_all(&dir).expect("temp folder");
+        let tmp = tempfile::Builder::new()
+            .prefix("cosim-bench-jitter-")
+            .tempdir()
+            .expect("temp folder");
+        let dir = tmp.path();
         let write = |t: &str| std::fs::write(dir.join("summary.json"), t).expect("write");
         write(r#"{"scenario": "s", "latency": {"loop_latency_ns": {"p50": 1}}}"#);
-        assert_eq!(Jitter::of_run(&dir), None);
+        assert_eq!(Jitter::of_run(dir), None);
         write(
             r#"{"latency": {"u_period_steady_ns": {"p50": 1000000, "p99": 1020000, "p90": 1, "stddev": 4000.5},
                 "u_period_after_switch_ns": {"p50": 1000000, "p99": 1100000}}}"#,
@@ -277,7 +258,7 @@ mod tests {
         let plant = serde_json::to_value(shared_types::record::hist::HistStats::default())
             .expect("HistStats as JSON");
         assert!(plant.get("stddev").is_some(), "{plant}");
-        let j = Jitter::of_run(&dir).expect("read");
+        let j = Jitter::of_run(dir).expect("read");
         assert_eq!(
             j.steady,
             Some(PeriodStats {
@@ -288,6 +269,6 @@ mod tests {
         );
         assert_eq!(j.after_switch.and_then(|a| a.stdev), None);
         std::fs::remove_file(dir.join("summary.json")).expect("remove");
-        assert_eq!(Jitter::of_run(&dir), None);
+        assert_eq!(Jitter::of_run(dir), None);
     }
 }

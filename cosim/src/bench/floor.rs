@@ -22,7 +22,7 @@
 //! thread, per slot) → [`Cyclictest::floor`] of a CPU set → an [`Entry`];
 //! `timer-floor --json` → [`TimerFloor`] → an [`Entry`].
 
-use super::entry::{Entry, Q4};
+use super::entry::{hygiene_line, Entry, Q4};
 use super::BenchError;
 use serde::{Deserialize, Serialize};
 use shared_types::record::hist::HistStats;
@@ -337,6 +337,20 @@ impl TimerFloor {
         std::fs::write(p, t + "\n")
     }
 
+    /// Its bench entry.
+    pub fn entry(&self) -> Entry {
+        Entry {
+            tick_lateness_ns: Some((&self.tick_lateness_ns).into()),
+            miss_rate: Some(self.miss_rate),
+            deadline_misses: Some(self.missed_slots),
+            steps: Some(self.ticks),
+            steps_per_s: Some(self.rate_hz),
+            hygiene: Some(hygiene_line(&self.hygiene)),
+            cpus: Some(self.hygiene.cpus.clone()),
+            ..Entry::default()
+        }
+    }
+
     /// Read it back.
     pub fn read(p: &Path) -> Result<Self, BenchError> {
         let t = std::fs::read_to_string(p).map_err(|source| BenchError::Read {
@@ -373,7 +387,7 @@ pub fn run_timer_floor(
     if !st.success() {
         return Err(BenchError::TimerFloorExit(st));
     }
-    TimerFloor::read(json).map(|f| Entry::of_floor(&f))
+    TimerFloor::read(json).map(|f| f.entry())
 }
 
 #[cfg(test)]

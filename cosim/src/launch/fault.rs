@@ -5,7 +5,7 @@
 //! warnings, each text once. Data path: [`ProcEnd`]s (+ the first failure
 //! and the committed steps) → [`verdict`] → (exit code, fault line).
 
-use super::supervise::{FirstFailure, ProcEnd};
+use super::outcome::{FirstFailure, ProcEnd};
 use super::thousands;
 use shared_types::runtime::exit_code;
 use shared_types::services::Role;
@@ -165,11 +165,9 @@ fn last_error(p: &ProcEnd) -> Option<&String> {
 fn waited_on(procs: &[ProcEnd], role: Role) -> Option<Role> {
     let p = procs.iter().find(|p| p.role == role && p.code == Some(1))?;
     let line = last_error(p)?;
-    [Role::Plant, Role::Ctrl, Role::Actuator]
-        .into_iter()
-        .find(|peer| {
-            *peer != role && line.contains(&format!(" from {} within ", peer.process_name()))
-        })
+    Role::ALL.into_iter().find(|peer| {
+        *peer != role && line.contains(&format!(" from {} within ", peer.process_name()))
+    })
 }
 
 /// The process whose line names the fault, starting from `first`, the

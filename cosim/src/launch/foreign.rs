@@ -11,7 +11,7 @@
 //! [`LaunchSpec`] → [`command`] (argv + `COSIM_*`) → the supervisor, which
 //! names the process by [`ForeignCmd::name`] in its lines.
 
-use super::supervise::ProcEnd;
+use super::outcome::ProcEnd;
 use super::{Bins, LaunchError, LaunchSpec};
 use shared_types::runtime::args::Mode;
 use shared_types::services::{iceoryx2_root, Role};

@@ -36,6 +36,7 @@ mod cleanup;
 mod error;
 mod fault;
 mod foreign;
+mod outcome;
 mod recover;
 mod status;
 mod supervise;
@@ -44,8 +45,9 @@ mod zenoh;
 pub use cleanup::cleanup_domain;
 pub use error::LaunchError;
 pub use foreign::{Foreign, ForeignCmd};
+pub use outcome::{LaunchOutcome, ProcEnd};
 pub use recover::{recover, recover_dir, Recovered};
-pub use supervise::{catch_signals, LaunchOutcome, ProcEnd, Running};
+pub use supervise::{catch_signals, Running};
 pub use zenoh::parse_remote;
 
 use shared_types::runtime::args::{CommonArgs, PeerArgs, PlantArgs};
@@ -345,22 +347,22 @@ mod tests {
     #[test]
     fn errors_are_the_lines_users_read() {
         let line = |e: LaunchError| String::from(e);
-        assert_eq!(
-            line(parse_prio("81:0:80").expect_err("refused")),
-            "--prio `81:0:80`: `0` is not a SCHED_FIFO priority in 1..=99"
-        );
-        assert_eq!(
-            line(parse_prio("81:80").expect_err("refused")),
-            "--prio `81:80`: expected P:C:A, e.g. 81:80:80"
-        );
-        assert_eq!(
-            line(parse_pin("0:x:1").expect_err("refused")),
-            "--pin `0:x:1`: `x` is not a CPU number"
-        );
-        assert_eq!(
-            line(parse_pin("0:1").expect_err("refused")),
-            "--pin `0:1`: expected P:C:A, e.g. 0:1:1"
-        );
+        let prio = |s| line(parse_prio(s).expect_err("refused"));
+        let pin = |s| line(parse_pin(s).expect_err("refused"));
+        for (got, want) in [
+            (
+                prio("81:0:80"),
+                "--prio `81:0:80`: `0` is not a SCHED_FIFO priority in 1..=99",
+            ),
+            (
+                prio("81:80"),
+                "--prio `81:80`: expected P:C:A, e.g. 81:80:80",
+            ),
+            (pin("0:x:1"), "--pin `0:x:1`: `x` is not a CPU number"),
+            (pin("0:1"), "--pin `0:1`: expected P:C:A, e.g. 0:1:1"),
+        ] {
+            assert_eq!(got, want);
+        }
         assert_eq!(
             parse_pin("0:1,2:1").ok(),
             Some([vec![0], vec![1, 2], vec![1]])

@@ -10,6 +10,7 @@
 use super::cleanup::cleanup_domain;
 use super::fault;
 use super::foreign::{self, Foreign};
+use super::outcome::{FirstFailure, LaunchOutcome, ProcEnd};
 use super::recover::recover_dir;
 use super::status::StatusLine;
 use super::{Bins, LaunchError, LaunchSpec};
@@ -151,61 +152,6 @@ pub struct Running {
     foreign: Foreign,
 }
 
-/// How one process ended.
-#[derive(Debug, Clone)]
-pub struct ProcEnd {
-    /// Which.
-    pub role: Role,
-    /// Exit code, if it exited.
-    pub code: Option<i32>,
-    /// Signal, if one killed it.
-    pub signal: Option<i32>,
-    /// Its stderr lines.
-    pub stderr: Vec<String>,
-    /// Its stdout lines.
-    pub stdout: Vec<String>,
-    /// When it ended, after the start.
-    pub after: Duration,
-}
-
-/// How the launch ended.
-#[derive(Debug, Clone)]
-pub struct LaunchOutcome {
-    /// The supervisor's exit code.
-    pub exit: u8,
-    /// The one line naming the fault, if there was one.
-    pub fault: Option<String>,
-    /// Each process (plant, controller, actuator).
-    pub procs: Vec<ProcEnd>,
-    /// The run folder.
-    pub out: PathBuf,
-    /// The run's summary, if one was written (or recovered).
-    pub summary: Option<Summary>,
-    /// Warnings of the processes, each once.
-    pub warnings: Vec<String>,
-}
-
-impl LaunchOutcome {
-    /// The process of `role`.
-    pub fn proc(&self, role: Role) -> &ProcEnd {
-        self.procs
-            .iter()
-            .find(|p| p.role == role)
-            .unwrap_or_else(|| panic!("{role} ran on another host (--remote)"))
-    }
-}
-
-/// The first process that ended unsuccessfully, as the supervisor saw it.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct FirstFailure {
-    /// Which.
-    pub(super) role: Role,
-    /// How it ended.
-    pub(super) status: ExitStatus,
-    /// Steps committed by then (the largest count seen before).
-    pub(super) committed: u64,
-}
-
 /// Catch SIGINT/SIGTERM in the supervisor (they are forwarded): the one
 /// handler of the runtime, read with [`stop_requested`].
 pub fn catch_signals() {
@@ -229,6 +175,13 @@ impl Running {
             unsafe {
                 libc::kill(pid as i32, sig);
             }
+        }
+    }
+
+    /// Send `sig` to each of the three (those running on this host).
+    pub fn signal_all(&self, sig: i32) {
+        for role in Role::ALL {
+            self.signal(role, sig);
         }
     }
 
@@ -348,7 +301,7 @@ impl Running {
     fn finish(self, first: Option<FirstFailure>) -> LaunchOutcome {
         use std::os::unix::process::ExitStatusExt;
         let take = |l: &Lines| l.lock().map(|v| v.clone()).unwrap_or_default();
-        let mut procs: Vec<ProcEnd> = [Role::Plant, Role::Ctrl, Role::Actuator]
+        let mut procs: Vec<ProcEnd> = Role::ALL
             .iter()
             .filter_map(|r| self.procs.iter().find(|p| p.role == *r))
             .map(|p| {

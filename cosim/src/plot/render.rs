@@ -317,8 +317,7 @@ where
     };
     let mut labelled = draw_bands(c, p, &axes)?;
     labelled |= draw_series(c, p, &axes)?;
-    labelled |= draw_vlines(c, p, &axes)?;
-    labelled |= draw_marks(c, p, &axes)?;
+    labelled |= draw_verticals(c, p, &axes)?;
     draw_empty_note(c, p)?;
     if labelled {
         draw_legend(c, p)?;
@@ -445,59 +444,44 @@ where
     Ok(labelled)
 }
 
-/// The red vertical lines; whether one has a label.
-fn draw_vlines<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel, ax: &Axes) -> DrawResult<bool>
+/// The vertical lines: the red ones (solid, 1 px), then the marks (dashed,
+/// 2 px, in their colours); whether one has a label.
+fn draw_verticals<'a, DB, X, Y>(
+    c: Chart<'a, '_, DB, X, Y>,
+    p: &Panel,
+    ax: &Axes,
+) -> DrawResult<bool>
 where
     DB: DrawingBackend + 'a,
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
     let (y0, y1) = ax.y;
+    // (where it is drawn, its x in data units, style, dashed, label)
+    let red = p.vlines.iter().map(|(x, label)| {
+        let style = RED.stroke_width(1);
+        (ax.near_x(*x), *x, style, false, label.as_str())
+    });
+    let marks = p
+        .marks
+        .iter()
+        .map(|m| (m.x, m.x, m.color.stroke_width(2), true, m.label.as_str()));
     let mut labelled = false;
-    for (x, label) in &p.vlines {
-        if !ax.ok_x(*x) {
+    for (at, x, style, dashed, label) in red.chain(marks) {
+        if !ax.ok_x(x) {
             continue;
         }
-        let x = ax.near_x(*x);
-        let anno = c
-            .draw_series(LineSeries::new(vec![(x, y0), (x, y1)], RED.stroke_width(1)))
-            .map_err(err)?;
+        let line = vec![(at, y0), (at, y1)];
+        let anno = if dashed {
+            c.draw_series(DashedLineSeries::new(line, 6, 4, style))
+        } else {
+            c.draw_series(LineSeries::new(line, style))
+        }
+        .map_err(err)?;
         if !label.is_empty() {
             labelled = true;
-            anno.label(label.as_str())
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED.stroke_width(1)));
-        }
-    }
-    Ok(labelled)
-}
-
-/// The dashed marks in their colours; whether one has a label.
-fn draw_marks<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel, ax: &Axes) -> DrawResult<bool>
-where
-    DB: DrawingBackend + 'a,
-    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
-    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
-{
-    let (y0, y1) = ax.y;
-    let mut labelled = false;
-    for m in &p.marks {
-        if !ax.ok_x(m.x) {
-            continue;
-        }
-        let color = m.color;
-        let anno = c
-            .draw_series(DashedLineSeries::new(
-                vec![(m.x, y0), (m.x, y1)],
-                6,
-                4,
-                color.stroke_width(2),
-            ))
-            .map_err(err)?;
-        if !m.label.is_empty() {
-            labelled = true;
-            anno.label(m.label.as_str()).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-            });
+            anno.label(label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
         }
     }
     Ok(labelled)

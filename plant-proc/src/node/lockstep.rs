@@ -7,8 +7,8 @@
 //! virtual time: the same loop as `cosim sim`.
 
 use super::outcome::{LoopResult, Outcome};
-use super::ports::{check_seq, connect, Ports};
-use super::PlantConfig;
+use super::ports::{check_seq, Ports};
+use super::{Link, PlantConfig};
 use crate::engine::{self, Peers, Tick, Virtual};
 use crate::world::{Begun, World};
 use shared_types::record::hist::LatencyHist;
@@ -86,22 +86,17 @@ impl<Tr: Transport> Peers for Lockstep<'_, Tr> {
     }
 }
 
-/// Connect, step until done, shut down, render.
-pub fn run<Tr: Transport>(
-    mut tr: Tr,
+/// Step until done, shut down, render.
+pub(super) fn run<Tr: Transport>(
+    mut link: Link<Tr>,
     cfg: &PlantConfig,
     mut world: World,
     mut rec: Recorder,
 ) -> Outcome {
-    let transport = tr.name();
-    let mut ports = match connect(&mut tr, &cfg.hello, cfg.timeout) {
-        Ok(p) => p,
-        Err(e) => return Outcome::finish(LoopResult::failed(e, transport), rec, &world, cfg),
-    };
-    let waiter = Waiter::new(cfg.wait, cfg.timeout);
+    let (ports, waiter, transport) = (&mut link.ports, link.waiter, link.transport);
     let n = world.order() as u32;
     let mut peers = Lockstep {
-        ports: &mut ports,
+        ports: &mut *ports,
         waiter,
         n,
         round_trip: LatencyHist::new(),

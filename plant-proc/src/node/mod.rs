@@ -25,7 +25,7 @@ use shared_types::runtime::args::{CommonArgs, Mode, PlantArgs, TransportKind};
 use shared_types::runtime::handshake::hello_for;
 use shared_types::runtime::process::{Context, Finish};
 use shared_types::runtime::transport::{iox::Iox, uds::Uds, Transport, TransportOptions};
-use shared_types::runtime::wait::WaitStrategy;
+use shared_types::runtime::wait::{WaitStrategy, Waiter};
 use shared_types::runtime::NodeError;
 use shared_types::services::Role;
 use shared_types::wire::Hello;
@@ -202,12 +202,34 @@ fn run_opened<Tr: Transport>(
     }
 }
 
-/// Run the plant over `tr` with a ready world and record.
-pub fn run<Tr: Transport>(tr: Tr, cfg: &PlantConfig, world: World, rec: Recorder) -> Outcome {
+/// Run the plant over `tr` with a ready world and record: connect to the
+/// two peers, then the mode's loop.
+pub fn run<Tr: Transport>(mut tr: Tr, cfg: &PlantConfig, world: World, rec: Recorder) -> Outcome {
+    let transport = tr.name();
+    let ports = match ports::connect(&mut tr, &cfg.hello, cfg.timeout) {
+        Ok(p) => p,
+        Err(e) => return Outcome::finish(LoopResult::failed(e, transport), rec, &world, cfg),
+    };
+    let link = Link {
+        ports,
+        waiter: Waiter::new(cfg.wait, cfg.timeout),
+        transport,
+    };
     match cfg.mode {
-        Mode::Lockstep => lockstep::run(tr, cfg, world, rec),
-        Mode::Realtime => realtime::run(tr, cfg, world, rec),
+        Mode::Lockstep => lockstep::run(link, cfg, world, rec),
+        Mode::Realtime => realtime::run(link, cfg, world, rec),
     }
+}
+
+/// The plant connected to its two peers: what both modes' loops start from.
+#[derive(Debug)]
+pub(crate) struct Link<Tr: Transport> {
+    /// The three ports and the peers' Hellos.
+    pub(crate) ports: ports::Ports<Tr>,
+    /// How samples are awaited (the flags' strategy and timeout).
+    pub(crate) waiter: Waiter,
+    /// The transport's name, for the summary.
+    pub(crate) transport: &'static str,
 }
 
 /// `run_opened` for tests: the in-memory transport.

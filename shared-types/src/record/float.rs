@@ -49,7 +49,8 @@
 //! bit patterns and typical values; an ignored test checks 100,000,000
 //! random bit patterns.
 
-/// Appends `v` formatted exactly like `format!("{}", v)`.
+/// Appends `v` formatted exactly like `format!("{}", v)` (the example is
+/// asserted in `tests/it/float_format.rs`).
 ///
 /// ```
 /// let mut out = Vec::new();

@@ -129,25 +129,14 @@ fn list(names: &[String]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::path::PathBuf;
 
-    /// A scratch folder removed on drop (also when a test fails).
-    struct Scratch(PathBuf);
-
-    impl Scratch {
-        fn new(tag: &str) -> Scratch {
-            let d = std::env::temp_dir()
-                .join(format!("shared-types-folder-{tag}-{}", std::process::id()));
-            let _ = std::fs::remove_dir_all(&d);
-            std::fs::create_dir_all(&d).expect("scratch");
-            Scratch(d)
-        }
-    }
-
-    impl Drop for Scratch {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
+    /// A fresh folder under the system's temporary folder, removed on drop.
+    fn scratch(tag: &str) -> tempfile::TempDir {
+        let prefix = format!("shared-types-folder-{tag}-");
+        tempfile::Builder::new()
+            .prefix(&prefix)
+            .tempdir()
+            .expect("scratch")
     }
 
     fn touch(dir: &Path, name: &str) {
@@ -208,45 +197,45 @@ mod tests {
 
     #[test]
     fn a_new_or_empty_folder_is_claimed() {
-        let s = Scratch::new("new");
-        assert!(claim(&s.0.join("not-yet"), None)
+        let s = scratch("new");
+        assert!(claim(&s.path().join("not-yet"), None)
             .expect("a new folder")
             .is_empty());
-        assert!(!s.0.join("not-yet").exists(), "claim creates nothing");
-        assert!(claim(&s.0, None).expect("an empty folder").is_empty());
-        touch(&s.0, "launch.log");
-        touch(&s.0, "notes.txt");
-        assert!(claim(&s.0, None).expect("only other files").is_empty());
-        assert_eq!(names(&s.0), ["launch.log", "notes.txt"]);
+        assert!(!s.path().join("not-yet").exists(), "claim creates nothing");
+        assert!(claim(s.path(), None).expect("an empty folder").is_empty());
+        touch(s.path(), "launch.log");
+        touch(s.path(), "notes.txt");
+        assert!(claim(s.path(), None).expect("only other files").is_empty());
+        assert_eq!(names(s.path()), ["launch.log", "notes.txt"]);
     }
 
     #[test]
     fn an_earlier_run_is_replaced_and_named_in_one_line() {
-        let s = Scratch::new("replace");
+        let s = scratch("replace");
         for f in ["trace.csv", "summary.json", "x1.png", "launch.log"] {
-            touch(&s.0, f);
+            touch(s.path(), f);
         }
-        let gone = claim(&s.0, None).expect("replaced");
+        let gone = claim(s.path(), None).expect("replaced");
         assert_eq!(gone, ["summary.json", "trace.csv", "x1.png"]);
         assert_eq!(
-            replaced_note(&s.0, &gone).expect("a note"),
+            replaced_note(s.path(), &gone).expect("a note"),
             format!(
                 "replaced the earlier run in {} (summary.json, trace.csv, x1.png)",
-                s.0.display()
+                s.path().display()
             )
         );
-        assert_eq!(names(&s.0), ["launch.log"]);
-        assert_eq!(replaced_note(&s.0, &[]), None);
+        assert_eq!(names(s.path()), ["launch.log"]);
+        assert_eq!(replaced_note(s.path(), &[]), None);
     }
 
     #[test]
     fn many_files_are_listed_in_short() {
-        let s = Scratch::new("many");
+        let s = scratch("many");
         for i in 1..=6 {
-            touch(&s.0, &format!("x{i}.png"));
+            touch(s.path(), &format!("x{i}.png"));
         }
-        let gone = claim(&s.0, None).expect("replaced");
-        let note = replaced_note(&s.0, &gone).expect("a note");
+        let gone = claim(s.path(), None).expect("replaced");
+        let note = replaced_note(s.path(), &gone).expect("a note");
         assert!(
             note.contains("(x1.png, x2.png, x3.png, x4.png, … (6 files))"),
             "{note}"
@@ -255,7 +244,7 @@ mod tests {
 
     #[test]
     fn exactly_the_run_files_are_removed() {
-        let s = Scratch::new("exact");
+        let s = scratch("exact");
         let run = [
             "record.bin",
             "trace.csv",
@@ -271,44 +260,44 @@ mod tests {
         ];
         let other = ["launch.log", "notes.txt", "my_plot.png", "soak.csv"];
         for f in run.iter().chain(&other) {
-            touch(&s.0, f);
+            touch(s.path(), f);
         }
         // A folder and a link named like run files belong to someone else.
-        std::fs::create_dir(s.0.join("z1.png")).expect("mkdir");
-        std::os::unix::fs::symlink("/dev/null", s.0.join("u.svg")).expect("symlink");
-        assert_eq!(claim(&s.0, None).expect("replaced").len(), run.len());
+        std::fs::create_dir(s.path().join("z1.png")).expect("mkdir");
+        std::os::unix::fs::symlink("/dev/null", s.path().join("u.svg")).expect("symlink");
+        assert_eq!(claim(s.path(), None).expect("replaced").len(), run.len());
         let mut left: Vec<&str> = other.to_vec();
         left.extend(["u.svg", "z1.png"]);
         left.sort();
-        assert_eq!(names(&s.0), left);
-        assert!(claim(&s.0, None)
+        assert_eq!(names(s.path()), left);
+        assert!(claim(s.path(), None)
             .expect("now the folder is free")
             .is_empty());
     }
 
     #[test]
     fn the_replayed_run_is_not_replaced() {
-        let s = Scratch::new("self");
-        touch(&s.0, "record.bin");
-        let e = claim(&s.0, Some(&s.0.join(".")))
+        let s = scratch("self");
+        touch(s.path(), "record.bin");
+        let e = claim(s.path(), Some(&s.path().join(".")))
             .expect_err("refused")
             .to_string();
         assert_eq!(
             e,
             format!(
                 "{} is the run being replayed; give the replay a folder of its own (--out)",
-                s.0.display()
+                s.path().display()
             )
         );
-        assert_eq!(names(&s.0), ["record.bin"], "nothing removed");
-        claim(&s.0, Some(&s.0.join("other"))).expect("another run replayed");
+        assert_eq!(names(s.path()), ["record.bin"], "nothing removed");
+        claim(s.path(), Some(&s.path().join("other"))).expect("another run replayed");
     }
 
     #[test]
     fn a_file_is_not_a_run_folder() {
-        let s = Scratch::new("file");
-        let f = s.0.join("afile");
-        touch(&s.0, "afile");
+        let s = scratch("file");
+        let f = s.path().join("afile");
+        touch(s.path(), "afile");
         let e = claim(&f, None).expect_err("refused").to_string();
         assert_eq!(
             e,

@@ -1,39 +1,25 @@
 //! What the record's integration tests share: a scratch folder removed on
-//! drop, a run's worth of record events, and reading the process's memory.
+//! drop (tempfile's), a run's worth of record events, and reading the process's memory.
 
 #![allow(dead_code)]
 
 use shared_types::record::{ActuatorRecord, ControlRecord, LogMeta, RunMode, Sink};
 use shared_types::scenario::MAX_ORDER;
-use std::path::{Path, PathBuf};
+pub use tempfile::TempDir;
 
 /// Plant order of the test records.
 pub const N: usize = 2;
 /// dt [ns].
 pub const DT_NS: u64 = 1_000_000;
 
-/// A scratch folder under the system's temporary folder, removed on drop
+/// A fresh folder under the system's temporary folder, removed on drop
 /// (also when a test fails).
-#[derive(Debug)]
-pub struct Scratch(pub PathBuf);
-
-impl Scratch {
-    pub fn new(tag: &str) -> Scratch {
-        Scratch::under(&std::env::temp_dir(), tag)
-    }
-
-    pub fn under(parent: &Path, tag: &str) -> Scratch {
-        let d = parent.join(format!("shared-types-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).expect("scratch");
-        Scratch(d)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+pub fn scratch(tag: &str) -> TempDir {
+    let prefix = format!("shared-types-{tag}-");
+    tempfile::Builder::new()
+        .prefix(&prefix)
+        .tempdir()
+        .expect("scratch")
 }
 
 /// The log of a test run of `steps` steps.

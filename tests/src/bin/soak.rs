@@ -64,7 +64,7 @@ fn run(a: &Args) -> Result<Conclusion, String> {
         "run: exit {}, {} steps, {} samples per process; RSS in MiB, growth in KiB (judged: VmRSS less the mapped record, end − after warm-up, medians of {})",
         r.outcome.exit,
         cosim::launch::thousands(steps),
-        r.samples.len() / soak::ROLES.len(),
+        r.samples.len() / shared_types::services::Role::ALL.len(),
         soak::MEDIAN_OF
     );
     let covered = r.samples.last().map_or(0.0, |s| s.t_s / 60.0);

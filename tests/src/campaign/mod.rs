@@ -51,8 +51,6 @@ use shared_types::services::Role;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-/// The three, in the order of every table.
-pub const ROLES: [Role; 3] = [Role::Plant, Role::Ctrl, Role::Actuator];
 /// Steps of the reference beyond the record (the reference must cover it).
 const REFERENCE_MARGIN: u64 = 10;
 /// Simulated length of every trial's run [s]: far longer than any trial.
@@ -136,7 +134,7 @@ impl CampaignConfig {
             seed,
             modes: vec![Mode::Lockstep, Mode::Realtime],
             faults: Fault::ALL.to_vec(),
-            victims: ROLES.to_vec(),
+            victims: Role::ALL.to_vec(),
             steps: (300, 3000),
             timeout_s: defaults::TIMEOUT_S,
             grace_s: defaults::GRACE_S,
@@ -355,7 +353,7 @@ pub fn run_trial(bins: &Bins, t: &Trial, cfg: &CampaignConfig) -> TrialResult {
             return r;
         }
     };
-    let pids: Vec<(Role, u32)> = ROLES.iter().map(|x| (*x, running.pid(*x))).collect();
+    let pids: Vec<(Role, u32)> = Role::ALL.iter().map(|x| (*x, running.pid(*x))).collect();
     let kill_all = |pids: &[(Role, u32)]| {
         for (_, pid) in pids {
             if process_alive(*pid) {

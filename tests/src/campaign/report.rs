@@ -2,13 +2,23 @@
 //! Markdown table per (mode, signal, victim), and `trials.csv` (one row
 //! per trial).
 
-use super::{Fault, Replay, TrialResult, ROLES};
+use super::{Fault, Replay, TrialResult};
 use shared_types::runtime::Mode;
 use shared_types::services::Role;
 use std::path::Path;
 use std::time::Duration;
 
 impl TrialResult {
+    /// Each failed check and its detail, `; `-separated (empty if none).
+    fn failures_text(&self) -> String {
+        let each: Vec<String> = self
+            .failures
+            .iter()
+            .map(|f| format!("{:?}: {}", f.check, f.detail))
+            .collect();
+        each.join("; ")
+    }
+
     /// One line: the trial and how it went.
     pub fn line(&self) -> String {
         let t = &self.trial;
@@ -18,11 +28,7 @@ impl TrialResult {
         let verdict = if self.passed() {
             "ok".to_string()
         } else {
-            self.failures
-                .iter()
-                .map(|f| format!("{:?}: {}", f.check, f.detail))
-                .collect::<Vec<_>>()
-                .join("; ")
+            self.failures_text()
         };
         format!(
             "#{:<3} {:<8} {} {:<15} at step {:>5} (seed {:>7}): detected in {det}, exit {}: {verdict}",
@@ -52,12 +58,7 @@ pub fn write_csv(path: &Path, results: &[TrialResult]) -> Result<(), String> {
             Replay::Compared => "compared".to_string(),
             Replay::NotReplayable(why) => format!("not replayable: {why}"),
         };
-        let failures = r
-            .failures
-            .iter()
-            .map(|f| format!("{:?}: {}", f.check, f.detail))
-            .collect::<Vec<_>>()
-            .join("; ");
+        let failures = r.failures_text();
         s += &format!(
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             t.index,
@@ -143,7 +144,7 @@ pub fn table(results: &[TrialResult]) -> String {
 }
 
 fn role_order(r: Role) -> usize {
-    ROLES.iter().position(|x| *x == r).unwrap_or(0)
+    Role::ALL.iter().position(|x| *x == r).unwrap_or(0)
 }
 
 fn median(sorted: &[Duration]) -> Option<Duration> {

@@ -11,7 +11,7 @@
 
 #![allow(dead_code)]
 
-use cosim_tests::{bins, profile_dir, unique_domain, Flags, Scratch};
+use cosim_tests::{bins, profile_dir, run_ok, unique_domain, Flags, Scratch};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::OnceLock;
@@ -30,26 +30,8 @@ pub fn client(rel: &str) -> PathBuf {
     root().join("clients/python").join(rel)
 }
 
-fn ok(cmd: &mut Command) -> Result<(), String> {
-    let out = cmd
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .output()
-        .map_err(|e| format!("{cmd:?}: {e}"))?;
-    if out.status.success() {
-        Ok(())
-    } else {
-        let err = String::from_utf8_lossy(&out.stderr);
-        Err(format!(
-            "{cmd:?} failed ({}): {}",
-            out.status,
-            err.lines().last().unwrap_or("")
-        ))
-    }
-}
-
 fn make_python() -> Result<PathBuf, String> {
-    let has_wheel = |py: &Path| ok(Command::new(py).args(["-c", "import iceoryx2"]));
+    let has_wheel = |py: &Path| run_ok(Command::new(py).args(["-c", "import iceoryx2"]));
     if let Some(p) = std::env::var_os("COSIM_PYTHON") {
         let p = PathBuf::from(p);
         has_wheel(&p).map_err(|e| format!("COSIM_PYTHON: {e}"))?;
@@ -63,10 +45,12 @@ fn make_python() -> Result<PathBuf, String> {
     if py.exists() && has_wheel(&py).is_ok() {
         return Ok(py);
     }
-    ok(Command::new("python3").args(["-m", "venv"]).arg(&venv))?;
-    ok(Command::new(&py)
-        .args(["-m", "pip", "install", "--quiet", "-r"])
-        .arg(client("requirements.txt")))?;
+    run_ok(Command::new("python3").args(["-m", "venv"]).arg(&venv))?;
+    run_ok(
+        Command::new(&py)
+            .args(["-m", "pip", "install", "--quiet", "-r"])
+            .arg(client("requirements.txt")),
+    )?;
     has_wheel(&py)?;
     Ok(py)
 }

@@ -22,8 +22,8 @@ mod skips;
 pub mod stats;
 
 use super::outcome::{End, LoopResult, Outcome};
-use super::ports::{connect, Ports};
-use super::PlantConfig;
+use super::ports::Ports;
+use super::{Link, PlantConfig};
 use crate::engine;
 use crate::world::World;
 use clock::RtClock;
@@ -44,26 +44,21 @@ const LEAD_NS: u64 = 2_000_000;
 /// Warm-up pings around the ring before tick 0.
 pub const PINGS: u64 = 200;
 
-/// Connect, warm up, tick until done, shut down, render.
-pub fn run<Tr: Transport>(
-    mut tr: Tr,
+/// Warm up, tick until done, shut down, render.
+pub(crate) fn run<Tr: Transport>(
+    mut link: Link<Tr>,
     cfg: &PlantConfig,
     mut world: World,
     mut rec: Recorder,
 ) -> Outcome {
-    let transport = tr.name();
-    let mut ports = match connect(&mut tr, &cfg.hello, cfg.timeout) {
-        Ok(p) => p,
-        Err(e) => return Outcome::finish(LoopResult::failed(e, transport), rec, &world, cfg),
-    };
+    let (ports, waiter, transport) = (&mut link.ports, link.waiter, link.transport);
     let n = world.order() as u32;
-    let waiter = Waiter::new(cfg.wait, cfg.timeout);
     let hygiene = HygieneReport {
         plant: cfg.hygiene.clone(),
         ctrl: hygiene_of(ports.peers.hello(Role::Ctrl)),
         act: hygiene_of(ports.peers.hello(Role::Actuator)),
     };
-    if let Err(e) = warm_up(&mut ports, &waiter, n) {
+    if let Err(e) = warm_up(ports, &waiter, n) {
         let end = End::Failed(e);
         ports.shutdown(&end, 0, n, &waiter);
         let r = LoopResult::failed_end(end, transport);
@@ -72,7 +67,7 @@ pub fn run<Tr: Transport>(
     let t0 = mono_ns() + LEAD_NS;
     rec.set_t0(t0);
     let mut clock = RtClock::new(t0, cfg.period_ns, cfg.spin_ns);
-    let mut peers = RealtimePeers::new(&mut ports, cfg, &world, t0);
+    let mut peers = RealtimePeers::new(ports, cfg, &world, t0);
     let end = engine::run(&mut world, &mut peers, &mut clock, &mut rec);
     let loop_end = mono_ns();
     let allocs = clock.warm.map(AllocSnapshot::since);

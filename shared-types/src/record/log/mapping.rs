@@ -7,7 +7,8 @@
 //! same pointer; all of them see the [`Header`] through
 //! [`Mapping::header`]. Pages behind the writer ([`Mapping::release_upto`])
 //! and behind the renderer ([`Mapping::release`]) leave the process: the
-//! mapping spans the whole capacity, but only a window of it is resident.
+//! mapping spans the whole capacity, but only a window of it is resident
+//! ([`resident_kb`] reads how much, from a process's `smaps`).
 
 use super::layout::{Header, HEADER_BYTES};
 use std::fs::File;
@@ -125,5 +126,49 @@ impl Mapping {
         if upto > before {
             self.release(before, upto);
         }
+    }
+}
+
+/// The resident KiB of the mappings of a `record.bin` in the text of a
+/// `/proc/PID/smaps` (the sum of their `Rss:` lines): how much of the
+/// record a process keeps in memory.
+pub fn resident_kb(smaps: &str) -> u64 {
+    let suffix = format!("/{}", super::layout::LOG_FILE);
+    let mut inside = false;
+    let mut kb = 0;
+    for l in smaps.lines() {
+        let first = l.split_whitespace().next().unwrap_or("");
+        // A mapping's header line starts with its address range.
+        if first.contains('-') && first.chars().all(|c| c.is_ascii_hexdigit() || c == '-') {
+            inside = l.trim_end().ends_with(&suffix);
+        } else if inside {
+            if let Some(v) = l.strip_prefix("Rss:") {
+                kb += v
+                    .split_whitespace()
+                    .next()
+                    .and_then(|v| v.parse::<u64>().ok())
+                    .unwrap_or(0);
+            }
+        }
+    }
+    kb
+}
+
+#[cfg(test)]
+mod tests {
+    /// Only the `Rss:` lines of `record.bin`'s mappings are summed.
+    #[test]
+    fn resident_kb_sums_the_records_mappings_only() {
+        let smaps = "\
+7f00-7f10 rw-s 00000000 fd:01 12 /run/a/record.bin
+Size:                 64 kB
+Rss:                  12 kB
+7f10-7f20 r--p 00000000 fd:01 13 /usr/lib/libc.so.6
+Rss:                 100 kB
+7f20-7f30 rw-s 00001000 fd:01 12 /run/a/record.bin
+Rss:                   8 kB
+";
+        assert_eq!(super::resident_kb(smaps), 20);
+        assert_eq!(super::resident_kb(""), 0);
     }
 }

@@ -33,6 +33,7 @@ mod tests;
 mod writer;
 
 pub use layout::{LogMeta, LOG_FILE, MAX_LOG_BYTES};
+pub use mapping::resident_kb;
 pub use reader::{LogInfo, LogView};
 pub use render::{render, Rendered, TimingCounts, MISSED_LIST};
 pub use writer::Recorder;

@@ -13,7 +13,6 @@
 
 use super::layout::{flag, slot_words, Header, LogMeta, Slot, HEADER_BYTES, LOG_FILE, VERSION};
 use super::mapping::Mapping;
-use super::render::{Rendered, Renderer};
 use super::RecordError;
 use crate::record::timing::{Skipped, TimingRow};
 use crate::record::trace::{ActuatorRecord, ControlRecord, StepRecord};
@@ -247,11 +246,5 @@ impl LogView {
             b.clear();
         }
         len
-    }
-
-    /// Write `dir/trace.csv` and `dir/timing.csv` from the committed steps.
-    pub fn render(self, dir: &Path) -> Result<Rendered, RecordError> {
-        let mut r = Renderer::new(self, dir)?;
-        r.finish()
     }
 }

@@ -35,6 +35,14 @@ const HALF_BLOCK: u64 = 32_768;
 /// Rows between two drops of the rendered pages.
 const RELEASE_EVERY: u64 = 4096;
 
+impl LogView {
+    /// Write `dir/trace.csv` and `dir/timing.csv` from the committed steps.
+    pub fn render(self, dir: &Path) -> Result<Rendered, RecordError> {
+        let mut r = Renderer::new(self, dir)?;
+        r.finish()
+    }
+}
+
 /// Renders a log into `trace.csv` and `timing.csv`, row by row: all at
 /// once at the end, or (following a writer) rows far enough behind the
 /// committed steps that no sample can still arrive for them.

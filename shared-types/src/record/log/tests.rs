@@ -11,28 +11,21 @@ use crate::record::trace::{ActuatorRecord, ControlRecord};
 use crate::record::{Missing, Sink};
 use crate::scenario::MAX_ORDER;
 use rand::{RngExt, SeedableRng};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::atomic::{AtomicI32, Ordering};
+use tempfile::TempDir;
 
 const N: usize = 2;
 const DT_NS: u64 = 1_000_000;
 
-/// A scratch folder removed on drop (also when a test fails).
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(tag: &str) -> Scratch {
-        let d = std::env::temp_dir().join(format!("shared-types-log-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).expect("scratch");
-        Scratch(d)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+/// A fresh folder under the system's temporary folder, removed on drop
+/// (also when a test fails).
+fn scratch(tag: &str) -> TempDir {
+    let prefix = format!("shared-types-log-{tag}-");
+    tempfile::Builder::new()
+        .prefix(&prefix)
+        .tempdir()
+        .expect("scratch")
 }
 
 /// One record event, as the world step reports it.
@@ -151,12 +144,12 @@ fn csvs(dir: &Path) -> (Vec<u8>, Vec<u8>) {
 }
 
 /// Render `evs` with a writer that finishes normally.
-fn reference(tag: &str, steps: u64, evs: &[Ev]) -> (Scratch, (Vec<u8>, Vec<u8>)) {
-    let dir = Scratch::new(tag);
-    let mut rec = Recorder::create(&dir.0, &meta(steps)).expect("reference record");
+fn reference(tag: &str, steps: u64, evs: &[Ev]) -> (TempDir, (Vec<u8>, Vec<u8>)) {
+    let dir = scratch(tag);
+    let mut rec = Recorder::create(dir.path(), &meta(steps)).expect("reference record");
     feed(&mut rec, evs);
     rec.finish().expect("reference render");
-    let c = csvs(&dir.0);
+    let c = csvs(dir.path());
     (dir, c)
 }
 
@@ -186,8 +179,8 @@ struct Tear {
 /// Feed `evs[..=tear.index]` to a writer in a forked child, SIGKILL it
 /// between the words of the slot that event writes, and return the
 /// record's folder.
-fn killed_between_words(tag: &str, steps: u64, evs: &[Ev], tear: &Tear) -> Scratch {
-    let dir = Scratch::new(tag);
+fn killed_between_words(tag: &str, steps: u64, evs: &[Ev], tear: &Tear) -> TempDir {
+    let dir = scratch(tag);
     let mut fds = [0; 2];
     // SAFETY: pipe fills the two descriptors we own.
     assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0, "pipe");
@@ -198,7 +191,7 @@ fn killed_between_words(tag: &str, steps: u64, evs: &[Ev], tear: &Tear) -> Scrat
     if pid == 0 {
         let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             TORN.store(fds[1], Ordering::Relaxed);
-            let Ok(mut rec) = Recorder::create(&dir.0, &meta(steps)) else {
+            let Ok(mut rec) = Recorder::create(dir.path(), &meta(steps)) else {
                 return;
             };
             feed(&mut rec, &evs[..tear.index]);
@@ -249,10 +242,10 @@ fn assert_torn_run_renders_its_committed_rows(tag: &str, pick: impl Fn(&[Ev]) ->
     let tear = pick(&evs);
     let crashed = killed_between_words(&format!("{tag}-killed"), STEPS, &evs, &tear);
     let committed = steps_in(&evs[..tear.index]);
-    let (info, r) = render(&crashed.0).expect("recover renders the killed record");
+    let (info, r) = render(crashed.path()).expect("recover renders the killed record");
     assert!(!info.finished && !r.finished, "the writer did not finish");
     assert_eq!(info.committed, committed, "committed rows");
-    let (trace, timing) = csvs(&crashed.0);
+    let (trace, timing) = csvs(crashed.path());
     let (_reference, (ref_trace, ref_timing)) =
         reference(&format!("{tag}-reference"), STEPS, &evs[..tear.index]);
     for (what, got, want) in [
@@ -330,8 +323,8 @@ fn a_writer_killed_between_the_words_of_a_late_sample_keeps_exactly_the_committe
 fn dropped_pages_keep_their_words() {
     const STEPS: u64 = 100_000;
     let evs = events(STEPS, 3);
-    let dir = Scratch::new("dropped");
-    let mut rec = Recorder::create(&dir.0, &meta(STEPS)).expect("record");
+    let dir = scratch("dropped");
+    let mut rec = Recorder::create(dir.path(), &meta(STEPS)).expect("record");
     // Every page behind the writer leaves the process after each step.
     for (i, e) in evs.iter().enumerate() {
         feed(&mut rec, std::slice::from_ref(e));
@@ -341,17 +334,20 @@ fn dropped_pages_keep_their_words() {
     }
     rec.finish().expect("render");
     let (_r, want) = reference("dropped-reference", STEPS, &evs);
-    assert!(csvs(&dir.0) == want, "the rendering equals the reference");
+    assert!(
+        csvs(dir.path()) == want,
+        "the rendering equals the reference"
+    );
 }
 
 #[test]
 fn a_record_without_a_planned_length_takes_only_the_disk_it_uses() {
     const STEPS: u64 = 50_000;
     let evs = events(STEPS, 5);
-    let dir = Scratch::new("until-stopped");
-    let mut rec = Recorder::create(&dir.0, &meta(LogMeta::UNTIL_STOPPED)).expect("record");
+    let dir = scratch("until-stopped");
+    let mut rec = Recorder::create(dir.path(), &meta(LogMeta::UNTIL_STOPPED)).expect("record");
     feed(&mut rec, &evs);
-    let len = std::fs::metadata(dir.0.join(super::LOG_FILE))
+    let len = std::fs::metadata(dir.path().join(super::LOG_FILE))
         .expect("record.bin")
         .len();
     let slot = (super::layout::slot_words(N) * 8) as u64;
@@ -362,13 +358,16 @@ fn a_record_without_a_planned_length_takes_only_the_disk_it_uses() {
     let r = rec.finish().expect("render");
     assert_eq!(r.committed, STEPS);
     let (_r, want) = reference("until-stopped-reference", STEPS, &evs);
-    assert!(csvs(&dir.0) == want, "the rendering equals a planned run's");
+    assert!(
+        csvs(dir.path()) == want,
+        "the rendering equals a planned run's"
+    );
 }
 
 #[test]
 fn a_file_is_not_a_run_folder() {
-    let dir = Scratch::new("afile");
-    let file = dir.0.join("afile");
+    let dir = scratch("afile");
+    let file = dir.path().join("afile");
     std::fs::write(&file, b"x").expect("write");
     for out in [file.clone(), file.join("run")] {
         let e = Recorder::create(&out, &meta(10)).expect_err("refused");

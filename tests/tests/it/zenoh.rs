@@ -8,8 +8,8 @@
 //! inside the namespaces made here.
 
 use cosim_tests::{
-    assert_same_trace, bins, cosim_bin, reference, trace, unique_domain, wait_for_steps, Scratch,
-    Spec,
+    assert_same_trace, bins, cosim_bin, reference, run_ok, trace, unique_domain, wait_for_steps,
+    Scratch, Spec,
 };
 use shared_types::services::Role;
 use std::process::{Command, Stdio};
@@ -62,27 +62,9 @@ struct Netns {
     names: [String; 2],
 }
 
-/// Run `cmd args`; its stderr as the error.
-fn run_cmd(cmd: &str, args: &[&str]) -> Result<(), String> {
-    let o = Command::new(cmd)
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .map_err(|e| format!("{cmd}: {e}"))?;
-    if o.status.success() {
-        Ok(())
-    } else {
-        Err(format!(
-            "{cmd} {}: {}",
-            args.join(" "),
-            String::from_utf8_lossy(&o.stderr).trim()
-        ))
-    }
-}
-
 impl Netns {
     fn ip(args: &[&str]) -> Result<(), String> {
-        run_cmd("ip", args)
+        run_ok(Command::new("ip").args(args))
     }
 
     /// `A` (10.231.X.1) and `B` (10.231.X.2), or why not.
@@ -117,7 +99,7 @@ impl Netns {
     fn tc(n: &str, args: &[&str]) -> Result<(), String> {
         let mut a = vec!["-n", n];
         a.extend_from_slice(args);
-        run_cmd("tc", &a)
+        run_ok(Command::new("tc").args(&a))
     }
 }
 

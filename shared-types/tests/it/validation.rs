@@ -298,9 +298,8 @@ fn quoted_line_breaks_stay_one_line() {
         .expect_err("bad override")
         .to_string();
     assert!(!e.contains('\n') && e.contains("chaotic\\n"), "{e:?}");
-    let dir = std::env::temp_dir().join(format!("cosim-schedule-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("dir");
-    let p = dir.join("schedule.txt");
+    let dir = crate::common::scratch("schedule");
+    let p = dir.path().join("schedule.txt");
     std::fs::write(&p, "0 1\r5 2\n").expect("write");
     let e = s
         .apply_overrides(&Overrides {
@@ -313,7 +312,6 @@ fn quoted_line_breaks_stay_one_line() {
         !e.contains('\r') && e.contains("expected `t mode`"),
         "{e:?}"
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// A switching signal faster than the step grid is refused: its events

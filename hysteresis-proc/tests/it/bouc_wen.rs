@@ -5,9 +5,7 @@
 //! checked in `bouc_wen_exact.rs`.
 #![allow(clippy::unwrap_used)]
 
-mod common;
-
-use common::params;
+use crate::common::params;
 use hysteresis_proc::{integrate_increment, BoucWen, BoucWenError, BoucWenParams, Method};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Lcg128Xsl64;

@@ -4,41 +4,11 @@
 //! everything else; a replay into the folder it replays is refused; `--out`
 //! naming a file is blamed on the folder.
 
-mod common;
-
-use common::TempDir;
-use std::path::Path;
-use std::process::Command;
-
-/// `cosim ARGS…`: (exit code, stdout, stderr).
-fn cosim(args: &[&str]) -> (Option<i32>, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_cosim"))
-        .args(args)
-        .output()
-        .expect("run cosim");
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
-
-fn names(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .expect("read")
-        .map(|e| e.expect("entry").file_name().into_string().expect("utf-8"))
-        .collect();
-    v.sort();
-    v
-}
+use crate::common::{cosim, names, s, temp_dir};
 
 #[test]
 fn a_run_owns_its_folder() {
-    let tmp = TempDir::new("run-folder");
+    let tmp = temp_dir("run-folder");
     let dir = tmp.path().join("run");
     let sim = |duration: &str, extra: &[&str]| {
         let mut a = vec!["sim", "--duration", duration, "--out", s(&dir)];

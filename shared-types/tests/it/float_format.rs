@@ -355,3 +355,13 @@ fn integral_values() {
     }
     println!("integral_values: {} values checked", c.count);
 }
+
+/// The example of `push_f64`'s documentation.
+#[test]
+fn the_documented_example_holds() {
+    let mut out = Vec::new();
+    push_f64(&mut out, 1e-7);
+    out.push(b',');
+    push_f64(&mut out, 2.0);
+    assert_eq!(out, b"0.0000001,2");
+}

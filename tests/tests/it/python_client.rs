@@ -15,10 +15,8 @@
 //! Without a Python that has the iceoryx2 wheel the tests say so and pass
 //! (python_common: `COSIM_PYTHON`, `COSIM_REQUIRE_PYTHON`).
 
-mod python_common;
-
+use crate::python_common::{assert_all_ok, fingerprint, python, Run};
 use cosim_tests::{assert_same_trace, reference, rows};
-use python_common::{assert_all_ok, fingerprint, python, Run};
 use shared_types::record::trace::read_trace;
 use std::time::Duration;
 

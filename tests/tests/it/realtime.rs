@@ -17,7 +17,7 @@ use cosim_tests::{
 use shared_types::record::hist::Hgrm;
 use shared_types::record::summary::EndedBy;
 use shared_types::services::Role;
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::Duration;
 
 /// A real-time run of example2 at `rate` × real time (1000·rate Hz).
@@ -420,21 +420,19 @@ fn a_run_until_stopped_ends_on_ctrl_c_and_equals_its_replay() {
     let file = dir.join("short.toml");
     std::fs::write(&file, text).expect("write the scenario");
     let out = dir.join("run");
-    let child = Command::new(cosim_bin())
-        .arg("launch")
-        .arg("--scenario")
-        .arg(&file)
-        .args(["--seed", "21", "--duration", "inf", "--grace", "5"])
-        .args(["--no-status", "--out"])
-        .arg(&out)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("runs cosim launch");
-    let o = cosim_tests::interrupt_at_step(child, &out, 2000, Duration::from_secs(120));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(130), "{err}");
+    let file = file.to_str().expect("a UTF-8 path");
+    let args = [
+        "--scenario",
+        file,
+        "--seed",
+        "21",
+        "--duration",
+        "inf",
+        "--grace",
+        "5",
+    ];
+    let (st, err) = cosim_tests::interrupt_launch(args, &out, 2000, Duration::from_secs(120));
+    assert_eq!(st.code(), Some(130), "{err}");
     let said: Vec<&str> = err
         .lines()
         .filter(|l| !l.contains(": warning: ") && !l.contains(": note: "))

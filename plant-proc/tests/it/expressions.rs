@@ -266,7 +266,7 @@ fn milstein_derivatives_of_example1_are_right() {
 /// exmex differentiates ψ for Milstein by recursion: a sum of 25 terms
 /// overflowed the 2 MiB stack of a worker thread (found by the fuzzing).
 /// The derivative now runs on a thread with a deep stack (the validator
-/// bounds ψ for Milstein; see shared-types/tests/validation.rs).
+/// bounds ψ for Milstein; see shared-types/tests/it/validation.rs).
 #[test]
 fn milstein_derivatives_of_long_psi_on_small_stacks() {
     let psi = vec!["x1*x2"; 16].join("+");

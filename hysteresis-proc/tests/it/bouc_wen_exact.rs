@@ -3,9 +3,7 @@
 //! crossing, and their structural properties (docs/MODEL.md §6).
 #![allow(clippy::unwrap_used)]
 
-mod common;
-
-use common::{crossing, params};
+use crate::common::{crossing, params};
 use hysteresis_proc::{
     exact_increment, integrate_increment, BoucWen, BoucWenError, BoucWenParams, Method,
 };

@@ -6,9 +6,7 @@
 //! loop (input held over a step, derivative one step late) keeps it to
 //! 1.5 steps: stable at 354 ms, unstable at 355 ms.
 
-mod common;
-
-use common::TempDir;
+use crate::common::temp_dir;
 use shared_types::record::trace::read_trace;
 use std::process::Command;
 
@@ -26,7 +24,7 @@ fn margin() -> f64 {
 /// max |x1| over the last 10 s of a 60 s noise-free run at latency
 /// `ms`, over max |x1| over the 10 s before: < 1 decays, > 1 grows.
 fn growth(ms: u32) -> f64 {
-    let dir = TempDir::new(&format!("linear-pd-{ms}"));
+    let dir = temp_dir(&format!("linear-pd-{ms}"));
     let out = Command::new(env!("CARGO_BIN_EXE_cosim"))
         .args(["sim", "--scenario", "linear-pd", "--noise-scale", "0"])
         .args(["--latency", &format!("const:{ms}ms"), "--out"])
@@ -79,7 +77,7 @@ fn the_sampled_loop_loses_one_and_a_half_steps_of_the_margin() {
 /// and `cosim plot` draws no θ̂ or ι figure for it.
 #[test]
 fn a_pd_leaves_the_diagnostic_columns_empty_and_gets_no_figures_for_them() {
-    let dir = TempDir::new("pd-columns");
+    let dir = temp_dir("pd-columns");
     let out = Command::new(env!("CARGO_BIN_EXE_cosim"))
         .args(["sim", "--scenario", "example2-pd", "--duration", "0.05"])
         .args(["--plot", "--out"])

@@ -7,10 +7,8 @@
 //! equals its replay. Skipped, with the reason, without a Python that has
 //! the iceoryx2 wheel (python_common).
 
-mod python_common;
-
+use crate::python_common::{client, python};
 use cosim_tests::{assert_ok, assert_same_trace, reference, rows, Spec};
-use python_common::{client, python};
 use std::io::{BufRead, BufReader};
 use std::process::{Child, ChildStdout, Command, Stdio};
 

@@ -16,11 +16,9 @@
 //! Without a Python that has the iceoryx2 wheel the tests say so and pass
 //! (python_common: `COSIM_PYTHON`, `COSIM_REQUIRE_PYTHON`).
 
-mod python_common;
-
+use crate::python_common::{client, python};
 use cosim::launch::{Foreign, LaunchOutcome, LaunchSpec};
 use cosim_tests::{assert_ok, assert_same_trace, bins, reference, rows, wait_for_steps, Spec};
-use python_common::{client, python};
 use shared_types::services::Role;
 use std::path::Path;
 use std::time::Duration;

@@ -5,9 +5,7 @@
 //! writer that stopped and died. The disk is a small tmpfs mounted for the
 //! test (skipped, saying why, where mounting is not permitted).
 
-mod common;
-
-use common::{step, Scratch};
+use crate::common::{scratch, step, TempDir};
 use shared_types::record::log::{render, LOG_FILE};
 use shared_types::record::{LogMeta, Recorder};
 use std::path::{Path, PathBuf};
@@ -53,7 +51,8 @@ impl Drop for Tmpfs {
 /// Record into `dir` until the disk stops it; returns the recorder, its
 /// one-line error and the steps committed.
 fn record_until_full(dir: &Path) -> (Recorder, String, u64) {
-    let mut rec = Recorder::create(dir, &common::meta(LogMeta::UNTIL_STOPPED)).expect("record");
+    let mut rec =
+        Recorder::create(dir, &crate::common::meta(LogMeta::UNTIL_STOPPED)).expect("record");
     for k in 0..50_000_000 {
         step(&mut rec, k);
         if let Some(e) = rec.error() {
@@ -82,14 +81,14 @@ fn assert_one_line_naming(e: &str, dir: &Path, committed: u64) {
 
 /// `trace.csv` and `timing.csv` of the same events, rendered on a roomy
 /// disk by a writer that was not stopped.
-fn reference(steps: u64) -> (Scratch, Vec<u8>, Vec<u8>) {
-    let dir = Scratch::new("record-full-reference");
-    let mut rec = Recorder::create(&dir.0, &common::meta(steps)).expect("reference");
+fn reference(steps: u64) -> (TempDir, Vec<u8>, Vec<u8>) {
+    let dir = scratch("record-full-reference");
+    let mut rec = Recorder::create(dir.path(), &crate::common::meta(steps)).expect("reference");
     for k in 0..steps {
         step(&mut rec, k);
     }
     rec.finish().expect("reference render");
-    let (t, m) = csvs(&dir.0);
+    let (t, m) = csvs(dir.path());
     (dir, t, m)
 }
 

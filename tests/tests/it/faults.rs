@@ -241,14 +241,18 @@ fn a_stopped_peer_is_named_at_the_grace_in_real_time_and_at_the_timeout_in_locks
     }
 }
 
-#[test]
-fn a_run_after_all_three_were_killed_starts_cleanly() {
-    let spec = Spec::new("all-killed", &long("lockstep", "10"));
+/// A long lockstep run of `seed` (tagged `tag`), once it is past step 500.
+fn past_step_500(tag: &str, seed: &str) -> (Spec, Started) {
+    let spec = Spec::new(tag, &long("lockstep", seed));
     let r = spec.start();
     wait_for_steps(&r, 500, Duration::from_secs(60));
-    for role in [Role::Plant, Role::Ctrl, Role::Actuator] {
-        r.signal(role, libc::SIGKILL);
-    }
+    (spec, r)
+}
+
+#[test]
+fn a_run_after_all_three_were_killed_starts_cleanly() {
+    let (spec, r) = past_step_500("all-killed", "10");
+    r.signal_all(libc::SIGKILL);
     let _ = r.wait();
     // The same domain again, no cleanup call in between.
     let again = Spec::new("again", &["--mode", "lockstep", "--duration", "1"]).in_domain_of(&spec);
@@ -259,12 +263,8 @@ fn a_run_after_all_three_were_killed_starts_cleanly() {
 
 #[test]
 fn ctrl_c_stops_all_three_cleanly() {
-    let spec = Spec::new("ctrl-c", &long("lockstep", "11"));
-    let r = spec.start();
-    wait_for_steps(&r, 500, Duration::from_secs(60));
-    for role in [Role::Plant, Role::Ctrl, Role::Actuator] {
-        r.signal(role, libc::SIGINT);
-    }
+    let (spec, r) = past_step_500("ctrl-c", "11");
+    r.signal_all(libc::SIGINT);
     let o = r.wait();
     for p in &o.procs {
         assert_eq!(p.code, Some(130), "{}: {:?}", p.role, p.stderr);
@@ -282,20 +282,9 @@ fn ctrl_c_stops_all_three_cleanly() {
 fn ctrl_c_to_the_supervisor_stops_all_three_cleanly() {
     let dir = Scratch::new("sup-ctrl-c");
     let out = dir.join("run");
-    let child = Command::new(cosim_tests::cosim_bin())
-        .arg("launch")
-        .args(long("lockstep", "13"))
-        .arg("--no-status")
-        .arg("--out")
-        .arg(&out)
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("runs cosim launch");
-    let o = cosim_tests::interrupt_at_step(child, &out, 500, Duration::from_secs(60));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(130), "{err}");
+    let args = long("lockstep", "13");
+    let (st, err) = cosim_tests::interrupt_launch(&args, &out, 500, Duration::from_secs(60));
+    assert_eq!(st.code(), Some(130), "{err}");
     assert_eq!(
         errors(&err),
         ["cosim launch: interrupted"],
@@ -578,7 +567,7 @@ fn bad_input_is_one_line_and_non_zero() {
         (&["--switching", "sometimes"], "--switching"),
         (&["--fifo", "120"], "--fifo"),
     ];
-    for role in [Role::Plant, Role::Ctrl, Role::Actuator] {
+    for role in Role::ALL {
         for (args, needle) in cases {
             let mut a = flags(args);
             if role == Role::Plant {

@@ -3,9 +3,9 @@
 //! sharded runs merged (`--shard I/N`, `cosim mc-merge`) byte for byte equal
 //! to the single run, with one-line errors for bad shard sets.
 
-mod common;
-
-use common::{assert_figure, diverging_scenario, scenario, summary_number, TempDir};
+use crate::common::{
+    assert_figure, cosim, diverging_scenario, s, scenario, summary_number, temp_dir,
+};
 use cosim::mc::{self, McConfig, Shard};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -33,7 +33,7 @@ fn read(p: &std::path::Path) -> Vec<u8> {
 
 #[test]
 fn results_do_not_depend_on_thread_count() {
-    let (d1, d2) = (TempDir::new("mc-t1"), TempDir::new("mc-t2"));
+    let (d1, d2) = (temp_dir("mc-t1"), temp_dir("mc-t2"));
     let r1 = mc::run(&config("example2", Some(11), Some(1.0), 7, 1)).expect("mc 1 thread");
     let r2 = mc::run(&config("example2", Some(11), Some(1.0), 7, 2)).expect("mc 2 threads");
     mc::write(&r1, d1.path()).expect("write");
@@ -80,7 +80,7 @@ fn results_do_not_depend_on_thread_count() {
 #[test]
 fn path_i_equals_cosim_sim_with_seed_s_plus_i() {
     let exe = env!("CARGO_BIN_EXE_cosim");
-    let dir = TempDir::new("mc-paths");
+    let dir = temp_dir("mc-paths");
     let mc_dir = dir.path().join("mc");
     let st = Command::new(exe)
         .args([
@@ -157,7 +157,7 @@ fn path_i_equals_cosim_sim_with_seed_s_plus_i() {
 /// rows written before the divergence).
 #[test]
 fn path_i_equals_run_in_process_when_diverging() {
-    let dir = TempDir::new("mc-paths-div");
+    let dir = temp_dir("mc-paths-div");
     let name = diverging_scenario(dir.path());
     let r = mc::run(&config(&name, Some(5), None, 2, 2)).expect("mc");
     assert_eq!(r.json.diverged.count, 2);
@@ -188,7 +188,7 @@ fn stable_noise_free_scenario_never_diverges() {
 
 #[test]
 fn diverging_scenario_always_diverges() {
-    let dir = TempDir::new("mc-div");
+    let dir = temp_dir("mc-div");
     let name = diverging_scenario(dir.path());
     let r = mc::run(&config(&name, None, None, 8, 2)).expect("mc");
     assert_eq!(r.json.diverged.count, 8);
@@ -229,29 +229,12 @@ fn histogram_quantiles_are_close() {
 /// The files a merge must reproduce byte for byte.
 const MERGED: [&str; 3] = ["mc.json", "mc_timecourse.csv", "mc_paths.csv"];
 
-/// `cosim ARGS…`: (success, stdout, stderr).
-fn cosim(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_cosim"))
-        .args(args)
-        .output()
-        .expect("run cosim");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
-
 /// Through the binary: 9 paths of example2 (1 s) split into N shards, run
 /// with 1 or 2 threads, merged in reverse order, equal the single run for
 /// N = 1, 3, 7 and 12 (three shards with no path).
 #[test]
 fn sharded_runs_merge_to_the_single_run() {
-    let dir = TempDir::new("mc-shards");
+    let dir = temp_dir("mc-shards");
     let run = [
         "mc",
         "--scenario",
@@ -265,8 +248,8 @@ fn sharded_runs_merge_to_the_single_run() {
         let mut a: Vec<&str> = run.to_vec();
         a.extend_from_slice(&["--paths", "9", "--quiet"]);
         a.extend_from_slice(extra);
-        let (ok, _, err) = cosim(&a);
-        assert!(ok, "cosim {a:?}: {err}");
+        let (code, _, err) = cosim(&a);
+        assert_eq!(code, Some(0), "cosim {a:?}: {err}");
     };
     let single = dir.path().join("single");
     run(&["--threads", "2", "--out", s(&single)]);
@@ -286,8 +269,8 @@ fn sharded_runs_merge_to_the_single_run() {
         let mut a = vec!["mc-merge"];
         a.extend(shards.iter().map(|p| s(p)));
         a.extend(["--out", s(&merged)]);
-        let (ok, out, err) = cosim(&a);
-        assert!(ok, "merge of {n} shards: {err}");
+        let (code, out, err) = cosim(&a);
+        assert_eq!(code, Some(0), "merge of {n} shards: {err}");
         assert!(out.contains("merged from"), "{out}");
         for f in MERGED {
             assert_eq!(
@@ -304,7 +287,7 @@ fn sharded_runs_merge_to_the_single_run() {
 /// and signals merge too.
 #[test]
 fn sharded_diverging_runs_merge_to_the_single_run() {
-    let dir = TempDir::new("mc-shards-div");
+    let dir = temp_dir("mc-shards-div");
     let name = diverging_scenario(dir.path());
     let cfg = config(&name, Some(3), None, 5, 2);
     let single = dir.path().join("single");
@@ -361,7 +344,7 @@ fn merge_error(dirs: &[PathBuf]) -> String {
 
 #[test]
 fn merge_refuses_bad_shard_sets() {
-    let dir = TempDir::new("mc-merge-bad");
+    let dir = temp_dir("mc-merge-bad");
     let a = make_shards(dir.path(), "a", 7, 1.0, 2);
     let b = make_shards(dir.path(), "seed8", 8, 1.0, 2);
     let c = make_shards(dir.path(), "noise", 7, 0.5, 2);
@@ -407,21 +390,21 @@ fn merge_refuses_bad_shard_sets() {
     assert!(e.contains("shard 3/2"), "{e}");
 
     // Through the binary: a non-zero exit and one line on stderr, no panic.
-    let (ok, _, err) = cosim(&[
+    let (code, _, err) = cosim(&[
         "mc-merge",
         s(&a[0]),
         s(&bad),
         "--out",
         s(&dir.path().join("m")),
     ]);
-    assert!(!ok);
+    assert_ne!(code, Some(0));
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(
         err.starts_with("cosim: ") && !err.contains("panicked"),
         "{err}"
     );
-    let (ok, _, err) = cosim(&["mc", "--paths", "2", "--shard", "3/2", "--quiet"]);
-    assert!(!ok && err.contains("1 ≤ I ≤ N"), "{err}");
+    let (code, _, err) = cosim(&["mc", "--paths", "2", "--shard", "3/2", "--quiet"]);
+    assert!(code != Some(0) && err.contains("1 ≤ I ≤ N"), "{err}");
 }
 
 #[test]

@@ -4,9 +4,7 @@
 //! that does not grow with the paths, measured run folders read, and bad
 //! input refused in one line with a non-zero exit.
 
-mod common;
-
-use common::{assert_figure, scenario, TempDir};
+use crate::common::{assert_figure, cosim, s, scenario, temp_dir};
 use cosim::mc::{self, McConfig, PathFold};
 use cosim::sweep::stats::PointStats;
 use plant_proc::WorldConfig;
@@ -14,24 +12,6 @@ use shared_types::record::hist::HistStats;
 use shared_types::record::summary::{HygieneReport, Latencies, RealtimeStats};
 use shared_types::record::{RunMode, Summary};
 use std::path::Path;
-use std::process::Command;
-
-/// `cosim ARGS…`: (exit code, stdout, stderr).
-fn cosim(args: &[&str]) -> (Option<i32>, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_cosim"))
-        .args(args)
-        .output()
-        .expect("run cosim");
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
 
 /// A real-time run folder as `cosim launch --mode realtime` leaves it, as
 /// far as the sweep reads it: an in-process run of example2 whose summary
@@ -100,7 +80,7 @@ fn sweep_args<'a>(out: &'a str, threads: &'a str, measured: &'a str) -> Vec<&'a 
 
 #[test]
 fn sweep_json_does_not_depend_on_thread_count() {
-    let dir = TempDir::new("sweep-threads");
+    let dir = temp_dir("sweep-threads");
     let rt = dir.path().join("rt");
     fake_realtime_run(&rt);
     let (d1, d2) = (dir.path().join("t1"), dir.path().join("t2"));
@@ -198,7 +178,7 @@ fn a_point_equals_cosim_mc_at_its_latency() {
 /// A path's deadline misses are the `deadline_misses` of its recorded run.
 #[test]
 fn misses_are_counted_as_the_record_counts_them() {
-    let dir = TempDir::new("sweep-misses");
+    let dir = temp_dir("sweep-misses");
     for (i, spec) in ["none,loss:0.25", "uniform:500us:1500us", "const:3ms"]
         .iter()
         .enumerate()
@@ -262,7 +242,7 @@ fn assert_one_line_error(args: &[&str], what: &str) -> String {
 
 #[test]
 fn bad_input_is_one_line_and_non_zero() {
-    let dir = TempDir::new("sweep-bad");
+    let dir = temp_dir("sweep-bad");
     let out = dir.path().join("out");
     let bad_hgrm = dir.path().join("bad.hgrm");
     std::fs::write(&bad_hgrm, "not a histogram\n").expect("write");

@@ -1,9 +1,7 @@
 //! `cosim plot`: figures are produced, non-empty, valid SVG and PNG, for an
 //! example run and for diverged runs; bad input gives an error, not a panic.
 
-mod common;
-
-use common::{assert_figure, assert_valid_png, diverging_scenario, scenario, TempDir};
+use crate::common::{assert_figure, assert_valid_png, diverging_scenario, scenario, temp_dir};
 use cosim::plot;
 
 /// Figure stems every trace of order n gives.
@@ -21,7 +19,7 @@ fn stems(n: usize) -> Vec<String> {
 
 #[test]
 fn example_run_gives_valid_figures() {
-    let dir = TempDir::new("plot-example2");
+    let dir = temp_dir("plot-example2");
     let s = scenario("example2", Some(3), Some(2.0));
     let out =
         cosim::run_in_process(&s, &plant_proc::WorldConfig::default(), dir.path()).expect("run");
@@ -46,8 +44,8 @@ fn example_run_gives_valid_figures() {
 
 #[test]
 fn diverged_run_gives_valid_figures() {
-    let dir = TempDir::new("plot-diverge");
-    let src = TempDir::new("plot-diverge-src");
+    let dir = temp_dir("plot-diverge");
+    let src = temp_dir("plot-diverge-src");
     let s = scenario(&diverging_scenario(src.path()), None, None);
     let out =
         cosim::run_in_process(&s, &plant_proc::WorldConfig::default(), dir.path()).expect("run");
@@ -66,7 +64,7 @@ fn diverged_run_gives_valid_figures() {
 /// A run that diverged before its first row: a header-only trace.
 #[test]
 fn zero_and_one_row_traces_give_valid_figures() {
-    let dir = TempDir::new("plot-rows");
+    let dir = temp_dir("plot-rows");
     let s = scenario("example1", None, Some(0.01));
     cosim::run_in_process(&s, &plant_proc::WorldConfig::default(), dir.path()).expect("run");
     let text = std::fs::read_to_string(dir.path().join("trace.csv")).expect("trace");
@@ -82,7 +80,7 @@ fn zero_and_one_row_traces_give_valid_figures() {
         ("0", header.clone() + "\n"),
         ("1", format!("{header}\n{first}\n")),
     ] {
-        let d = TempDir::new(&format!("plot-rows-{tag}"));
+        let d = temp_dir(&format!("plot-rows-{tag}"));
         std::fs::write(d.path().join("trace.csv"), body).expect("write");
         std::fs::write(d.path().join("summary.json"), &summary).expect("write");
         plot::plot_dir(d.path()).expect("plot");
@@ -94,7 +92,7 @@ fn zero_and_one_row_traces_give_valid_figures() {
 
 #[test]
 fn realtime_hgrm_files_give_percentile_plots() {
-    let dir = TempDir::new("plot-hgrm");
+    let dir = temp_dir("plot-hgrm");
     let s = scenario("example2", None, Some(0.5));
     cosim::run_in_process(&s, &plant_proc::WorldConfig::default(), dir.path()).expect("run");
     let hgrm = "       Value     Percentile TotalCount 1/(1-Percentile)
@@ -122,7 +120,7 @@ fn realtime_hgrm_files_give_percentile_plots() {
 
 #[test]
 fn hgrm_files_written_by_the_plant_read_back_through_the_plotting_reader() {
-    let dir = TempDir::new("plot-hgrm-rt");
+    let dir = temp_dir("plot-hgrm-rt");
     let mut h = shared_types::record::hist::LatencyHist::new();
     for v in 1..=2000u64 {
         h.record(v * 997);
@@ -152,7 +150,7 @@ fn hgrm_files_written_by_the_plant_read_back_through_the_plotting_reader() {
 fn bad_input_is_an_error() {
     let missing = std::env::temp_dir().join("cosim-test-no-such-dir");
     assert!(plot::plot_dir(&missing).is_err());
-    let dir = TempDir::new("plot-bad");
+    let dir = temp_dir("plot-bad");
     assert!(plot::plot_dir(dir.path()).is_err(), "no trace.csv");
     std::fs::write(dir.path().join("trace.csv"), "a,b,c\n1,2,3\n").expect("write");
     let e = plot::plot_dir(dir.path()).expect_err("bad header");

@@ -8,11 +8,9 @@ use shared_types::record::divergence::Signal;
 use shared_types::record::trace::{read_trace, TraceHasher};
 use shared_types::{Overrides, StepRecord, Valid};
 use std::hash::{DefaultHasher, Hash, Hasher};
-use std::path::PathBuf;
 use std::process::Command;
 
-mod common;
-use common::TempDir;
+use crate::common::temp_dir;
 
 fn scenario_with(name: &str, seed: u64, duration: f64, noise: Option<f64>) -> Valid {
     cosim::load_scenario(
@@ -126,7 +124,7 @@ fn noise_path_does_not_depend_on_switching() {
 #[test]
 fn trace_csv_reads_back_to_the_same_bits() {
     let s = scenario("example1", 4, 0.3);
-    let tmp = TempDir::new("bits");
+    let tmp = temp_dir("bits");
     let dir = tmp.path();
     run_in_process(&s, &WorldConfig::default(), dir).expect("run");
     let back = read_trace(&dir.join("trace.csv")).expect("reads");
@@ -145,7 +143,7 @@ fn trace_csv_reads_back_to_the_same_bits() {
 #[test]
 fn trace_files_are_identical_and_follow_the_contract() {
     let s = scenario("example2", 3, 1.0);
-    let tmp = TempDir::new("ref");
+    let tmp = temp_dir("ref");
     let dir = tmp.path();
     let (a, b) = (dir.join("a"), dir.join("b"));
     run_in_process(&s, &WorldConfig::default(), &a).expect("run a");
@@ -187,7 +185,7 @@ fn trace_files_are_identical_and_follow_the_contract() {
 #[test]
 fn divergence_stops_the_run_and_keeps_the_trace() {
     let s = scenario("diverge", 1, 2.0);
-    let tmp = TempDir::new("div");
+    let tmp = temp_dir("div");
     let dir = tmp.path();
     let out = run_in_process(&s, &WorldConfig::default(), dir).expect("runs");
     let d = out.divergence.expect("diverges");
@@ -207,13 +205,9 @@ fn divergence_stops_the_run_and_keeps_the_trace() {
     }
 }
 
-fn cosim_bin() -> PathBuf {
-    PathBuf::from(env!("CARGO_BIN_EXE_cosim"))
-}
-
 #[test]
 fn cli_bad_input_is_one_line_and_nonzero() {
-    let tmp = TempDir::new("cli");
+    let tmp = temp_dir("cli");
     let dir = tmp.path();
     let bad = dir.join("bad.toml");
     let text = shared_types::scenario::BUILTIN
@@ -242,7 +236,7 @@ fn cli_bad_input_is_one_line_and_nonzero() {
         ),
     ];
     for (args, needle) in cases {
-        let out = Command::new(cosim_bin())
+        let out = Command::new(env!("CARGO_BIN_EXE_cosim"))
             .arg("sim")
             .args(&args)
             .arg("--out")
@@ -259,9 +253,9 @@ fn cli_bad_input_is_one_line_and_nonzero() {
 
 #[test]
 fn cli_divergence_exits_3_with_a_message() {
-    let tmp = TempDir::new("cli-div");
+    let tmp = temp_dir("cli-div");
     let dir = tmp.path();
-    let out = Command::new(cosim_bin())
+    let out = Command::new(env!("CARGO_BIN_EXE_cosim"))
         .args(["sim", "--scenario", "diverge", "--out"])
         .arg(dir)
         .output()
