@@ -178,7 +178,7 @@ impl Simulation {
     }
 
     /// The last row [`Simulation::next_row`] lent, if any.
-    pub fn last_row(&self) -> Option<&StepRecord> {
+    pub(crate) fn last_row(&self) -> Option<&StepRecord> {
         match &self.direct {
             Some(d) => d.last(),
             None => self.out.as_ref(),
@@ -196,7 +196,7 @@ impl Simulation {
     }
 
     /// The actuator model (its piece counts, its state).
-    pub fn actuator(&self) -> &BoucWen {
+    pub(crate) fn actuator(&self) -> &BoucWen {
         &self.ring.act().0
     }
 }

@@ -43,7 +43,7 @@ pub use shared_types::scenario::MAX_RULES;
 pub use stage::CtrlStage;
 
 /// Largest fuzzy input dimension: X_n ∈ R^{3n}.
-pub const MAX_INPUTS: usize = 3 * MAX_ORDER;
+pub(crate) const MAX_INPUTS: usize = 3 * MAX_ORDER;
 
 /// The Nussbaum function N(ι) = ι² cos ι (computed as (ι·ι)·cos ι, cos by
 /// the `libm` crate).

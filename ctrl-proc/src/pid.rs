@@ -33,7 +33,7 @@ pub struct Pid {
 
 impl Pid {
     /// The PID with I = 0 and no previous error.
-    pub fn new(gains: PidSpec, dt: f64, reference: Reference) -> Self {
+    pub(crate) fn new(gains: PidSpec, dt: f64, reference: Reference) -> Self {
         Pid {
             gains,
             dt,
@@ -61,7 +61,7 @@ impl Pid {
 
     /// One sample: v_k from x1_k at t_k (`x[0]`; an empty `x` reads as
     /// NaN, which propagates to v), then I and e_{k−1} advance.
-    pub fn step(&mut self, t: f64, x: &[f64]) -> ControlOut {
+    pub(crate) fn step(&mut self, t: f64, x: &[f64]) -> ControlOut {
         let g = &self.gains;
         let yd = self.reference.value(t);
         let e = x.first().copied().unwrap_or(f64::NAN) - yd;

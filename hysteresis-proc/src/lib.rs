@@ -76,7 +76,7 @@ pub use stage::ActStage;
 use shared_types::Valid;
 
 /// Largest RK4 piece, as a fraction of the bound (1/(β+χ))^{1/n}.
-pub const PIECE_FRACTION: f64 = 0.05;
+pub(crate) const PIECE_FRACTION: f64 = 0.05;
 
 /// Parameters (symbols of docs/MODEL.md §6).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -101,7 +101,7 @@ pub struct BoucWenParams {
 impl BoucWenParams {
     /// From a validated scenario's `[actuator]` (and `controller.v0` for
     /// v_{−1}).
-    pub fn from_scenario(s: &Valid) -> Self {
+    pub(crate) fn from_scenario(s: &Valid) -> Self {
         let a = &s.actuator;
         BoucWenParams {
             mu1: a.mu1,

@@ -91,7 +91,7 @@ impl GeneralExpr {
 
 impl CompiledExpr {
     /// The zero expression (omitted g or ψ).
-    pub const ZERO: CompiledExpr = CompiledExpr::Const(0.0);
+    pub(crate) const ZERO: CompiledExpr = CompiledExpr::Const(0.0);
 
     /// Parse `text` for an order-`n` plant. `allow_u` says whether `u` may
     /// appear; `field` (e.g. `plant.modes[2].psi[1]`) names it in errors.

@@ -40,7 +40,7 @@ pub struct LatencyModel {
 
 impl LatencyModel {
     /// Zero latency, no loss.
-    pub fn none(seed: u64) -> Self {
+    pub(crate) fn none(seed: u64) -> Self {
         LatencyModel {
             kind: Kind::None,
             loss: 0.0,
@@ -86,17 +86,17 @@ impl LatencyModel {
     }
 
     /// The spec as written (for the summary).
-    pub fn text(&self) -> &str {
+    pub(crate) fn text(&self) -> &str {
         &self.text
     }
 
     /// Whether this model is zero latency without loss.
-    pub fn is_none(&self) -> bool {
+    pub(crate) fn is_none(&self) -> bool {
         matches!(self.kind, Kind::None) && self.loss == 0.0
     }
 
     /// A replay: the steps it covers (it ends there).
-    pub fn replay_steps(&self) -> Option<u64> {
+    pub(crate) fn replay_steps(&self) -> Option<u64> {
         match &self.kind {
             Kind::Replay(rows, _) => Some(rows.len() as u64),
             _ => None,
@@ -104,7 +104,7 @@ impl LatencyModel {
     }
 
     /// A replay: the actuation of the run it replays (its bytes depend on it).
-    pub fn replayed_actuation(&self) -> Option<Actuation> {
+    pub(crate) fn replayed_actuation(&self) -> Option<Actuation> {
         match &self.kind {
             Kind::Replay(_, a) => Some(*a),
             _ => None,
@@ -156,7 +156,7 @@ impl LatencyModel {
     }
 
     /// What the replayed run's peers did with sample j.
-    pub fn skip(&self, j: u64) -> Skip {
+    pub(crate) fn skip(&self, j: u64) -> Skip {
         match &self.kind {
             Kind::Replay(rows, _) => match rows.get(j as usize).and_then(|r| r.skipped) {
                 Some(Skipped::Ctrl) => Skip::Ctrl,
@@ -169,7 +169,7 @@ impl LatencyModel {
 
     /// When ActuatorSample j, computed at `t_ns` = j·dt, reaches the plant
     /// (None: never).
-    pub fn actuator_arrival(&mut self, j: u64, t_ns: u64) -> Option<u64> {
+    pub(crate) fn actuator_arrival(&mut self, j: u64, t_ns: u64) -> Option<u64> {
         if let Kind::Replay(rows, _) = &self.kind {
             return rows.get(j as usize).and_then(|r| r.arrival_ns);
         }
@@ -196,7 +196,7 @@ impl LatencyModel {
 
     /// When ControlSample j, computed at `t_ns`, reaches the plant (None:
     /// never). Outside a replay, at its own step.
-    pub fn control_arrival(&self, j: u64, t_ns: u64) -> Option<u64> {
+    pub(crate) fn control_arrival(&self, j: u64, t_ns: u64) -> Option<u64> {
         match &self.kind {
             Kind::Replay(rows, _) => rows.get(j as usize).and_then(|r| r.control_arrival_ns),
             _ => Some(t_ns),

@@ -250,7 +250,7 @@ impl Plant {
     ///
     /// The diffusion (and Milstein's correction) does not depend on u.
     #[inline]
-    pub fn step_pieces(&mut self, x: &mut [f64], pieces: &[(f64, f64)], mode: u32, dw: f64) {
+    pub(crate) fn step_pieces(&mut self, x: &mut [f64], pieces: &[(f64, f64)], mode: u32, dw: f64) {
         let n = self.n;
         assert_eq!(x.len(), n, "state length {} != plant order {n}", x.len());
         assert!(!pieces.is_empty(), "a step has at least one input piece");

@@ -123,7 +123,7 @@ impl std::fmt::Display for LatencySpec {
 }
 
 /// Parse a duration with a unit into ns.
-pub fn parse_duration_ns(s: &str) -> Result<u64, String> {
+pub(crate) fn parse_duration_ns(s: &str) -> Result<u64, String> {
     let t = s.trim();
     let shown = crate::text::one_line(t);
     if t.chars().any(char::is_control) {

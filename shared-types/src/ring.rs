@@ -77,7 +77,7 @@ pub struct Hop {
 }
 
 /// The hop of a middle role (the plant is no hop: it owns the ring).
-pub const fn hop(role: Role) -> Hop {
+pub(crate) const fn hop(role: Role) -> Hop {
     match role {
         Role::Actuator => Hop {
             upstream: Role::Ctrl,
@@ -102,7 +102,13 @@ pub const fn hop(role: Role) -> Hop {
 /// time, order, stamps and the peers' previous steps carried over, our
 /// previous step `last` ([`crate::wire::NONE`] if none), and `flags`.
 #[inline]
-pub fn answer_header(role: Role, h: &Header, flags: Flags, stamps: Stamps, last: u64) -> Header {
+pub(crate) fn answer_header(
+    role: Role,
+    h: &Header,
+    flags: Flags,
+    stamps: Stamps,
+    last: u64,
+) -> Header {
     let mut o = Header {
         k: h.k,
         t: h.t,

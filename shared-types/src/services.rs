@@ -21,11 +21,11 @@ pub const PROTOCOL_VERSION: u32 = 3;
 /// [`crate::wire::Hello`]).
 pub const HELLO: &str = "cosim/v1/hello";
 /// plant → controller: [`crate::wire::PlantSample`].
-pub const PLANT_STATE: &str = "cosim/v3/plant/state";
+pub(crate) const PLANT_STATE: &str = "cosim/v3/plant/state";
 /// controller → actuator and plant: [`crate::wire::ControlSample`].
 pub const CONTROL: &str = "cosim/v3/ctrl/control";
 /// actuator → plant: [`crate::wire::ActuatorSample`].
-pub const ACTUATOR: &str = "cosim/v3/act/output";
+pub(crate) const ACTUATOR: &str = "cosim/v3/act/output";
 
 /// Prefix of the iceoryx2 file names of a domain: `cosim_<domain>_`.
 pub const DOMAIN_PREFIX: &str = "cosim_";

@@ -21,7 +21,7 @@ pub fn one_line(s: &str) -> Cow<'_, str> {
 }
 
 /// A path for a one-line message ([`one_line`] of its display form).
-pub fn path(p: &std::path::Path) -> String {
+pub(crate) fn path(p: &std::path::Path) -> String {
     one_line(&p.display().to_string()).into_owned()
 }
 

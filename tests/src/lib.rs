@@ -265,12 +265,12 @@ impl Spec {
     }
 
     /// The parsed flags (domain and run folder added).
-    pub fn flags(&self) -> Flags {
+    pub(crate) fn flags(&self) -> Flags {
         self.try_flags().unwrap_or_else(|e| panic!("{e}"))
     }
 
     /// [`Self::flags`], a bad flag as one line.
-    pub fn try_flags(&self) -> Result<Flags, String> {
+    pub(crate) fn try_flags(&self) -> Result<Flags, String> {
         let mut a = self.args.clone();
         a.extend(["--domain".into(), self.domain.clone()]);
         a.extend(["--out".into(), self.out.display().to_string()]);
@@ -419,7 +419,7 @@ pub fn assert_prefix(part: &[u8], full: &[u8]) {
 
 /// Whether `part` is `full` cut after a whole row (header included); if
 /// not, one line saying where they part.
-pub fn check_prefix(part: &[u8], full: &[u8]) -> Result<(), String> {
+pub(crate) fn check_prefix(part: &[u8], full: &[u8]) -> Result<(), String> {
     if part.len() > full.len() || full[..part.len()] != *part {
         let at = part
             .iter()

@@ -33,11 +33,11 @@ use std::time::{Duration, Instant};
 /// Samples whose median is one figure (after warm-up, end).
 pub const MEDIAN_OF: usize = 3;
 /// Memory growth allowed whatever the size [KiB].
-pub const SLACK_KB: i64 = 2048;
+pub(crate) const SLACK_KB: i64 = 2048;
 /// Memory growth allowed as a fraction of the after-warm-up value.
-pub const SLACK_FRACTION: f64 = 0.01;
+pub(crate) const SLACK_FRACTION: f64 = 0.01;
 /// Descriptor growth allowed.
-pub const FD_SLACK: i64 = 2;
+pub(crate) const FD_SLACK: i64 = 2;
 
 /// What to soak.
 #[derive(Debug, Clone)]
@@ -101,7 +101,7 @@ pub struct Probe {
 
 impl Probe {
     /// The memory judged for growth: VmRSS less the record [KiB].
-    pub fn judged_kb(&self) -> i64 {
+    pub(crate) fn judged_kb(&self) -> i64 {
         self.vm_rss_kb as i64 - self.record_kb as i64
     }
 }
@@ -122,7 +122,7 @@ pub struct Sample {
 }
 
 /// Read what process `pid` holds; an ended process is an error.
-pub fn probe(pid: u32) -> Result<Probe, String> {
+pub(crate) fn probe(pid: u32) -> Result<Probe, String> {
     let status = std::fs::read_to_string(format!("/proc/{pid}/status"))
         .map_err(|e| format!("/proc/{pid}/status: {e}"))?;
     let field = |name: &str| -> u64 {
@@ -153,12 +153,12 @@ fn record_rss_kb(pid: u32) -> u64 {
 }
 
 /// The header of `soak.csv`.
-pub const CSV_HEADER: &str =
+pub(crate) const CSV_HEADER: &str =
     "t_s,step,process,pid,vm_rss_kb,rss_anon_kb,rss_file_kb,rss_shmem_kb,record_rss_kb,fds";
 
 impl Sample {
     /// One row of `soak.csv`.
-    pub fn csv(&self) -> String {
+    pub(crate) fn csv(&self) -> String {
         let p = &self.probe;
         format!(
             "{:.1},{},{},{},{},{},{},{},{},{}",
@@ -201,7 +201,7 @@ pub struct Verdict {
 
 impl Verdict {
     /// Whether neither memory nor descriptors grew past their slack.
-    pub fn passed(&self) -> bool {
+    pub(crate) fn passed(&self) -> bool {
         self.growth_kb <= self.allowed_kb && self.fd_growth <= FD_SLACK
     }
 }
@@ -225,7 +225,7 @@ fn median_probe(s: &[&Sample]) -> Probe {
 
 /// Judge the samples of each process (module doc); an error for a process
 /// with fewer than 2 × [`MEDIAN_OF`] samples after warm-up.
-pub fn judge(samples: &[Sample], warmup: Duration) -> Vec<Result<Verdict, String>> {
+pub(crate) fn judge(samples: &[Sample], warmup: Duration) -> Vec<Result<Verdict, String>> {
     Role::ALL
         .iter()
         .map(|&role| {

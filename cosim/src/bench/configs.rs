@@ -14,7 +14,7 @@ use std::path::Path;
 /// The ring layout's priorities: plant < controller < actuator, so each
 /// hop's receiver preempts its sender at once on their one CPU (the
 /// default layout's).
-pub use shared_types::runtime::args::defaults::RING_PRIO;
+pub(crate) use shared_types::runtime::args::defaults::RING_PRIO;
 
 /// The split layout (the defaults before 2026-12-18): equal FIFO 80, the
 /// plant alone on CPU 0, the peers on CPU 1.
@@ -37,7 +37,7 @@ pub struct Placement {
 
 impl Placement {
     /// As `cosim launch` flags (`--pin P:C:A --prio P:C:A`; empty for the defaults).
-    pub fn flags(&self) -> String {
+    pub(crate) fn flags(&self) -> String {
         let mut f = Vec::new();
         if let Some(pin) = &self.pin {
             let cpus = pin.each_ref().map(|v| {
@@ -55,7 +55,7 @@ impl Placement {
     }
 
     /// Pinned to one CPU each (plant, controller, actuator).
-    pub fn pinned([p, c, a]: [usize; 3]) -> Self {
+    pub(crate) fn pinned([p, c, a]: [usize; 3]) -> Self {
         Placement {
             pin: Some([vec![p], vec![c], vec![a]]),
             prio: None,
@@ -63,7 +63,7 @@ impl Placement {
     }
 
     /// The same CPUs, all three at SCHED_FIFO `prio`.
-    pub fn equal(self, prio: i32) -> Self {
+    pub(crate) fn equal(self, prio: i32) -> Self {
         Placement {
             prio: Some([prio; 3]),
             ..self
@@ -71,7 +71,7 @@ impl Placement {
     }
 
     /// All three on `cpu`, priorities rising along the ring ([`RING_PRIO`]).
-    pub fn ring(cpu: usize) -> Self {
+    pub(crate) fn ring(cpu: usize) -> Self {
         Placement {
             pin: Some([vec![cpu], vec![cpu], vec![cpu]]),
             prio: Some(RING_PRIO),
@@ -81,7 +81,7 @@ impl Placement {
 
 /// One real-time configuration.
 #[derive(Debug, Clone)]
-pub struct RtRun {
+pub(crate) struct RtRun {
     /// Key in bench.json.
     pub key: String,
     /// Launch flags after the workload's.
@@ -98,12 +98,12 @@ pub struct RtRun {
 
 impl RtRun {
     /// The rate of its loop [Hz] (example2: dt = 1 ms).
-    pub fn rate_hz(&self) -> u64 {
+    pub(crate) fn rate_hz(&self) -> u64 {
         (1000.0 * self.factor).round() as u64
     }
 
     /// Its flags as `cosim launch` takes them (`(defaults)` if none).
-    pub fn flags_text(&self) -> String {
+    pub(crate) fn flags_text(&self) -> String {
         let mut f = format!("{} {}", self.flags.join(" "), self.place.flags());
         if let Some(c) = &self.ctrl_cmd {
             f += &format!(" --ctrl-cmd \"{c}\"");
@@ -118,7 +118,7 @@ impl RtRun {
 /// The configurations: the defaults at 1 and 10 kHz over both transports,
 /// the old defaults, the layouts the defaults are chosen from (split
 /// layouts and, for each of `cpus`, the ring layout), and polling peers.
-pub fn realtime_runs(cpus: &[usize]) -> Vec<RtRun> {
+pub(crate) fn realtime_runs(cpus: &[usize]) -> Vec<RtRun> {
     let run = |key: &str, flags: &[&'static str], factor, place, layout: Option<&str>| RtRun {
         key: key.to_string(),
         flags: flags.to_vec(),
@@ -254,7 +254,7 @@ pub fn realtime_runs(cpus: &[usize]) -> Vec<RtRun> {
 
 /// The Python controllers of the controller table: (key, script under
 /// clients/python/, its arguments). The PID has the gains of example2-pd.
-pub const PYTHON_CONTROLLERS: [(&str, &str, &str); 2] = [
+pub(crate) const PYTHON_CONTROLLERS: [(&str, &str, &str); 2] = [
     ("python-pid-1khz", "examples/pid.py", " --kp 40 --kd 5"),
     ("python-paper-1khz", "examples/paper.py", ""),
 ];
@@ -265,7 +265,7 @@ pub const PYTHON_CONTROLLERS: [(&str, &str, &str); 2] = [
 /// same layout: on `cpu`, at the controller's FIFO priority of
 /// [`RING_PRIO`] (`taskset`/`chrt` in front of it, as docs/WIRE.md §7
 /// says a foreign command takes its placement).
-pub fn python_runs(cpu: usize, python: &Path, client: &Path) -> Vec<RtRun> {
+pub(crate) fn python_runs(cpu: usize, python: &Path, client: &Path) -> Vec<RtRun> {
     PYTHON_CONTROLLERS
         .iter()
         .map(|(key, script, args)| RtRun {
@@ -285,10 +285,10 @@ pub fn python_runs(cpu: usize, python: &Path, client: &Path) -> Vec<RtRun> {
 }
 
 /// The benchmark's workload: example2 under random switching (rate 0.05 /s).
-pub const WORKLOAD: [&str; 4] = ["--scenario", "example2", "--switching", "random:0.05"];
+pub(crate) const WORKLOAD: [&str; 4] = ["--scenario", "example2", "--switching", "random:0.05"];
 
 /// The launch flags of the workload in `mode` for `duration_s` simulated seconds.
-pub fn workload(mode: &str, duration_s: f64) -> Vec<String> {
+pub(crate) fn workload(mode: &str, duration_s: f64) -> Vec<String> {
     let mut a = strings(&WORKLOAD);
     a.extend(["--mode", mode, "--duration"].map(String::from));
     a.push(duration_s.to_string());
@@ -296,13 +296,13 @@ pub fn workload(mode: &str, duration_s: f64) -> Vec<String> {
 }
 
 /// `a` as owned strings.
-pub fn strings(a: &[&str]) -> Vec<String> {
+pub(crate) fn strings(a: &[&str]) -> Vec<String> {
     a.iter().map(|s| s.to_string()).collect()
 }
 
 /// One launch of `args` into `out` with the supervisor's placement; the
 /// run's summary.
-pub fn launch_with(
+pub(crate) fn launch_with(
     bins: &Bins,
     out: &Path,
     args: &[String],

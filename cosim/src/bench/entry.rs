@@ -28,7 +28,7 @@ pub struct Q4 {
 impl Q4 {
     /// The figures of `h`, if it holds any value (a run in which no sample
     /// arrived has none to show, not zeros).
-    pub fn of(h: &HistStats) -> Option<Q4> {
+    pub(crate) fn of(h: &HistStats) -> Option<Q4> {
         (h.count > 0).then(|| h.into())
     }
 }
@@ -71,7 +71,7 @@ pub struct Jitter {
 
 impl Jitter {
     /// The u-arrival periods of the run in `dir`, if its summary has them.
-    pub fn of_run(dir: &Path) -> Option<Jitter> {
+    pub(crate) fn of_run(dir: &Path) -> Option<Jitter> {
         /// The keys of summary.json the jitter is read from.
         #[derive(Deserialize)]
         struct Keys {
@@ -147,7 +147,7 @@ pub struct Entry {
 }
 
 /// One line for a process's hygiene.
-pub fn hygiene_line(h: &Hygiene) -> String {
+pub(crate) fn hygiene_line(h: &Hygiene) -> String {
     let mut s = if h.policy == SchedPolicy::Fifo {
         format!("FIFO {}", h.priority)
     } else {
@@ -174,7 +174,7 @@ pub fn hygiene_line(h: &Hygiene) -> String {
 }
 
 /// The three processes' hygiene, one line.
-pub fn hygiene_report_line(r: &HygieneReport) -> String {
+pub(crate) fn hygiene_report_line(r: &HygieneReport) -> String {
     format!(
         "plant {} / ctrl {} / act {}",
         hygiene_line(&r.plant),
@@ -184,7 +184,7 @@ pub fn hygiene_report_line(r: &HygieneReport) -> String {
 }
 
 /// Every CPU any of the three may run on, in order.
-pub fn cpus_used(r: &HygieneReport) -> Vec<usize> {
+pub(crate) fn cpus_used(r: &HygieneReport) -> Vec<usize> {
     let mut c: Vec<usize> = [&r.plant, &r.ctrl, &r.act]
         .iter()
         .flat_map(|h| h.cpus.iter().copied())
@@ -196,7 +196,7 @@ pub fn cpus_used(r: &HygieneReport) -> Vec<usize> {
 
 impl Entry {
     /// The entry of a run's summary.
-    pub fn of_summary(s: &Summary) -> Entry {
+    pub(crate) fn of_summary(s: &Summary) -> Entry {
         let steps_per_s = (s.wall_s > 0.0).then(|| s.steps as f64 / s.wall_s);
         let mut e = Entry {
             miss_rate: Some(s.timing.miss_rate),
@@ -226,7 +226,7 @@ impl Entry {
 
     /// The entry of the run in `dir`: its summary and, where the summary
     /// has them, its u-arrival periods.
-    pub fn of_run(s: &Summary, dir: &Path) -> Entry {
+    pub(crate) fn of_run(s: &Summary, dir: &Path) -> Entry {
         Entry {
             u_period_ns: Jitter::of_run(dir),
             ..Entry::of_summary(s)

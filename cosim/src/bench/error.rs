@@ -84,7 +84,7 @@ pub enum BenchError {
 
 impl BenchError {
     /// The one line: the error and its causes joined by `: `.
-    pub fn line(self) -> String {
+    pub(crate) fn line(self) -> String {
         format!("{:#}", anyhow::Error::new(self))
     }
 }

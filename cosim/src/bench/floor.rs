@@ -37,7 +37,7 @@ const HIST_MAX_US: u64 = 20_000;
 
 /// One cyclictest run: every thread's wake-ups laid out on the period grid.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Cyclictest {
+pub(crate) struct Cyclictest {
     /// Rate [Hz].
     pub rate_hz: u64,
     /// Period [µs].
@@ -54,7 +54,7 @@ pub struct Cyclictest {
 
 /// Run cyclictest at `rate_hz` for `seconds` with one thread on each of
 /// `cpus`, its histogram into the file `hist`.
-pub fn run_cyclictest(
+pub(crate) fn run_cyclictest(
     rate_hz: u64,
     seconds: f64,
     cpus: &[usize],
@@ -82,7 +82,7 @@ pub fn run_cyclictest(
 
 /// The flags (without `--histfile`): `-m -q -t N -a LIST --aligned=0 -p 80
 /// -i PERIOD -D SECONDS --histogram=MAX -v`.
-pub fn cyclictest_args(period_us: u64, seconds: f64, cpus: &[usize]) -> Vec<String> {
+pub(crate) fn cyclictest_args(period_us: u64, seconds: f64, cpus: &[usize]) -> Vec<String> {
     let secs = (seconds.ceil() as u64).max(1);
     [
         "-m".to_string(),
@@ -105,7 +105,7 @@ pub fn cyclictest_args(period_us: u64, seconds: f64, cpus: &[usize]) -> Vec<Stri
 }
 
 /// `0,1,3`.
-pub fn cpu_list(cpus: &[usize]) -> String {
+pub(crate) fn cpu_list(cpus: &[usize]) -> String {
     cpus.iter()
         .map(ToString::to_string)
         .collect::<Vec<_>>()
@@ -211,7 +211,7 @@ fn check_against_histogram(
 impl Cyclictest {
     /// Lay every thread's samples (latencies [µs] in cycle order) out on
     /// the period grid, cut to the slots every thread covered.
-    pub fn from_samples(rate_hz: u64, cpus: &[usize], samples: &[Vec<u64>]) -> Cyclictest {
+    pub(crate) fn from_samples(rate_hz: u64, cpus: &[usize], samples: &[Vec<u64>]) -> Cyclictest {
         let period_us = 1_000_000 / rate_hz.max(1);
         let mut slots = Vec::new();
         let mut late = Vec::new();
@@ -237,14 +237,14 @@ impl Cyclictest {
     }
 
     /// Slots covered by every thread.
-    pub fn span(&self) -> usize {
+    pub(crate) fn span(&self) -> usize {
         self.late.first().map_or(0, Vec::len)
     }
 
     /// The floor of the CPUs `cpus` (each must have had a thread; None
     /// otherwise): the slots in which any of them was late, and the
     /// per-slot largest wake-up latency over them.
-    pub fn floor(&self, cpus: &[usize]) -> Option<Entry> {
+    pub(crate) fn floor(&self, cpus: &[usize]) -> Option<Entry> {
         let threads: Vec<usize> = cpus
             .iter()
             .map(|c| self.cpus.iter().position(|x| x == c))
@@ -338,7 +338,7 @@ impl TimerFloor {
     }
 
     /// Its bench entry.
-    pub fn entry(&self) -> Entry {
+    pub(crate) fn entry(&self) -> Entry {
         Entry {
             tick_lateness_ns: Some((&self.tick_lateness_ns).into()),
             miss_rate: Some(self.miss_rate),
@@ -352,7 +352,7 @@ impl TimerFloor {
     }
 
     /// Read it back.
-    pub fn read(p: &Path) -> Result<Self, BenchError> {
+    pub(crate) fn read(p: &Path) -> Result<Self, BenchError> {
         let t = std::fs::read_to_string(p).map_err(|source| BenchError::Read {
             path: p.to_path_buf(),
             source,
@@ -366,7 +366,7 @@ impl TimerFloor {
 
 /// Run `timer-floor` (beside the benchmark's executables) at `rate` for
 /// `seconds`, its JSON into `json`.
-pub fn run_timer_floor(
+pub(crate) fn run_timer_floor(
     bin_dir: &Path,
     rate: u64,
     seconds: f64,

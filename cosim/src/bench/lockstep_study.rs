@@ -12,7 +12,7 @@ use std::path::Path;
 
 /// One configuration: a name, the launch flags, the supervisor's placement.
 #[derive(Debug, Clone)]
-pub struct Config {
+pub(crate) struct Config {
     /// Key in the table.
     pub key: &'static str,
     /// Flags after the common ones.
@@ -22,7 +22,7 @@ pub struct Config {
 }
 
 /// The configurations measured: the default first.
-pub fn configs() -> Vec<Config> {
+pub(crate) fn configs() -> Vec<Config> {
     let c = |key, flags: &[&'static str], pin: Option<[usize; 3]>| Config {
         key,
         flags: flags.to_vec(),

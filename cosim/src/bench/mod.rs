@@ -20,16 +20,16 @@
 //! floor of the CPUs used). `--lockstep-study` instead times lockstep
 //! configurations side by side ([`lockstep_study`]).
 
-pub mod configs;
-pub mod entry;
+pub(crate) mod configs;
+pub(crate) mod entry;
 mod error;
-pub mod floor;
+pub(crate) mod floor;
 pub mod lockstep_study;
 pub mod report;
 
 pub use configs::Placement;
-pub use entry::{Entry, Jitter, PeriodStats, Q4};
-pub use error::BenchError;
+pub(crate) use entry::{Entry, Q4};
+pub(crate) use error::BenchError;
 pub use floor::TimerFloor;
 pub use report::{table, targets, write_markdown};
 
@@ -73,23 +73,23 @@ pub struct Bench {
 
 impl Bench {
     /// The entries of `key` (none if it never produced one).
-    pub fn entries(&self, key: &str) -> &[Entry] {
+    pub(crate) fn entries(&self, key: &str) -> &[Entry] {
         self.runs.get(key).map_or(&[], Vec::as_slice)
     }
 
     /// The entry of `key` in `round`.
-    pub fn in_round(&self, key: &str, round: usize) -> Option<&Entry> {
+    pub(crate) fn in_round(&self, key: &str, round: usize) -> Option<&Entry> {
         self.entries(key).iter().find(|e| e.round == round)
     }
 
     /// The cyclictest floor of the CPUs `e` used, at `rate_hz`, in its round.
-    pub fn floor_of(&self, e: &Entry, rate_hz: u64) -> Option<&Entry> {
+    pub(crate) fn floor_of(&self, e: &Entry, rate_hz: u64) -> Option<&Entry> {
         let cpus = e.cpus.as_ref()?;
         self.in_round(&floor_key(rate_hz, cpus), e.round)
     }
 
     /// The configuration of `key`.
-    pub fn config(&self, key: &str) -> Option<&Config> {
+    pub(crate) fn config(&self, key: &str) -> Option<&Config> {
         self.configs.iter().find(|c| c.key == key)
     }
 
@@ -106,7 +106,7 @@ impl Bench {
 
 /// The key of the cyclictest floor of `cpus` at `rate_hz`:
 /// `cyclictest-1khz-cpu0,1`.
-pub fn floor_key(rate_hz: u64, cpus: &[usize]) -> String {
+pub(crate) fn floor_key(rate_hz: u64, cpus: &[usize]) -> String {
     format!(
         "cyclictest-{}khz-cpu{}",
         rate_hz / 1000,

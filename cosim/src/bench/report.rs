@@ -108,7 +108,7 @@ pub fn table(b: &Bench) -> String {
 /// The controllers side by side at 1 kHz, in one layout (all on the last
 /// CPU, FIFO along the ring): ctrl-proc and each Python controller that
 /// ran, each figure the median over the rounds.
-pub fn controller_table(b: &Bench) -> String {
+pub(crate) fn controller_table(b: &Bench) -> String {
     let mut t = String::from(
         "| controller | configuration | rounds | loop p50 | loop p99 | compute p50 | compute p99 | miss rate |\n|---|---|---:|---:|---:|---:|---:|---:|\n",
     );
@@ -513,7 +513,7 @@ mod tests {
     /// has none.
     #[test]
     fn jitter_columns_show_what_the_summary_has() {
-        use crate::bench::{Jitter, PeriodStats};
+        use crate::bench::entry::{Jitter, PeriodStats};
         let mut b = Bench {
             rounds: 1,
             seconds: 1.0,

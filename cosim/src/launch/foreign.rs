@@ -22,7 +22,7 @@ use std::process::Command;
 /// The variables the supervisor sets for a foreign process (docs/WIRE.md
 /// §7); any of them it does not set is removed from the inherited
 /// environment, so a stale `COSIM_SEED` cannot change the client's run.
-pub const VARIABLES: [&str; 12] = [
+pub(crate) const VARIABLES: [&str; 12] = [
     "COSIM_DOMAIN",
     "COSIM_IOX_ROOT",
     "COSIM_SCENARIO",
@@ -49,7 +49,7 @@ pub struct ForeignCmd {
 impl ForeignCmd {
     /// Split `line` as a shell would; an empty line or an unclosed quote
     /// is refused in one line naming `flag`.
-    pub fn parse(flag: &'static str, line: &str) -> Result<ForeignCmd, LaunchError> {
+    pub(crate) fn parse(flag: &'static str, line: &str) -> Result<ForeignCmd, LaunchError> {
         let bad = |reason: String| LaunchError::ForeignCmd {
             flag,
             line: line.to_string(),
@@ -66,7 +66,7 @@ impl ForeignCmd {
     }
 
     /// How the supervisor names it: "ctrl `python3 pid.py`".
-    pub fn name(&self, role: Role) -> String {
+    pub(crate) fn name(&self, role: Role) -> String {
         format!("{} `{}`", role_word(role), self.line.trim())
     }
 }
@@ -101,7 +101,7 @@ impl Foreign {
     }
 
     /// The foreign command in `role`, if any.
-    pub fn of(&self, role: Role) -> Option<&ForeignCmd> {
+    pub(crate) fn of(&self, role: Role) -> Option<&ForeignCmd> {
         match role {
             Role::Ctrl => self.ctrl.as_ref(),
             Role::Actuator => self.act.as_ref(),
@@ -111,7 +111,7 @@ impl Foreign {
 
     /// `line` with each foreign role's process name ("ctrl-proc") replaced
     /// by how the supervisor names the command in that role.
-    pub fn rename(&self, line: &str) -> String {
+    pub(crate) fn rename(&self, line: &str) -> String {
         let mut s = line.to_string();
         for role in [Role::Ctrl, Role::Actuator] {
             if let Some(c) = self.of(role) {

@@ -43,7 +43,7 @@ mod supervise;
 mod zenoh;
 
 pub use cleanup::cleanup_domain;
-pub use error::LaunchError;
+pub(crate) use error::LaunchError;
 pub use foreign::{Foreign, ForeignCmd};
 pub use outcome::{LaunchOutcome, ProcEnd};
 pub use recover::{recover, recover_dir, Recovered};
@@ -150,7 +150,7 @@ pub struct ProcessFlags {
 
 impl ProcessFlags {
     /// Parse `args` (without the program name); a bad flag is one line.
-    pub fn from_args(args: &[String]) -> Result<ProcessFlags, LaunchError> {
+    pub(crate) fn from_args(args: &[String]) -> Result<ProcessFlags, LaunchError> {
         use clap::Parser;
         let v = std::iter::once("cosim".to_string()).chain(args.iter().cloned());
         ProcessFlags::try_parse_from(v).map_err(|e| {
@@ -243,7 +243,7 @@ pub fn parse_pin(s: &str) -> Result<[Vec<usize>; 3], LaunchError> {
 
 impl LaunchSpec {
     /// The run folder the plant will write.
-    pub fn out_dir(&self) -> Result<PathBuf, LaunchError> {
+    pub(crate) fn out_dir(&self) -> Result<PathBuf, LaunchError> {
         if let Some(o) = &self.plant.out {
             return Ok(o.clone());
         }
@@ -334,7 +334,7 @@ pub fn thousands(v: u64) -> String {
 }
 
 /// CPUs this machine has online.
-pub fn cpu_count() -> usize {
+pub(crate) fn cpu_count() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 

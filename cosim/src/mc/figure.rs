@@ -9,7 +9,7 @@ use super::stats::GridRow;
 use crate::plot::figure::{color, Band, Figure, Panel, Series, Style, FIG_SIZE};
 
 /// The figure of a Monte Carlo folder (twice the default height).
-pub fn figure(json: &McJson, tc: &[GridRow]) -> Figure {
+pub(crate) fn figure(json: &McJson, tc: &[GridRow]) -> Figure {
     let band = Band {
         label: "z1 5–95 % quantile band".into(),
         points: tc

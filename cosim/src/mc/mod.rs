@@ -31,11 +31,11 @@
 //! the thread count or the sharding. Wall-clock figures go to the separate
 //! `mc_timing.json`.
 
-pub mod figure;
+pub(crate) mod figure;
 pub mod report;
 pub mod stats;
 
-pub use report::{McJson, McReport, ShardReport};
+pub(crate) use report::{McReport, ShardReport};
 pub use stats::{
     distribution, hist_bin, hist_quantile, hist_value, sorted_quantile, Distribution, GridRow,
     HIST_BINS, HIST_DELTA, HIST_EPS, HIST_HALF, MAX_GRID_POINTS,
@@ -130,7 +130,7 @@ impl std::fmt::Display for Shard {
 }
 
 /// The scenario of path i: seed S + i.
-pub fn path_scenario(base: &Valid, i: u64) -> Result<Valid> {
+pub(crate) fn path_scenario(base: &Valid, i: u64) -> Result<Valid> {
     let seed = base
         .sim
         .seed
@@ -210,7 +210,7 @@ pub fn run_path(
 
 /// Grid spacing in trace rows for `grid` seconds (None: 0.1 s rounded to
 /// dt).
-pub fn grid_steps(s: &Scenario, grid: Option<f64>) -> Result<u64> {
+pub(crate) fn grid_steps(s: &Scenario, grid: Option<f64>) -> Result<u64> {
     let dt = s.sim.dt;
     match grid {
         None => Ok(((0.1 / dt).round() as u64).max(1)),
@@ -251,7 +251,7 @@ impl PathFold for McFold {
 }
 
 /// The checked configuration: the run's key and the worker count.
-pub fn plan(cfg: &McConfig) -> Result<(RunKey, usize)> {
+pub(crate) fn plan(cfg: &McConfig) -> Result<(RunKey, usize)> {
     let base = &cfg.scenario;
     base.validate()?;
     if cfg.paths == 0 {
@@ -282,7 +282,7 @@ pub fn plan(cfg: &McConfig) -> Result<(RunKey, usize)> {
 /// Run paths first..end of `cfg` (planned by [`plan`]) on `threads`
 /// workers, in waves, folding each into `fold` in path order; returns the
 /// wall time [s]. At most one wave of [`PathResult`]s is held at a time.
-pub fn drive<F: PathFold>(
+pub(crate) fn drive<F: PathFold>(
     cfg: &McConfig,
     run: &RunKey,
     threads: usize,

@@ -54,7 +54,7 @@ pub struct RunKey {
 
 impl RunKey {
     /// The key of `paths` paths of `s` on a grid of `grid_steps` rows.
-    pub fn new(s: &Scenario, paths: u64, grid_steps: u64) -> Self {
+    pub(crate) fn new(s: &Scenario, paths: u64, grid_steps: u64) -> Self {
         let steps = s.steps();
         RunKey {
             scenario: s.name.clone(),
@@ -72,14 +72,14 @@ impl RunKey {
     }
 
     /// Grid times [s]: grid point j is trace row j·grid_steps.
-    pub fn grid_t(&self) -> Vec<f64> {
+    pub(crate) fn grid_t(&self) -> Vec<f64> {
         (0..self.grid_points as u64)
             .map(|j| (j * self.grid_steps) as f64 * self.dt)
             .collect()
     }
 
     /// S + N − 1.
-    pub fn seed_last(&self) -> u64 {
+    pub(crate) fn seed_last(&self) -> u64 {
         self.seed_base.saturating_add(self.paths.saturating_sub(1))
     }
 
@@ -238,7 +238,7 @@ pub struct McTiming {
 
 impl McTiming {
     /// The timing of `paths` paths of `steps_total` rows in `wall_s` seconds.
-    pub fn new(paths: u64, steps_total: u64, threads: usize, wall_s: f64) -> Self {
+    pub(crate) fn new(paths: u64, steps_total: u64, threads: usize, wall_s: f64) -> Self {
         McTiming {
             paths,
             paths_per_s: paths as f64 / wall_s.max(1e-9),
@@ -284,10 +284,10 @@ pub struct McReport {
 }
 
 /// Header of `mc_timecourse.csv`.
-pub const TIMECOURSE_HEADER: &str = "t,alive,e_sum_z4,z1_mean,z1_std,z1_q05,z1_q50,z1_q95";
+pub(crate) const TIMECOURSE_HEADER: &str = "t,alive,e_sum_z4,z1_mean,z1_std,z1_q05,z1_q50,z1_q95";
 
 /// Header of `mc_paths.csv` for plant order n.
-pub fn paths_csv_header(n: usize) -> String {
+pub(crate) fn paths_csv_header(n: usize) -> String {
     let mut s = String::from(
         "path,seed,steps,diverged,diverged_at,diverged_signal,trace_hash,z1_rms,z1_max_abs,max_abs_u,max_abs_v",
     );
@@ -299,7 +299,7 @@ pub fn paths_csv_header(n: usize) -> String {
 
 /// The `mc_paths.csv` row of a path (no newline); numbers as `cosim sim`'s
 /// summary.json has them, empty where it has null.
-pub fn paths_csv_row(p: &PathResult, n: usize) -> String {
+pub(crate) fn paths_csv_row(p: &PathResult, n: usize) -> String {
     use std::fmt::Write as _;
     let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v}"));
     let st = &p.stats;
@@ -330,7 +330,7 @@ pub fn paths_csv_row(p: &PathResult, n: usize) -> String {
 /// `mc_paths.csv` is `paths_csv` (header, then rows in path order): the one
 /// function both a single run and a merge go through, so both give the same
 /// bytes.
-pub fn build(run: &RunKey, stats: &Stats, paths_csv: String, timing: Timing) -> McReport {
+pub(crate) fn build(run: &RunKey, stats: &Stats, paths_csv: String, timing: Timing) -> McReport {
     let n = run.order;
     let timecourse = stats.timecourse(&run.grid_t());
     let diverged = stats.div_times().len() as u64;
@@ -505,7 +505,7 @@ fn pretty<T: Serialize>(v: &T) -> Result<String> {
 
 /// Write `mc.json`, `mc_timecourse.csv`, `mc_paths.csv` and
 /// `mc_timing.json` into `dir`; returns the files written.
-pub fn write_data(report: &McReport, dir: &Path) -> Result<Vec<PathBuf>> {
+pub(crate) fn write_data(report: &McReport, dir: &Path) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut files = Vec::new();
     let p = dir.join("mc.json");
@@ -528,7 +528,7 @@ pub fn write_data(report: &McReport, dir: &Path) -> Result<Vec<PathBuf>> {
 }
 
 /// Write the time course as `mc_timecourse.csv` (empty fields for None).
-pub fn write_timecourse(path: &Path, rows: &[GridRow]) -> Result<()> {
+pub(crate) fn write_timecourse(path: &Path, rows: &[GridRow]) -> Result<()> {
     let file =
         std::fs::File::create(path).with_context(|| format!("cannot write {}", path.display()))?;
     let mut out = std::io::BufWriter::new(file);
@@ -555,7 +555,7 @@ pub fn write_timecourse(path: &Path, rows: &[GridRow]) -> Result<()> {
 }
 
 /// Read `mc_timecourse.csv` back (header checked, rows of 8 fields).
-pub fn read_timecourse(path: &Path) -> Result<Vec<GridRow>> {
+pub(crate) fn read_timecourse(path: &Path) -> Result<Vec<GridRow>> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let mut lines = text.lines();
@@ -606,7 +606,7 @@ pub fn read_mc_json(dir: &Path) -> Result<McJson> {
 }
 
 /// Format tag of `mc_partial.json`.
-pub const PARTIAL_FORMAT: &str = "cosim-mc-partial/1";
+pub(crate) const PARTIAL_FORMAT: &str = "cosim-mc-partial/1";
 
 /// `mc_partial.json`: the mergeable statistics of one shard.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -684,7 +684,7 @@ impl ShardReport {
 }
 
 /// Read and check `DIR/mc_partial.json`; errors are one line naming the file.
-pub fn read_partial(dir: &Path) -> Result<PartialFile> {
+pub(crate) fn read_partial(dir: &Path) -> Result<PartialFile> {
     let path = dir.join("mc_partial.json");
     let text = match std::fs::read_to_string(&path) {
         Ok(t) => t,
@@ -740,7 +740,7 @@ fn check_partial(p: &PartialFile) -> Result<()> {
 
 /// Read `DIR/mc_timing.json` of a shard: None if absent; a malformed file
 /// is noted on stderr and read as None (timings are not merged data).
-pub fn read_timing(dir: &Path) -> Option<McTiming> {
+pub(crate) fn read_timing(dir: &Path) -> Option<McTiming> {
     let p = dir.join("mc_timing.json");
     let text = std::fs::read_to_string(&p).ok()?;
     match serde_json::from_str(&text) {

@@ -241,7 +241,7 @@ mod values {
         Word(NonFinite),
     }
 
-    pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+    pub(crate) fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
         s.collect_seq(v.iter().map(|&x| {
             if x.is_finite() {
                 Value::Number(x)
@@ -251,7 +251,7 @@ mod values {
         }))
     }
 
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    pub(crate) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
         let v: Vec<Value> = Vec::deserialize(d)?;
         Ok(v.into_iter()
             .map(|x| match x {
@@ -262,7 +262,7 @@ mod values {
     }
 
     /// The same for a list of lists.
-    pub mod nested {
+    pub(crate) mod nested {
         use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
         #[derive(Deserialize)]
@@ -276,11 +276,13 @@ mod values {
             }
         }
 
-        pub fn serialize<S: Serializer>(v: &[Vec<f64>], s: S) -> Result<S::Ok, S::Error> {
+        pub(crate) fn serialize<S: Serializer>(v: &[Vec<f64>], s: S) -> Result<S::Ok, S::Error> {
             s.collect_seq(v.iter().map(|r| RowRef(r)))
         }
 
-        pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Vec<f64>>, D::Error> {
+        pub(crate) fn deserialize<'de, D: Deserializer<'de>>(
+            d: D,
+        ) -> Result<Vec<Vec<f64>>, D::Error> {
             let v: Vec<Row> = Vec::deserialize(d)?;
             Ok(v.into_iter().map(|r| r.0).collect())
         }
@@ -317,7 +319,7 @@ pub struct DistSummary {
 
 impl DistSummary {
     /// The summary with quantiles `q(p)` for p = 0.05, 0.25, 0.5, 0.75, 0.95.
-    pub fn new(
+    pub(crate) fn new(
         (min, max): (f64, f64),
         mean: f64,
         std: Option<f64>,
@@ -389,7 +391,7 @@ pub struct GridRow {
 
 /// The streamed statistics; see the module doc.
 #[derive(Debug)]
-pub struct Stats {
+pub(crate) struct Stats {
     /// Plant order n.
     order: usize,
     /// Per grid point.
@@ -411,7 +413,7 @@ pub struct Stats {
 
 impl Stats {
     /// No paths yet, for plant order n and `grid_points` grid points.
-    pub fn new(order: usize, grid_points: usize) -> Self {
+    pub(crate) fn new(order: usize, grid_points: usize) -> Self {
         Stats {
             order,
             alive: vec![0; grid_points],
@@ -429,7 +431,7 @@ impl Stats {
     }
 
     /// Fold in one path (the caller keeps path order).
-    pub fn add(&mut self, p: &PathResult) {
+    pub(crate) fn add(&mut self, p: &PathResult) {
         self.paths += 1;
         self.steps_total += p.stats.steps();
         let g = self.alive.len();
@@ -459,37 +461,33 @@ impl Stats {
         }
     }
 
-    pub fn paths(&self) -> u64 {
-        self.paths
-    }
-
     /// Trace rows over all paths (as `cosim sim` would write them).
-    pub fn steps_total(&self) -> u64 {
+    pub(crate) fn steps_total(&self) -> u64 {
         self.steps_total
     }
 
     /// Divergence times [s], one per diverged path.
-    pub fn div_times(&self) -> &[f64] {
+    pub(crate) fn div_times(&self) -> &[f64] {
         &self.div_times
     }
 
     /// Diverged paths per signal name (`x1`, `v`, …).
-    pub fn div_signals(&self) -> &BTreeMap<String, u64> {
+    pub(crate) fn div_signals(&self) -> &BTreeMap<String, u64> {
         &self.div_signals
     }
 
     /// Final θ̂_{i+1} of the surviving paths for i < n; ι for i = n.
-    pub fn finals(&self, i: usize) -> &[f64] {
+    pub(crate) fn finals(&self, i: usize) -> &[f64] {
         &self.finals[i]
     }
 
     /// Second-half RMS of z1 of the surviving paths.
-    pub fn z1_rms(&self) -> &[f64] {
+    pub(crate) fn z1_rms(&self) -> &[f64] {
         &self.z1_rms
     }
 
     /// The time course at grid times `grid_t` [s] (one per grid point).
-    pub fn timecourse(&self, grid_t: &[f64]) -> Vec<GridRow> {
+    pub(crate) fn timecourse(&self, grid_t: &[f64]) -> Vec<GridRow> {
         let mut rows = Vec::with_capacity(grid_t.len());
         for (j, &t) in grid_t.iter().enumerate().take(self.alive.len()) {
             let c = self.alive[j];
@@ -515,7 +513,7 @@ impl Stats {
     }
 
     /// The stored form of these statistics.
-    pub fn to_partial(&self) -> StatsPartial {
+    pub(crate) fn to_partial(&self) -> StatsPartial {
         let states = |v: &[ExactSum]| v.iter().map(ExactSum::state).collect();
         StatsPartial {
             paths: self.paths,
@@ -545,7 +543,7 @@ impl Stats {
     /// Add the statistics of other paths (a later shard: per-path values
     /// are appended). Checks the partial first: an error leaves `self`
     /// unchanged.
-    pub fn absorb(&mut self, p: &StatsPartial) -> Result<()> {
+    pub(crate) fn absorb(&mut self, p: &StatsPartial) -> Result<()> {
         p.check(self.order, self.alive.len())?;
         let paths = self.paths.checked_add(p.paths);
         let steps = self.steps_total.checked_add(p.steps_total);
@@ -606,7 +604,7 @@ pub struct StatsPartial {
 impl StatsPartial {
     /// Shapes and counts agree with each other, with plant order `order`
     /// and with `grid_points`.
-    pub fn check(&self, order: usize, grid_points: usize) -> Result<()> {
+    pub(crate) fn check(&self, order: usize, grid_points: usize) -> Result<()> {
         let g = grid_points;
         for (what, len) in [
             ("alive", self.alive.len()),

@@ -98,7 +98,7 @@ pub struct Figure {
 
 impl Figure {
     /// One panel at [`FIG_SIZE`].
-    pub fn single(title: String, panel: Panel) -> Self {
+    pub(crate) fn single(title: String, panel: Panel) -> Self {
         Figure {
             title,
             panels: vec![panel],

@@ -7,10 +7,10 @@
 //! of a run folder from its files and holds their readers. Data path:
 //! files of a run → [`run`] → [`Figure`] → [`save`] → `NAME.svg`/`NAME.png`.
 
-pub mod decimate;
-pub mod figure;
+pub(crate) mod decimate;
+pub(crate) mod figure;
 pub mod render;
-pub mod run;
+pub(crate) mod run;
 
 pub use decimate::{decimate_curve, decimate_minmax, MAX_POINTS};
 pub use figure::{color, Band, Figure, Mark, Panel, RGBColor, Series, Style, FIG_SIZE};

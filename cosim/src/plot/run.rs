@@ -45,12 +45,12 @@ pub struct Trace {
 
 impl Trace {
     /// Rows (the length of the first column; 0 without columns).
-    pub fn rows(&self) -> usize {
+    pub(crate) fn rows(&self) -> usize {
         self.cols.first().map_or(0, Vec::len)
     }
 
     /// A column by name (empty slice if absent).
-    pub fn col(&self, name: &str) -> &[f64] {
+    pub(crate) fn col(&self, name: &str) -> &[f64] {
         self.names
             .iter()
             .position(|c| c == name)
@@ -112,7 +112,7 @@ pub struct RunInfo {
 
 impl RunInfo {
     /// "example2 · seed 1 · in-process".
-    pub fn title(&self) -> String {
+    pub(crate) fn title(&self) -> String {
         let seed = self.seed.map_or("?".to_string(), |s| s.to_string());
         format!("{} · seed {} · {}", self.scenario, seed, self.mode)
     }

@@ -14,9 +14,9 @@ use shared_types::Valid;
 use std::path::{Path, PathBuf};
 
 /// The sub-folder of a sweep folder that holds the compared scenario's sweep.
-pub const COMPARE_DIR: &str = "compare";
+pub(crate) const COMPARE_DIR: &str = "compare";
 /// The stem of the comparison figure in the sweep folder.
-pub const COMPARE_FIGURE: &str = "compare";
+pub(crate) const COMPARE_FIGURE: &str = "compare";
 
 /// The sweep of `cfg` and the same sweep of `other`; refused (before
 /// anything runs) if the two scenarios do not share dt, the unit of the
@@ -54,7 +54,7 @@ pub fn write(a: &SweepReport, b: &SweepReport, dir: &Path) -> Result<Vec<PathBuf
 
 /// Redraw `compare.svg`/`.png` of a sweep folder that has a `compare/`
 /// sweep (nothing otherwise).
-pub fn replot(dir: &Path) -> Result<Vec<PathBuf>> {
+pub(crate) fn replot(dir: &Path) -> Result<Vec<PathBuf>> {
     let other = dir.join(COMPARE_DIR);
     if !super::is_sweep_folder(&other) {
         return Ok(Vec::new());
@@ -67,7 +67,7 @@ pub fn replot(dir: &Path) -> Result<Vec<PathBuf>> {
 /// The comparison figure: z1 RMS and P(diverge) of both scenarios against
 /// the mean latency (the points without loss), then against the loss
 /// probability (the points without delay).
-pub fn figure(a: &SweepJson, b: &SweepJson) -> Figure {
+pub(crate) fn figure(a: &SweepJson, b: &SweepJson) -> Figure {
     let dt = if a.dt >= 1e-3 {
         format!("{} ms", short(a.dt * 1e3))
     } else {

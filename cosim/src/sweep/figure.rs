@@ -124,7 +124,7 @@ pub(crate) fn legend_headroom(p: &Panel, floor: Option<(f64, f64)>) -> Option<(f
 
 /// The sweep figure of `j` (four panels, twice and a half the default
 /// height): against the mean latency, then against the miss rate.
-pub fn figure(j: &SweepJson) -> Figure {
+pub(crate) fn figure(j: &SweepJson) -> Figure {
     let [z1_lat, div_lat] = latency_panels(j);
     let [z1_miss, div_miss] = miss_panels(j);
     let mut panels = vec![z1_lat, div_lat, z1_miss, div_miss];

@@ -67,7 +67,7 @@ fn round_sig(x: f64) -> String {
 /// Read the measured point of the real-time run folder `dir` (one-line
 /// errors: a missing or malformed `summary.json`, a run that was not real
 /// time, or one with no loop-latency samples).
-pub fn read(dir: &Path) -> Result<MeasuredPoint> {
+pub(crate) fn read(dir: &Path) -> Result<MeasuredPoint> {
     let s = Summary::read(dir).map_err(|e| anyhow::anyhow!("--measured: {e}"))?;
     let Some(rt) = &s.realtime else {
         bail!(

@@ -16,11 +16,10 @@
 
 pub mod compare;
 pub mod figure;
-pub mod measured;
-pub mod report;
+pub(crate) mod measured;
+pub(crate) mod report;
 pub mod stats;
 
-pub use measured::MeasuredPoint;
 pub use report::{is_sweep_folder, read_sweep_json, SweepJson, SweepPoint, SweepReport};
 
 use crate::mc::{self, McConfig};

@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Format tag of `sweep.json`.
-pub const SWEEP_FORMAT: &str = "cosim-sweep/1";
+pub(crate) const SWEEP_FORMAT: &str = "cosim-sweep/1";
 
 /// `sweep.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -156,7 +156,7 @@ pub struct SweepReport {
 }
 
 /// Wilson score interval at 95 % of k successes in n trials.
-pub fn wilson95(k: u64, n: u64) -> [f64; 2] {
+pub(crate) fn wilson95(k: u64, n: u64) -> [f64; 2] {
     if n == 0 {
         return [0.0, 1.0];
     }
@@ -173,7 +173,7 @@ pub fn wilson95(k: u64, n: u64) -> [f64; 2] {
 
 /// The point of latency spec `latency` (mean delay `delay_mean_ns`, loss
 /// `loss`) from its statistics, on the grid of `run`.
-pub fn point(
+pub(crate) fn point(
     run: &RunKey,
     latency: &str,
     delay_mean_ns: f64,
@@ -219,7 +219,7 @@ pub fn point(
 }
 
 /// The methods of every sweep.
-pub fn methods() -> SweepMethods {
+pub(crate) fn methods() -> SweepMethods {
     SweepMethods {
         diverged: "fraction of paths that diverged within the duration; ci95 is the Wilson score interval".into(),
         e_sum_z4: "E[Σ_j z_j⁴] at each grid time over the paths alive there (as mc.json's timecourse); max over the grid, mean over t ≥ duration/2, value at the last grid time".into(),
@@ -286,7 +286,7 @@ fn pretty<T: Serialize>(v: &T) -> Result<String> {
 
 /// Write `sweep.json` and `sweep_timing.json` into `dir`; returns the
 /// files written.
-pub fn write_data(report: &SweepReport, dir: &Path) -> Result<Vec<PathBuf>> {
+pub(crate) fn write_data(report: &SweepReport, dir: &Path) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let mut files = Vec::new();
     for (name, text) in [

@@ -27,7 +27,7 @@ use crate::mc::{PathFold, PathResult};
 
 /// A per-path quantity in bounded memory; see the module doc.
 #[derive(Debug, Clone)]
-pub struct Streamed {
+pub(crate) struct Streamed {
     count: u64,
     sum: ExactSum,
     /// v₀: the first value (None before it).
@@ -46,7 +46,7 @@ pub struct Streamed {
 
 impl Streamed {
     /// No values yet; `integer` for counts.
-    pub fn new(integer: bool) -> Self {
+    pub(crate) fn new(integer: bool) -> Self {
         Streamed {
             count: 0,
             sum: ExactSum::default(),
@@ -61,7 +61,7 @@ impl Streamed {
     }
 
     /// Account for one value.
-    pub fn add(&mut self, v: f64) {
+    pub(crate) fn add(&mut self, v: f64) {
         self.count += 1;
         self.sum.add(v);
         let d = v - *self.shift.get_or_insert(v);
@@ -74,7 +74,7 @@ impl Streamed {
     }
 
     /// Values accounted for.
-    pub fn count(&self) -> u64 {
+    pub(crate) fn count(&self) -> u64 {
         self.count
     }
 
@@ -83,7 +83,7 @@ impl Streamed {
     /// and max, and 5/25/50/75/95 % quantiles from the histogram (bin
     /// centre, clamped to [min, max]; rounded for whole numbers); `{"count":
     /// 0}` when empty.
-    pub fn summary(&self) -> Distribution {
+    pub(crate) fn summary(&self) -> Distribution {
         if self.count == 0 {
             return Distribution {
                 count: 0,
@@ -120,7 +120,7 @@ impl Streamed {
 /// The time-course summary of E[Σ_j z_j⁴] over the paths alive at each
 /// grid time (as `mc.json`'s `timecourse`); None where no path is alive.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct E4Summary {
+pub(crate) struct E4Summary {
     /// Largest over the grid.
     pub max: Option<f64>,
     /// Mean over the grid times t ≥ duration/2.
@@ -169,38 +169,38 @@ impl PointStats {
     }
 
     /// Trace rows over all paths.
-    pub fn steps_total(&self) -> u64 {
+    pub(crate) fn steps_total(&self) -> u64 {
         self.steps_total
     }
 
     /// Deadline misses over all paths.
-    pub fn misses_total(&self) -> u64 {
+    pub(crate) fn misses_total(&self) -> u64 {
         self.misses_total
     }
 
     /// Paths with at least one deadline miss.
-    pub fn paths_with_misses(&self) -> u64 {
+    pub(crate) fn paths_with_misses(&self) -> u64 {
         self.paths_with_misses
     }
 
     /// Divergence times [s] (count = diverged paths).
-    pub fn div_time(&self) -> &Streamed {
+    pub(crate) fn div_time(&self) -> &Streamed {
         &self.div_time
     }
 
     /// Second-half RMS of z1 over the paths that did not diverge.
-    pub fn z1_rms(&self) -> &Streamed {
+    pub(crate) fn z1_rms(&self) -> &Streamed {
         &self.z1_rms
     }
 
     /// Deadline misses per path, over all paths.
-    pub fn misses(&self) -> &Streamed {
+    pub(crate) fn misses(&self) -> &Streamed {
         &self.misses
     }
 
     /// E[Σ_j z_j⁴] at grid times `grid_t` [s] (one per grid point) over
     /// the paths alive there, summarised; `duration` [s] of one path.
-    pub fn e_sum_z4(&self, grid_t: &[f64], duration: f64) -> E4Summary {
+    pub(crate) fn e_sum_z4(&self, grid_t: &[f64], duration: f64) -> E4Summary {
         let mut max: Option<f64> = None;
         let mut last = None;
         let mut half = ExactSum::default();

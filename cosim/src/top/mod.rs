@@ -7,11 +7,11 @@
 //! data service and never publishes, so the run neither knows it is there
 //! nor waits for it. Data path: the run's three data services →
 //! [`shared_types::runtime::transport::tap::Tap`] → [`Window`] → a
-//! [`Figures`] line on stdout.
+//! `Figures` line on stdout.
 
 mod window;
 
-pub use window::{Figures, Window};
+pub(crate) use window::Window;
 
 use shared_types::runtime::transport::tap::{domains_in_use, Tap, Tapped};
 use shared_types::runtime::NodeError;
@@ -39,7 +39,7 @@ pub enum TopError {
 }
 
 /// The node name of the tap in the domain.
-pub const TAP_NODE: &str = "cosim-top";
+pub(crate) const TAP_NODE: &str = "cosim-top";
 
 /// Which domain to watch: `given`, or the one domain in use.
 pub fn pick_domain(given: Option<&str>) -> Result<String, TopError> {

@@ -11,7 +11,7 @@ use std::fmt;
 
 /// What one window holds.
 #[derive(Debug, Default)]
-pub struct Window {
+pub(crate) struct Window {
     /// Lockstep (no deadline, so no misses) or real time.
     lockstep: bool,
     /// First and last x_k seen: (k, t_k [s], plant_send_ns).
@@ -28,7 +28,7 @@ pub struct Window {
 
 /// The figures of one window.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Figures {
+pub(crate) struct Figures {
     /// Simulated time of the last x_k [s].
     pub t: f64,
     /// Steps per wall-clock second (from the plant's own send stamps).
@@ -62,7 +62,7 @@ fn carries_a_step(h: &Header) -> bool {
 
 impl Window {
     /// An empty window; `lockstep` says whether the run has a deadline.
-    pub fn new(lockstep: bool) -> Window {
+    pub(crate) fn new(lockstep: bool) -> Window {
         Window {
             lockstep,
             loop_ns: Vec::with_capacity(16_384),
@@ -71,7 +71,7 @@ impl Window {
     }
 
     /// x_k.
-    pub fn plant(&mut self, p: &PlantSample) {
+    pub(crate) fn plant(&mut self, p: &PlantSample) {
         if !carries_a_step(&p.header) {
             return;
         }
@@ -86,14 +86,14 @@ impl Window {
     }
 
     /// v_k.
-    pub fn control(&mut self, c: &ControlSample) {
+    pub(crate) fn control(&mut self, c: &ControlSample) {
         if carries_a_step(&c.header) {
             self.v = Some(c.v);
         }
     }
 
     /// u_k, with the stamps of its way round the ring.
-    pub fn actuator(&mut self, a: &ActuatorSample) {
+    pub(crate) fn actuator(&mut self, a: &ActuatorSample) {
         if !carries_a_step(&a.header) {
             return;
         }
@@ -106,7 +106,7 @@ impl Window {
 
     /// The window's figures (None before its first x_k); the window is
     /// emptied for the next second but keeps the last values.
-    pub fn close(&mut self) -> Option<Figures> {
+    pub(crate) fn close(&mut self) -> Option<Figures> {
         let (first, last) = (self.first?, self.last?);
         let steps = last.0.saturating_sub(first.0);
         let wall_s = last.2.saturating_sub(first.2) as f64 * 1e-9;

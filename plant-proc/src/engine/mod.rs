@@ -144,7 +144,7 @@ pub fn run<P: Peers, C: Clock, S: Sink>(
 /// one place the ring's first sample is written, for every kind of
 /// [`Peers`] (the sender stamps `plant_send_ns` itself, at the send).
 #[inline]
-pub fn write_x(b: &Begun, n: u32, p: &mut PlantSample) {
+pub(crate) fn write_x(b: &Begun, n: u32, p: &mut PlantSample) {
     p.header.k = b.k;
     p.header.t = b.t;
     p.header.n = n;
@@ -159,7 +159,7 @@ pub fn write_x(b: &Begun, n: u32, p: &mut PlantSample) {
 /// then u_k (or the actuator's refusal, or its skip). Their arrival times
 /// are the latency model's.
 #[inline]
-pub fn deliver<S: Sink>(
+pub(crate) fn deliver<S: Sink>(
     world: &mut World,
     k: u64,
     c: &ControlSample,

@@ -15,7 +15,7 @@
 mod lockstep;
 pub mod outcome;
 pub(crate) mod ports;
-pub mod realtime;
+pub(crate) mod realtime;
 
 use crate::world::{Steps, World, WorldConfig};
 use outcome::{LoopResult, Outcome};
@@ -142,7 +142,7 @@ impl PlantConfig {
     }
 
     /// The record's header facts.
-    pub fn log_meta(&self, steps: Steps) -> LogMeta {
+    pub(crate) fn log_meta(&self, steps: Steps) -> LogMeta {
         let mode = match self.mode {
             Mode::Lockstep => RunMode::Lockstep,
             Mode::Realtime => RunMode::Realtime,
@@ -204,7 +204,12 @@ fn run_opened<Tr: Transport>(
 
 /// Run the plant over `tr` with a ready world and record: connect to the
 /// two peers, then the mode's loop.
-pub fn run<Tr: Transport>(mut tr: Tr, cfg: &PlantConfig, world: World, rec: Recorder) -> Outcome {
+pub(crate) fn run<Tr: Transport>(
+    mut tr: Tr,
+    cfg: &PlantConfig,
+    world: World,
+    rec: Recorder,
+) -> Outcome {
     let transport = tr.name();
     let ports = match ports::connect(&mut tr, &cfg.hello, cfg.timeout) {
         Ok(p) => p,
@@ -232,12 +237,16 @@ pub(crate) struct Link<Tr: Transport> {
     pub(crate) transport: &'static str,
 }
 
-/// `run_opened` for tests: the in-memory transport.
+/// `run_opened` for tests: the in-memory transport. A hook of the
+/// protocol tests (`cosim-tests`), not an API: hidden from the docs.
+#[doc(hidden)]
 pub fn run_with<Tr: Transport>(tr: Tr, cfg: &PlantConfig) -> Result<Outcome, NodeError> {
     run_opened(Ok(tr), cfg)
 }
 
-/// Options for the in-memory transport of a test.
+/// Options for the in-memory transport of a test (a hook, as
+/// [`run_with`]).
+#[doc(hidden)]
 pub fn mem_options(cfg: &PlantConfig) -> TransportOptions {
     TransportOptions {
         role: Role::Plant,

@@ -15,16 +15,16 @@ use shared_types::services::Role;
 
 /// How the plant's loop ended: the engine's end, failed by a peer, a
 /// signal or the record.
-pub type End = crate::engine::End<NodeError>;
+pub(crate) type End = crate::engine::End<NodeError>;
 
 impl LoopResult {
     /// A loop that could not start.
-    pub fn failed(e: NodeError, transport: &'static str) -> Self {
+    pub(crate) fn failed(e: NodeError, transport: &'static str) -> Self {
         Self::failed_end(End::Failed(e), transport)
     }
 
     /// A loop that ended before its first step.
-    pub fn failed_end(end: End, transport: &'static str) -> Self {
+    pub(crate) fn failed_end(end: End, transport: &'static str) -> Self {
         LoopResult {
             end,
             transport,
@@ -35,7 +35,7 @@ impl LoopResult {
 
 impl End {
     /// The summary's `ended_by`.
-    pub fn ended_by(&self) -> EndedBy {
+    pub(crate) fn ended_by(&self) -> EndedBy {
         match self {
             End::Completed => EndedBy::Completed,
             End::Diverged(_) => EndedBy::Diverged,
@@ -47,7 +47,7 @@ impl End {
 
 /// What a loop hands over when it is done.
 #[derive(Debug, Default)]
-pub struct LoopResult {
+pub(crate) struct LoopResult {
     /// How it ended.
     pub end: End,
     /// Wall time of the loop [s].
@@ -75,7 +75,12 @@ pub struct Outcome {
 
 impl Outcome {
     /// Render the record and write the summary.
-    pub fn finish(mut r: LoopResult, rec: Recorder, world: &World, cfg: &PlantConfig) -> Outcome {
+    pub(crate) fn finish(
+        mut r: LoopResult,
+        rec: Recorder,
+        world: &World,
+        cfg: &PlantConfig,
+    ) -> Outcome {
         let mut end = std::mem::take(&mut r.end);
         if let (End::Completed, Some(e)) = (&end, rec.error()) {
             end = End::Failed(NodeError::Record(e.clone()));
@@ -102,7 +107,7 @@ impl Outcome {
     }
 
     /// Print what the user reads and turn the end into the exit status.
-    pub fn report(&self, cfg: &PlantConfig) -> Finish {
+    pub(crate) fn report(&self, cfg: &PlantConfig) -> Finish {
         let out = cfg.out.display();
         if let Some(s) = &self.summary {
             println!("{}", s.human());
@@ -184,7 +189,7 @@ fn summary(
 }
 
 /// The role at fault in a failed run, if any.
-pub fn fault(end: &End) -> Option<Role> {
+pub(crate) fn fault(end: &End) -> Option<Role> {
     match end {
         End::Failed(e) => Some(e.fault(Role::Plant)),
         _ => None,

@@ -14,7 +14,7 @@ use shared_types::wire::{ActuatorSample, ControlSample, Flags, HasHeader, Hello,
 use std::time::Duration;
 
 /// The plant's three ports and its peers.
-pub struct Ports<Tr: Transport> {
+pub(crate) struct Ports<Tr: Transport> {
     /// x_k to the controller.
     pub tx: Tr::Tx<PlantSample>,
     /// ControlSample k (the record).
@@ -32,7 +32,7 @@ impl<Tr: Transport> std::fmt::Debug for Ports<Tr> {
 }
 
 /// Open, shake hands, wait for every connection.
-pub fn connect<Tr: Transport>(
+pub(crate) fn connect<Tr: Transport>(
     tr: &mut Tr,
     hello: &Hello,
     timeout: Duration,
@@ -57,7 +57,7 @@ pub fn connect<Tr: Transport>(
 impl<Tr: Transport> Ports<Tr> {
     /// Tell the peers the run is over (`steps` completed) and wait briefly
     /// for their END acknowledgements.
-    pub fn shutdown(&mut self, end: &End, steps: u64, n: u32, waiter: &Waiter) {
+    pub(crate) fn shutdown(&mut self, end: &End, steps: u64, n: u32, waiter: &Waiter) {
         let fl = match end {
             End::Completed | End::Diverged(_) => Flags::END,
             End::Failed(e) => e.abort_flags(Role::Plant),
@@ -104,7 +104,7 @@ fn drain_until_end<T: Wire + HasHeader, R: Rx<T>>(
 
 /// An END from a peer aborts the run; any other step than `k` is a
 /// protocol error.
-pub fn check_seq(
+pub(crate) fn check_seq(
     h: &shared_types::wire::Header,
     peer: Role,
     what: &'static str,

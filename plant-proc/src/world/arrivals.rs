@@ -63,7 +63,7 @@ impl World {
     /// ControlSample j reached the plant at `measured` [ns] (real time), or
     /// when the latency model says.
     #[inline]
-    pub fn control<S: Sink>(
+    pub(crate) fn control<S: Sink>(
         &mut self,
         j: u64,
         rec: &ControlRecord,
@@ -129,7 +129,7 @@ impl World {
     }
 
     /// What the plant learned about sample j's fate (a skip, a loss).
-    pub fn missing<S: Sink>(&mut self, j: u64, what: Missing, sink: &mut S) {
+    pub(crate) fn missing<S: Sink>(&mut self, j: u64, what: Missing, sink: &mut S) {
         sink.missing(j, what);
         if matches!(what, Missing::CtrlSkipped) {
             sink.missing(j, Missing::Control);

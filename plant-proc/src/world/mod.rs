@@ -35,7 +35,7 @@ use shared_types::{Valid, MAX_ORDER};
 use std::collections::BinaryHeap;
 
 /// Most input pieces in one step (a burst of more arrivals folds into the last).
-pub const MAX_PIECES: usize = 32;
+pub(crate) const MAX_PIECES: usize = 32;
 
 /// Samples of each kind the world holds without allocating: the capacity
 /// of its arrival window and of its two heaps of later arrivals. In real
@@ -60,7 +60,7 @@ pub enum Steps {
 impl Steps {
     /// Whether step `k` is past the end (never, until stopped).
     #[inline]
-    pub fn done(self, k: u64) -> bool {
+    pub(crate) fn done(self, k: u64) -> bool {
         match self {
             Steps::Finite(steps) => k >= steps,
             Steps::UntilStopped => false,
@@ -211,7 +211,7 @@ impl World {
     }
 
     /// The next step index k.
-    pub fn k(&self) -> u64 {
+    pub(crate) fn k(&self) -> u64 {
         self.k
     }
 

@@ -31,7 +31,7 @@ const FIGURES: [&str; 7] = ["y_yd", "z1", "iota", "sigma", "v", "u", "hysteresis
 /// `cosim plot` on it) writes: `record.bin`, `trace.csv`, `timing.csv`,
 /// `summary.json`, `scenario.toml`, the histograms `*.hgrm`, and the run figures as
 /// `.svg`/`.png`.
-pub fn is_run_file(name: &str) -> bool {
+pub(crate) fn is_run_file(name: &str) -> bool {
     if RUN_FILES.contains(&name) {
         return true;
     }

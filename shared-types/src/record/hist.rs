@@ -10,7 +10,7 @@ use std::io::Write;
 use std::path::Path;
 
 /// Highest value a latency histogram holds: 60 s in ns (larger values saturate).
-pub const HIST_MAX_NS: u64 = 60_000_000_000;
+pub(crate) const HIST_MAX_NS: u64 = 60_000_000_000;
 
 /// A latency histogram in ns, 1 ns .. 60 s at 3 significant digits.
 #[derive(Debug, Clone)]
@@ -110,12 +110,6 @@ impl LatencyHist {
             mean: if empty { 0.0 } else { self.h.mean() },
             stddev: if empty { 0.0 } else { self.h.stdev() },
         }
-    }
-
-    /// Merge another histogram into this one.
-    pub fn add(&mut self, other: &LatencyHist) {
-        // Same bounds on both sides: addition cannot fail.
-        let _ = self.h.add(&other.h);
     }
 
     /// The percentile distribution as `.hgrm` rows (values in µs).
@@ -218,14 +212,14 @@ impl Hgrm {
     }
 
     /// Write it to `path`.
-    pub fn write(&self, path: &Path) -> std::io::Result<()> {
+    pub(crate) fn write(&self, path: &Path) -> std::io::Result<()> {
         let mut f = std::fs::File::create(path)?;
         f.write_all(self.to_text().as_bytes())?;
         f.flush()
     }
 
     /// Parse the text format; `name` appears in errors (one line).
-    pub fn parse(text: &str, name: &str) -> Result<Hgrm, String> {
+    pub(crate) fn parse(text: &str, name: &str) -> Result<Hgrm, String> {
         let name = crate::text::one_line(name);
         let mut h = Hgrm {
             rows: Vec::new(),

@@ -138,16 +138,6 @@ impl RowAssembler {
         self.pending.clear();
         self.first = self.committed;
     }
-
-    /// Steps committed so far.
-    pub fn committed(&self) -> u64 {
-        self.committed
-    }
-
-    /// Order n.
-    pub fn order(&self) -> usize {
-        self.n
-    }
 }
 
 impl Sink for RowAssembler {

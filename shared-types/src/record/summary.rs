@@ -27,7 +27,7 @@ pub enum RunMode {
 
 impl RunMode {
     /// `in-process`, `lockstep`, `realtime`.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             RunMode::InProcess => "in-process",
             RunMode::Lockstep => "lockstep",
@@ -273,7 +273,7 @@ pub enum SchedPolicy {
 
 impl SchedPolicy {
     /// `SCHED_FIFO`, `SCHED_RR` or `SCHED_OTHER`.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             SchedPolicy::Fifo => "SCHED_FIFO",
             SchedPolicy::RoundRobin => "SCHED_RR",
@@ -341,7 +341,7 @@ pub struct RunId {
 
 impl RunId {
     /// The id of a run of `s`.
-    pub fn of(s: &crate::Scenario) -> Self {
+    pub(crate) fn of(s: &crate::Scenario) -> Self {
         RunId {
             scenario: s.name.clone(),
             fingerprint: s.fingerprint(),
@@ -374,7 +374,7 @@ impl Summary {
     /// rows and its timing (the record's own `Rendered::summary` gives
     /// both): the one builder of every summary (`cosim sim`, the plant
     /// process, `cosim recover`).
-    pub fn assemble(
+    pub(crate) fn assemble(
         id: &RunId,
         stats: &TraceStats,
         timing: TimingSummary,
@@ -530,7 +530,7 @@ impl TraceStats {
     }
 
     /// Fill the statistics fields of a summary.
-    pub fn fill(&self, s: &mut Summary, divergence: Option<&Divergence>) {
+    pub(crate) fn fill(&self, s: &mut Summary, divergence: Option<&Divergence>) {
         s.steps = self.steps;
         s.diverged = divergence.is_some();
         s.diverged_at = divergence.map(|d| d.t);

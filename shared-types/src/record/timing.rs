@@ -13,11 +13,11 @@
 //! not tell, empty otherwise. This is everything a replay needs to
 //! reproduce the run's physics bit for bit.
 
-use std::io::{BufRead, Write};
+use std::io::BufRead;
 use std::path::Path;
 
 /// The header line (no newline).
-pub const HEADER: &str = "j,arrival_ns,control_arrival_ns,skipped_by";
+pub(crate) const HEADER: &str = "j,arrival_ns,control_arrival_ns,skipped_by";
 
 /// Which process never stepped on a sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -54,7 +54,7 @@ pub struct TimingRow {
 }
 
 /// Append one row (with its newline).
-pub fn push_row(b: &mut Vec<u8>, r: &TimingRow) {
+pub(crate) fn push_row(b: &mut Vec<u8>, r: &TimingRow) {
     use super::float::push_u64;
     push_u64(b, r.j);
     b.push(b',');
@@ -72,19 +72,6 @@ pub fn push_row(b: &mut Vec<u8>, r: &TimingRow) {
     b.push(b'\n');
 }
 
-/// Write a whole `timing.csv`.
-pub fn write(path: &Path, rows: impl Iterator<Item = TimingRow>) -> std::io::Result<()> {
-    let mut f = std::io::BufWriter::with_capacity(1 << 20, std::fs::File::create(path)?);
-    writeln!(f, "{HEADER}")?;
-    let mut b = Vec::with_capacity(64);
-    for r in rows {
-        b.clear();
-        push_row(&mut b, &r);
-        f.write_all(&b)?;
-    }
-    f.flush()
-}
-
 /// Read `timing.csv` (one-line errors naming the file and line).
 pub fn read(path: &Path) -> Result<Vec<TimingRow>, String> {
     let name = crate::text::path(path);
@@ -93,7 +80,7 @@ pub fn read(path: &Path) -> Result<Vec<TimingRow>, String> {
 }
 
 /// [`read`] on any reader.
-pub fn parse<R: BufRead>(r: R, name: &str) -> Result<Vec<TimingRow>, String> {
+pub(crate) fn parse<R: BufRead>(r: R, name: &str) -> Result<Vec<TimingRow>, String> {
     let mut lines = r.lines();
     match lines.next() {
         Some(Ok(h)) if h.trim_end() == HEADER => {}

@@ -81,18 +81,17 @@ pub fn header(n: usize) -> String {
 }
 
 /// Number of columns of a trace of order n.
-pub fn columns(n: usize) -> usize {
+pub(crate) fn columns(n: usize) -> usize {
     3 * n + 10
 }
 
 /// Formats rows into a large in-memory buffer and hands it to a writer in
 /// big chunks.
 #[derive(Debug)]
-pub struct RowWriter<W: Write> {
+pub(crate) struct RowWriter<W: Write> {
     out: W,
     buf: Vec<u8>,
     n: usize,
-    rows: u64,
 }
 
 /// Bytes gathered before one write to the file.
@@ -100,21 +99,19 @@ const CHUNK: usize = 1 << 20;
 
 impl<W: Write> RowWriter<W> {
     /// Write the header of order n to `out`.
-    pub fn new(mut out: W, n: usize) -> std::io::Result<Self> {
+    pub(crate) fn new(mut out: W, n: usize) -> std::io::Result<Self> {
         writeln!(out, "{}", header(n))?;
         Ok(RowWriter {
             out,
             buf: Vec::with_capacity(CHUNK + 4096),
             n,
-            rows: 0,
         })
     }
 
     /// Append one row.
     #[inline]
-    pub fn write(&mut self, r: &StepRecord) -> std::io::Result<()> {
+    pub(crate) fn write(&mut self, r: &StepRecord) -> std::io::Result<()> {
         push_row(&mut self.buf, r, self.n);
-        self.rows += 1;
         if self.buf.len() >= CHUNK {
             self.out.write_all(&self.buf)?;
             self.buf.clear();
@@ -123,35 +120,23 @@ impl<W: Write> RowWriter<W> {
     }
 
     /// Append rows already formatted by [`push_row`] (whole lines).
-    pub fn write_raw(&mut self, rows: &[u8]) -> std::io::Result<()> {
+    pub(crate) fn write_raw(&mut self, rows: &[u8]) -> std::io::Result<()> {
         self.out.write_all(&self.buf)?;
         self.buf.clear();
-        self.rows += rows.iter().filter(|b| **b == b'\n').count() as u64;
         self.out.write_all(rows)
     }
 
-    /// Rows written so far.
-    pub fn rows(&self) -> u64 {
-        self.rows
-    }
-
     /// Write what is buffered and flush.
-    pub fn flush(&mut self) -> std::io::Result<()> {
+    pub(crate) fn flush(&mut self) -> std::io::Result<()> {
         self.out.write_all(&self.buf)?;
         self.buf.clear();
         self.out.flush()
-    }
-
-    /// Write what is buffered and flush; returns the writer.
-    pub fn finish(mut self) -> std::io::Result<W> {
-        self.flush()?;
-        Ok(self.out)
     }
 }
 
 /// Append row `r` of order n (with its newline) to `b`.
 #[inline]
-pub fn push_row(b: &mut Vec<u8>, r: &StepRecord, n: usize) {
+pub(crate) fn push_row(b: &mut Vec<u8>, r: &StepRecord, n: usize) {
     float::push_u64(b, r.k);
     b.push(b',');
     float::push_f64(b, r.t);
@@ -249,7 +234,7 @@ pub fn read_trace(path: &Path) -> Result<Trace, TraceError> {
 }
 
 /// [`read_trace`] on any reader; `name` appears in errors.
-pub fn parse_trace<R: BufRead>(r: R, name: &str) -> Result<Trace, TraceError> {
+pub(crate) fn parse_trace<R: BufRead>(r: R, name: &str) -> Result<Trace, TraceError> {
     let fmt = |line: usize, message: String| TraceError::Format {
         path: name.to_string(),
         line,
@@ -293,7 +278,7 @@ pub fn parse_trace<R: BufRead>(r: R, name: &str) -> Result<Trace, TraceError> {
 }
 
 /// One row of order n.
-pub fn parse_row(line: &str, n: usize) -> Result<StepRecord, String> {
+pub(crate) fn parse_row(line: &str, n: usize) -> Result<StepRecord, String> {
     let f: Vec<&str> = line.split(',').collect();
     if f.len() != columns(n) {
         return Err(format!("expected {} fields, found {}", columns(n), f.len()));

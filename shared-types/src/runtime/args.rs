@@ -28,7 +28,7 @@ pub enum TransportKind {
 
 impl TransportKind {
     /// Name in flags and summaries.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             TransportKind::Iceoryx2 => "iceoryx2",
             TransportKind::Uds => "uds",
@@ -59,7 +59,7 @@ pub mod defaults {
     /// Mode of every entry point.
     pub const MODE: Mode = Mode::Realtime;
     /// Domain of a process started by hand (the supervisor makes a unique one).
-    pub const DOMAIN: &str = "default";
+    pub(crate) const DOMAIN: &str = "default";
     /// Seconds without an answer after which a peer counts as failed.
     pub const TIMEOUT_S: f64 = 3.0;
     /// Real time: seconds without any ActuatorSample after which the plant
@@ -70,15 +70,15 @@ pub mod defaults {
     pub const SPIN_US: u64 = 0;
     /// Real time: the peers sleep until this long before the next sample
     /// is due [µs] (0: off, wait with the wait strategy at once).
-    pub const WAKE_AHEAD_US: u64 = 0;
+    pub(crate) const WAKE_AHEAD_US: u64 = 0;
     /// Wall period = dt / rate scale.
-    pub const RATE_SCALE: f64 = 1.0;
+    pub(crate) const RATE_SCALE: f64 = 1.0;
     /// Polls before a blocking wait sleeps on the event (a bounded spin:
     /// safe under SCHED_FIFO).
-    pub const SPIN_BEFORE_BLOCK: u64 = 2_000;
+    pub(crate) const SPIN_BEFORE_BLOCK: u64 = 2_000;
 
     /// The wait strategy of `role` in `mode`.
-    pub fn wait(mode: Mode, role: Role) -> WaitStrategy {
+    pub(crate) fn wait(mode: Mode, role: Role) -> WaitStrategy {
         match (mode, role) {
             // Lockstep: three processes on two cores; yielding between polls
             // hands the core over at once.
@@ -97,7 +97,7 @@ pub mod defaults {
     pub const RING_PRIO: [i32; 3] = [70, 75, 80];
 
     /// SCHED_FIFO priority of `role` in `mode` (None: SCHED_OTHER).
-    pub fn fifo(mode: Mode, role: Role) -> Option<i32> {
+    pub(crate) fn fifo(mode: Mode, role: Role) -> Option<i32> {
         match (mode, role) {
             (Mode::Lockstep, _) => None,
             (Mode::Realtime, Role::Plant) => Some(RING_PRIO[0]),
@@ -120,13 +120,13 @@ pub mod defaults {
     }
 
     /// PM QoS, mlockall and timer slack are on in real time.
-    pub fn rt_extras(mode: Mode) -> bool {
+    pub(crate) fn rt_extras(mode: Mode) -> bool {
         mode == Mode::Realtime
     }
 }
 
 /// The scenario of a command given no `--scenario`.
-pub const DEFAULT_SCENARIO: &str = "example2";
+pub(crate) const DEFAULT_SCENARIO: &str = "example2";
 
 /// Scenario selection and overrides, the same for every entry point.
 #[derive(clap::Args, Debug, Clone)]
@@ -225,7 +225,7 @@ impl ScenarioArgs {
     }
 
     /// The same flags as arguments (for the supervisor).
-    pub fn to_args(&self) -> Vec<String> {
+    pub(crate) fn to_args(&self) -> Vec<String> {
         let mut a = vec!["--scenario".to_string(), self.name().to_string()];
         if let Some(s) = self.seed {
             a.extend(["--seed".into(), s.to_string()]);

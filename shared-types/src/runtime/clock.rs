@@ -20,7 +20,7 @@ pub fn mono_ns() -> u64 {
 /// Sleep until the absolute monotonic time `deadline_ns` (clock_nanosleep
 /// with TIMER_ABSTIME, restarted on EINTR).
 #[inline]
-pub fn sleep_until(deadline_ns: u64) {
+pub(crate) fn sleep_until(deadline_ns: u64) {
     let ts = libc::timespec {
         tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
         tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
@@ -87,11 +87,6 @@ impl Pacer {
         self.t0 + k * self.period_ns
     }
 
-    /// Index of the next tick to be returned.
-    pub fn next_index(&self) -> u64 {
-        self.k
-    }
-
     /// Wait for the next tick and return it. A late tick returns at once
     /// (ticks are never skipped: the lateness shows in the histogram).
     #[inline]
@@ -133,6 +128,6 @@ mod tests {
             let t = p.wait();
             assert!(t.actual_ns >= t.scheduled_ns);
         }
-        assert_eq!(p.next_index(), 5);
+        assert_eq!(p.k, 5);
     }
 }

@@ -33,12 +33,12 @@ pub fn hello_for(role: Role, s: &Scenario) -> Hello {
 }
 
 /// Check the Hellos of both peers against ours.
-pub fn check_peers(me: &Hello, peers: &[Hello; 2]) -> Result<(), NodeError> {
+pub(crate) fn check_peers(me: &Hello, peers: &[Hello; 2]) -> Result<(), NodeError> {
     peers.iter().try_for_each(|p| check_peer(me, p))
 }
 
 /// Check one peer's Hello against ours: same protocol, same scenario.
-pub fn check_peer(me: &Hello, p: &Hello) -> Result<(), NodeError> {
+pub(crate) fn check_peer(me: &Hello, p: &Hello) -> Result<(), NodeError> {
     let my_role = Role::from_u32(me.role).unwrap_or(Role::Plant);
     let peer = Role::from_u32(p.role).unwrap_or(Role::Plant);
     if p.protocol != me.protocol {
@@ -80,7 +80,7 @@ pub struct HelloCollector {
 
 impl HelloCollector {
     /// A collector for our Hello `me` in `domain`.
-    pub fn new(me: &Hello, domain: &str) -> Self {
+    pub(crate) fn new(me: &Hello, domain: &str) -> Self {
         HelloCollector {
             me: *me,
             my_role: Role::from_u32(me.role).unwrap_or(Role::Plant),
@@ -91,7 +91,7 @@ impl HelloCollector {
     }
 
     /// Account for one received Hello.
-    pub fn add(&mut self, h: &Hello) -> Result<(), NodeError> {
+    pub(crate) fn add(&mut self, h: &Hello) -> Result<(), NodeError> {
         if h.pid == self.me.pid && h.role == self.me.role {
             return Ok(()); // our own
         }
@@ -130,12 +130,12 @@ impl HelloCollector {
     }
 
     /// Peer `i` (index into `Role::peers`) has been heard from.
-    pub fn heard(&self, i: usize) -> bool {
+    pub(crate) fn heard(&self, i: usize) -> bool {
         self.heard[i]
     }
 
     /// Both peers' Hellos, once both came and matched.
-    pub fn done(&self) -> Option<Peers> {
+    pub(crate) fn done(&self) -> Option<Peers> {
         match self.seen {
             [Some(a), Some(b)] => Some(Peers { hellos: [a, b] }),
             _ => None,
@@ -144,7 +144,7 @@ impl HelloCollector {
 
     /// Between two polls of a handshake: a stop request or the timeout
     /// (counted from `start`) ends it with its error, else pause 1 ms.
-    pub fn pause(&self, start: Instant, timeout: Duration) -> Result<(), NodeError> {
+    pub(crate) fn pause(&self, start: Instant, timeout: Duration) -> Result<(), NodeError> {
         if let Some(sig) = stop_requested() {
             return Err(NodeError::Interrupted(sig));
         }
@@ -160,7 +160,7 @@ impl HelloCollector {
     }
 
     /// The peers not seen yet, e.g. "hysteresis-proc".
-    pub fn missing(&self) -> String {
+    pub(crate) fn missing(&self) -> String {
         let peers = self.my_role.peers();
         let names: Vec<&str> = (0..2)
             .filter(|i| self.seen[*i].is_none())

@@ -27,7 +27,7 @@ pub struct HygieneConfig {
 
 /// The PM QoS device; `COSIM_PM_QOS_DEVICE` replaces it (tests use a path
 /// that cannot be opened to see the warning).
-pub const PM_QOS_DEVICE: &str = "/dev/cpu_dma_latency";
+pub(crate) const PM_QOS_DEVICE: &str = "/dev/cpu_dma_latency";
 
 /// The hygiene in force; keeps the PM QoS request open while it lives.
 #[derive(Debug)]
@@ -148,13 +148,13 @@ fn pin(cpus: &[usize]) -> Result<(), String> {
 /// (`/proc/interrupts`, the numbered lines; ties go to the highest CPU
 /// number, as CPU 0 usually keeps the system's housekeeping). None if the
 /// file cannot be read.
-pub fn quietest_cpu(online: &[usize]) -> Option<usize> {
+pub(crate) fn quietest_cpu(online: &[usize]) -> Option<usize> {
     let text = std::fs::read_to_string("/proc/interrupts").ok()?;
     quietest_of(&text, online)
 }
 
 /// [`quietest_cpu`] of a `/proc/interrupts` text.
-pub fn quietest_of(text: &str, online: &[usize]) -> Option<usize> {
+pub(crate) fn quietest_of(text: &str, online: &[usize]) -> Option<usize> {
     let mut lines = text.lines();
     // "           CPU0       CPU1": the columns' CPU numbers.
     let cols: Vec<usize> = lines
@@ -239,7 +239,7 @@ impl Applied {
     }
 
     /// Whether this process runs SCHED_FIFO (its waits must not poll unbounded).
-    pub fn is_fifo(&self) -> bool {
+    pub(crate) fn is_fifo(&self) -> bool {
         self.report.policy == SchedPolicy::Fifo
     }
 }

@@ -36,7 +36,7 @@ pub struct WaitStrategy {
 
 impl WaitStrategy {
     /// `yield`: sched_yield between polls until the sample or the timeout.
-    pub const YIELD: WaitStrategy = WaitStrategy {
+    pub(crate) const YIELD: WaitStrategy = WaitStrategy {
         spins: 0,
         yields: u64::MAX,
         block: false,
@@ -44,7 +44,7 @@ impl WaitStrategy {
     };
 
     /// `block`: sleep on the link's event until the sample or the timeout.
-    pub const BLOCK: WaitStrategy = WaitStrategy {
+    pub(crate) const BLOCK: WaitStrategy = WaitStrategy {
         spins: 0,
         yields: 0,
         block: true,
@@ -52,7 +52,7 @@ impl WaitStrategy {
     };
 
     /// `spin:N,block`: poll N times, then sleep on the event.
-    pub const fn spin_then_block(spins: u64) -> WaitStrategy {
+    pub(crate) const fn spin_then_block(spins: u64) -> WaitStrategy {
         WaitStrategy {
             spins,
             yields: 0,
@@ -64,7 +64,7 @@ impl WaitStrategy {
     /// Whether a wait with this strategy can keep the CPU for longer than
     /// a bounded spin (a yield or spin phase without a block phase after
     /// it): under SCHED_FIFO that starves every other process on the CPU.
-    pub fn polls_unbounded(&self) -> bool {
+    pub(crate) fn polls_unbounded(&self) -> bool {
         !self.block
     }
 }

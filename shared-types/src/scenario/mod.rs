@@ -29,7 +29,7 @@ use std::path::Path;
 /// Largest plant order n supported by the wire types and the trace.
 pub const MAX_ORDER: usize = 16;
 /// Largest number of plant modes m.
-pub const MAX_MODES: usize = 64;
+pub(crate) const MAX_MODES: usize = 64;
 /// Largest number of fuzzy rules (controller centres c_l).
 pub const MAX_RULES: usize = 32;
 /// Variables a plant expression may use besides `x1..xn`.
@@ -40,7 +40,7 @@ pub const MAX_EXPRESSION_LEN: usize = 10_000;
 /// Most operations ([`expression_ops`]) in a ψ that Milstein
 /// differentiates: exmex's derivative recurses over the expression and
 /// grows with it; beyond this it can take seconds per ψ and a deep stack.
-pub const MAX_MILSTEIN_OPS: usize = 32;
+pub(crate) const MAX_MILSTEIN_OPS: usize = 32;
 
 /// The scenarios shipped in `scenarios/`, embedded so that a name works from
 /// any directory: (name, TOML text).
@@ -661,7 +661,7 @@ impl Valid {
 /// overrides and validate: the one way every front end gets a scenario.
 /// The file of a run folder that holds the run's effective scenario
 /// (overrides applied), so that a replay of the folder needs no flag.
-pub const RUN_SCENARIO_FILE: &str = "scenario.toml";
+pub(crate) const RUN_SCENARIO_FILE: &str = "scenario.toml";
 
 impl Valid {
     /// Write the effective scenario into the run folder `dir`

@@ -18,7 +18,12 @@ use std::path::Path;
 use std::time::Duration;
 
 /// Check the outcome `o` of trial `r.trial` (signal sent `sig_at` after the start).
-pub fn check(r: &mut TrialResult, o: &LaunchOutcome, sig_at: Duration, cfg: &CampaignConfig) {
+pub(crate) fn check(
+    r: &mut TrialResult,
+    o: &LaunchOutcome,
+    sig_at: Duration,
+    cfg: &CampaignConfig,
+) {
     let t = r.trial;
     let mut fails: Vec<Failure> = Vec::new();
     let mut fail = |check, detail: String| fails.push(Failure { check, detail });

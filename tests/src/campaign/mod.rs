@@ -38,7 +38,7 @@
 mod check;
 mod report;
 
-pub use check::check;
+pub(crate) use check::check;
 pub use report::{table, write_csv};
 
 use crate::{unique_domain, until_steps, Spec};
@@ -69,10 +69,10 @@ pub enum Fault {
 
 impl Fault {
     /// All three.
-    pub const ALL: [Fault; 3] = [Fault::Kill, Fault::Term, Fault::Stop];
+    pub(crate) const ALL: [Fault; 3] = [Fault::Kill, Fault::Term, Fault::Stop];
 
     /// The signal sent.
-    pub fn signal(self) -> i32 {
+    pub(crate) fn signal(self) -> i32 {
         match self {
             Fault::Kill => libc::SIGKILL,
             Fault::Term => libc::SIGTERM,
@@ -81,7 +81,7 @@ impl Fault {
     }
 
     /// `SIGKILL`, `SIGTERM`, `SIGSTOP`.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Fault::Kill => "SIGKILL",
             Fault::Term => "SIGTERM",
@@ -185,7 +185,7 @@ pub struct Trial {
 
 /// The trials of `cfg`: rounds of every (mode, fault, victim) once, each
 /// round shuffled, cut at `cfg.trials`; step and seed drawn per trial.
-pub fn plan(cfg: &CampaignConfig) -> Vec<Trial> {
+pub(crate) fn plan(cfg: &CampaignConfig) -> Vec<Trial> {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(cfg.seed);
     let mut cells = Vec::new();
     for &m in &cfg.modes {
@@ -313,7 +313,7 @@ fn run_args(t: &Trial, cfg: &CampaignConfig) -> Vec<String> {
 }
 
 /// The detection bound of a trial: (earliest, latest).
-pub fn detection_bound(t: &Trial, cfg: &CampaignConfig) -> (Duration, Duration) {
+pub(crate) fn detection_bound(t: &Trial, cfg: &CampaignConfig) -> (Duration, Duration) {
     let secs = Duration::from_secs_f64;
     match t.fault {
         Fault::Kill | Fault::Term => (Duration::ZERO, secs(1.0)),

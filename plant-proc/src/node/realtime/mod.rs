@@ -19,7 +19,7 @@
 mod clock;
 mod peers;
 mod skips;
-pub mod stats;
+pub(crate) mod stats;
 
 use super::outcome::{End, LoopResult, Outcome};
 use super::ports::Ports;
@@ -28,7 +28,7 @@ use crate::engine;
 use crate::world::World;
 use clock::RtClock;
 use peers::RealtimePeers;
-pub use peers::AFTER_SWITCH_S;
+pub(crate) use peers::AFTER_SWITCH_S;
 use shared_types::record::summary::{AllocReport, HygieneReport, RealtimeStats};
 use shared_types::record::Recorder;
 use shared_types::runtime::alloc_count::{AllocSnapshot, WARMUP};
@@ -42,7 +42,7 @@ use shared_types::wire::{ActuatorSample, ControlSample, Flags, Hello, PlantSampl
 /// Delay from the end of the warm-up to tick 0 [ns].
 const LEAD_NS: u64 = 2_000_000;
 /// Warm-up pings around the ring before tick 0.
-pub const PINGS: u64 = 200;
+pub(crate) const PINGS: u64 = 200;
 
 /// Warm up, tick until done, shut down, render.
 pub(crate) fn run<Tr: Transport>(

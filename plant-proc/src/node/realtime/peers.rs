@@ -67,7 +67,7 @@ impl<Tr: Transport> std::fmt::Debug for RealtimePeers<'_, Tr> {
 
 /// Simulated time after a mode switch whose steps count as "after a
 /// switch" in the latency and jitter split [s].
-pub const AFTER_SWITCH_S: f64 = 0.005;
+pub(crate) const AFTER_SWITCH_S: f64 = 0.005;
 
 impl<'a, Tr: Transport> RealtimePeers<'a, Tr> {
     /// Everything allocated here, before the loop; tick 0 is due at `t0`.

@@ -44,7 +44,7 @@ impl Chain {
 
 /// Both peers' chains over a window of recent samples.
 #[derive(Debug)]
-pub struct Skips {
+pub(crate) struct Skips {
     ctrl: Chain,
     act: Chain,
     /// The oldest sample still in the window.
@@ -56,7 +56,7 @@ impl Skips {
     /// The window for a grace period of `grace_ns` at one step every
     /// `period_ns`: twice the steps of the grace period, a power of two
     /// in [4096, 4 Mi].
-    pub fn window(grace_ns: u64, period_ns: u64) -> u64 {
+    pub(crate) fn window(grace_ns: u64, period_ns: u64) -> u64 {
         (grace_ns / period_ns.max(1))
             .saturating_mul(2)
             .clamp(MIN_WINDOW, MAX_WINDOW)
@@ -65,7 +65,7 @@ impl Skips {
 
     /// For a window of `window` samples (a power of two; allocated here,
     /// before the loop).
-    pub fn new(window: u64) -> Self {
+    pub(crate) fn new(window: u64) -> Self {
         let len = window.next_power_of_two().max(1);
         Skips {
             ctrl: Chain::new(len as usize),
@@ -164,7 +164,7 @@ impl Skips {
 
     /// ControlSample j came, naming the controller's previous step.
     #[inline]
-    pub fn control<S: Sink>(&mut self, j: u64, ctrl_prev: u64, sink: &mut S) {
+    pub(crate) fn control<S: Sink>(&mut self, j: u64, ctrl_prev: u64, sink: &mut S) {
         if j < self.base {
             return;
         }
@@ -176,7 +176,13 @@ impl Skips {
 
     /// ActuatorSample j came, naming both previous steps.
     #[inline]
-    pub fn actuator<S: Sink>(&mut self, j: u64, ctrl_prev: u64, act_prev: u64, sink: &mut S) {
+    pub(crate) fn actuator<S: Sink>(
+        &mut self,
+        j: u64,
+        ctrl_prev: u64,
+        act_prev: u64,
+        sink: &mut S,
+    ) {
         if j < self.base {
             return;
         }
@@ -192,7 +198,7 @@ impl Skips {
 
     /// At the end: the samples up to `committed` whose fate was not
     /// settled while the run went.
-    pub fn flush<S: Sink>(&self, committed: u64, sink: &mut S) {
+    pub(crate) fn flush<S: Sink>(&self, committed: u64, sink: &mut S) {
         let end = committed.min(self.base + self.len());
         for j in self.base..end {
             self.settle(j, sink);

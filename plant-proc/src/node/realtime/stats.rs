@@ -7,7 +7,7 @@ use std::path::Path;
 
 /// One histogram per figure of a real-time run.
 #[derive(Debug, Default)]
-pub struct Hists {
+pub(crate) struct Hists {
     /// x_k published → u_k received (late samples included).
     pub loop_latency: LatencyHist,
     /// Scheduled tick k → u_k received, coordinated-omission corrected.
@@ -44,7 +44,7 @@ pub struct Hists {
 
 impl Hists {
     /// (file stem, histogram), in the order of the table.
-    pub fn named(&self) -> [(&'static str, &LatencyHist); 16] {
+    pub(crate) fn named(&self) -> [(&'static str, &LatencyHist); 16] {
         [
             ("loop_latency", &self.loop_latency),
             ("loop_latency_co", &self.loop_latency_co),
@@ -66,7 +66,7 @@ impl Hists {
     }
 
     /// The summary's histogram section.
-    pub fn latencies(&self) -> Latencies {
+    pub(crate) fn latencies(&self) -> Latencies {
         Latencies {
             loop_latency_ns: self.loop_latency.stats(),
             loop_latency_co_ns: self.loop_latency_co.stats(),
@@ -88,7 +88,7 @@ impl Hists {
     }
 
     /// Write `dir/<name>.hgrm` for each; a failure is a warning line.
-    pub fn write_hgrms(&self, dir: &Path) {
+    pub(crate) fn write_hgrms(&self, dir: &Path) {
         for (name, h) in self.named() {
             let p = dir.join(format!("{name}.hgrm"));
             if let Err(e) = h.write_hgrm(&p) {

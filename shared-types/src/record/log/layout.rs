@@ -25,9 +25,9 @@ pub const MAX_LOG_BYTES: u64 = 1 << 42;
 
 /// Bits of a slot's flag word.
 pub(super) mod flag {
-    pub const CTRL_SKIPPED: u64 = 1;
-    pub const ACT_SKIPPED: u64 = 2;
-    pub const UNKNOWN: u64 = 4;
+    pub(crate) const CTRL_SKIPPED: u64 = 1;
+    pub(crate) const ACT_SKIPPED: u64 = 2;
+    pub(crate) const UNKNOWN: u64 = 4;
 }
 
 /// The log's header, at the start of the file.

@@ -301,7 +301,7 @@ pub struct TimingCounts {
 
 impl TimingCounts {
     /// The summary section, with the actuation and latency names.
-    pub fn summary(
+    pub(crate) fn summary(
         &self,
         steps: u64,
         actuation: crate::latency::Actuation,

@@ -68,7 +68,7 @@ pub fn buffer_size(mode: Mode, role: Role) -> usize {
 
 /// Subscriber (and event listener) slots of every data service beyond the
 /// ring's own: room for one read-only tap.
-pub const SPARE_SUBSCRIBERS: usize = 1;
+pub(crate) const SPARE_SUBSCRIBERS: usize = 1;
 /// `max_nodes` of every service (the three processes, a tap, room to spare).
 pub const MAX_NODES: usize = 8;
 /// A subscriber's buffer in lockstep: one sample in flight plus an END.
@@ -98,7 +98,7 @@ pub fn max_subscribers(link: &Link) -> usize {
 
 /// A peer's subscriber buffer in real time, with safe overflow: a slow
 /// peer loses its oldest samples (they are stale anyway).
-pub const RT_BUFFER: usize = 4;
+pub(crate) const RT_BUFFER: usize = 4;
 /// The plant's subscriber buffer in real time: it records every sample
 /// that reaches it, so it keeps a burst of late ones.
 pub const RT_BUFFER_PLANT: usize = 64;

@@ -61,6 +61,7 @@ pub struct ZenohOptions {
 }
 
 /// The error of `--transport zenoh` in a build without the zenoh feature.
+#[cfg(not(feature = "zenoh"))]
 pub fn zenoh_missing() -> NodeError {
     NodeError::Flag {
         flag: "--transport",
@@ -69,7 +70,7 @@ pub fn zenoh_missing() -> NodeError {
 }
 
 /// Check a `--domain` name: 1..=64 characters of `[A-Za-z0-9._-]`.
-pub fn validate_domain(d: &str) -> Result<(), NodeError> {
+pub(crate) fn validate_domain(d: &str) -> Result<(), NodeError> {
     let ok = !d.is_empty()
         && d.len() <= 64
         && d.bytes()
