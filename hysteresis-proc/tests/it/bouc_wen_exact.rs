@@ -183,93 +183,125 @@ const DV_MAGNITUDES: [f64; 15] = [
     1e-9, 1e-7, 1e-5, 1e-3, 0.01, 0.1, 0.3, 0.5, 0.7, 1.0, 2.0, 5.0, 10.0, 100.0, 1e3,
 ];
 
-#[test]
-fn exact_matches_converged_integration() {
-    // the acceptance bound against RK4 with many pieces
-    const TOL: f64 = 1e-12;
-    // against the compensated reference: a few roundings
-    const TOL_TIGHT: f64 = 1e-15;
-    // pieces of 1e-4·bound; the references' own convergence is checked
-    // against pieces of 2e-4·bound
-    const FRAC: f64 = 1e-4;
-    // branch → (worst vs plain RK4, worst vs compensated RK4, cases)
-    let mut table: BTreeMap<String, (f64, f64, usize)> = BTreeMap::new();
-    let mut self_plain = 0.0f64;
-    let mut self_comp = 0.0f64;
-    let mut cases = 0usize;
-    for n in [1.0, 2.0] {
-        for (beta, chi) in SHAPES {
-            let p = params(beta, chi, n);
-            let b = p.bound();
-            let c_class = if chi > beta {
-                "c- > 0"
-            } else if chi < beta {
-                "c- < 0"
-            } else {
-                "c- = 0"
-            };
-            let mut starts: Vec<f64> = START_FRACTIONS.iter().map(|f| f * b).collect();
-            // one ulp inside the bound
-            starts.push(f64::from_bits(b.to_bits() - 1));
-            starts.push(-f64::from_bits(b.to_bits() - 1));
-            for &s0 in &starts {
-                for sgn in [1.0, -1.0] {
-                    let mut dvs: Vec<f64> = DV_MAGNITUDES.to_vec();
-                    // just short of and just past the zero crossing
-                    if sgn * s0 < 0.0 {
-                        if let (_, Some(w_star)) = march_negative(&p, sgn * s0, 1e3, FRAC * b) {
-                            for f in [1.0 - 1e-3, 1.0 - 1e-9, 1.0 + 1e-9, 1.0 + 1e-3] {
-                                dvs.push(f * w_star);
-                            }
+// the acceptance bound against RK4 with many pieces
+const TOL: f64 = 1e-12;
+// against the compensated reference: a few roundings
+const TOL_TIGHT: f64 = 1e-15;
+// pieces of 1e-4·bound; the references' own convergence is checked
+// against pieces of 2e-4·bound
+const FRAC: f64 = 1e-4;
+
+/// What the comparison of one exponent n found.
+#[derive(Default)]
+struct Sweep {
+    /// branch → (worst vs plain RK4, worst vs compensated RK4, cases)
+    table: BTreeMap<String, (f64, f64, usize)>,
+    /// The references' own convergence (plain, compensated).
+    self_plain: f64,
+    self_comp: f64,
+    cases: usize,
+}
+
+/// Every shape, start and increment of exponent `n` against the two
+/// references (asserting each case).
+fn sweep(n: f64) -> Sweep {
+    let mut w = Sweep::default();
+    let (table, self_plain, self_comp, cases) = (
+        &mut w.table,
+        &mut w.self_plain,
+        &mut w.self_comp,
+        &mut w.cases,
+    );
+    for (beta, chi) in SHAPES {
+        let p = params(beta, chi, n);
+        let b = p.bound();
+        let c_class = if chi > beta {
+            "c- > 0"
+        } else if chi < beta {
+            "c- < 0"
+        } else {
+            "c- = 0"
+        };
+        let mut starts: Vec<f64> = START_FRACTIONS.iter().map(|f| f * b).collect();
+        // one ulp inside the bound
+        starts.push(f64::from_bits(b.to_bits() - 1));
+        starts.push(-f64::from_bits(b.to_bits() - 1));
+        for &s0 in &starts {
+            for sgn in [1.0, -1.0] {
+                let mut dvs: Vec<f64> = DV_MAGNITUDES.to_vec();
+                // just short of and just past the zero crossing
+                if sgn * s0 < 0.0 {
+                    if let (_, Some(w_star)) = march_negative(&p, sgn * s0, 1e3, FRAC * b) {
+                        for f in [1.0 - 1e-3, 1.0 - 1e-9, 1.0 + 1e-9, 1.0 + 1e-3] {
+                            dvs.push(f * w_star);
                         }
                     }
-                    for mag in dvs {
-                        let dv = sgn * mag;
-                        let (plain, path) = reference(s0, dv, &p, FRAC);
-                        let tight = compensated(s0, dv, &p, FRAC);
-                        let got = exact_increment(s0, dv, &p).unwrap();
-                        let err = (got - plain).abs();
-                        let err_tight = (got - tight).abs();
-                        let what =
-                            format!("n {n} beta {beta} chi {chi} s0 {s0:e} dv {dv:e} ({path:?})");
-                        assert!(got.abs() <= b, "{what}: {got} out of bound {b}");
-                        assert!(
-                            err <= TOL,
-                            "{what}: exact {got} vs converged {plain} (error {err:e})"
-                        );
-                        assert!(
-                            err_tight <= TOL_TIGHT,
-                            "{what}: exact {got} vs compensated {tight} (error {err_tight:e})"
-                        );
-                        let coarse = reference(s0, dv, &p, 2.0 * FRAC).0;
-                        self_plain = self_plain.max((coarse - plain).abs());
-                        let coarse = compensated(s0, dv, &p, 2.0 * FRAC);
-                        self_comp = self_comp.max((coarse - tight).abs());
-                        cases += 1;
-                        let mut keys = vec![format!("n = {n}, {c_class}, {path:?}")];
-                        let eta0 = sgn * s0;
-                        if eta0 == b {
-                            keys.push(format!("n = {n}, {c_class}, start on +bound"));
-                        }
-                        if eta0 == -b {
-                            keys.push(format!("n = {n}, {c_class}, start on -bound"));
-                        }
-                        if mag <= 1e-6 {
-                            keys.push(format!("n = {n}, {c_class}, |dv| <= 1e-6"));
-                        }
-                        if mag >= 100.0 {
-                            keys.push(format!("n = {n}, {c_class}, |dv| >= 100"));
-                        }
-                        for key in keys {
-                            let e = table.entry(key).or_insert((0.0, 0.0, 0));
-                            e.0 = e.0.max(err);
-                            e.1 = e.1.max(err_tight);
-                            e.2 += 1;
-                        }
+                }
+                for mag in dvs {
+                    let dv = sgn * mag;
+                    let (plain, path) = reference(s0, dv, &p, FRAC);
+                    let tight = compensated(s0, dv, &p, FRAC);
+                    let got = exact_increment(s0, dv, &p).unwrap();
+                    let err = (got - plain).abs();
+                    let err_tight = (got - tight).abs();
+                    let what =
+                        format!("n {n} beta {beta} chi {chi} s0 {s0:e} dv {dv:e} ({path:?})");
+                    assert!(got.abs() <= b, "{what}: {got} out of bound {b}");
+                    assert!(
+                        err <= TOL,
+                        "{what}: exact {got} vs converged {plain} (error {err:e})"
+                    );
+                    assert!(
+                        err_tight <= TOL_TIGHT,
+                        "{what}: exact {got} vs compensated {tight} (error {err_tight:e})"
+                    );
+                    let coarse = reference(s0, dv, &p, 2.0 * FRAC).0;
+                    *self_plain = self_plain.max((coarse - plain).abs());
+                    let coarse = compensated(s0, dv, &p, 2.0 * FRAC);
+                    *self_comp = self_comp.max((coarse - tight).abs());
+                    *cases += 1;
+                    let mut keys = vec![format!("n = {n}, {c_class}, {path:?}")];
+                    let eta0 = sgn * s0;
+                    if eta0 == b {
+                        keys.push(format!("n = {n}, {c_class}, start on +bound"));
+                    }
+                    if eta0 == -b {
+                        keys.push(format!("n = {n}, {c_class}, start on -bound"));
+                    }
+                    if mag <= 1e-6 {
+                        keys.push(format!("n = {n}, {c_class}, |dv| <= 1e-6"));
+                    }
+                    if mag >= 100.0 {
+                        keys.push(format!("n = {n}, {c_class}, |dv| >= 100"));
+                    }
+                    for key in keys {
+                        let e = table.entry(key).or_insert((0.0, 0.0, 0));
+                        e.0 = e.0.max(err);
+                        e.1 = e.1.max(err_tight);
+                        e.2 += 1;
                     }
                 }
             }
         }
+    }
+    w
+}
+
+/// The exact increment against converged RK4 and compensated RK4 for
+/// both exponents (one thread each), every branch exercised.
+#[test]
+fn exact_matches_converged_integration() {
+    let parts: Vec<Sweep> = std::thread::scope(|sc| {
+        let h: Vec<_> = [1.0, 2.0].map(|n| sc.spawn(move || sweep(n))).into();
+        h.into_iter().map(|h| h.join().expect("a sweep")).collect()
+    });
+    let mut table = BTreeMap::new();
+    let (mut self_plain, mut self_comp, mut cases) = (0.0f64, 0.0f64, 0usize);
+    for p in parts {
+        table.extend(p.table);
+        self_plain = self_plain.max(p.self_plain);
+        self_comp = self_comp.max(p.self_comp);
+        cases += p.cases;
     }
     eprintln!(
         "{cases} increments; largest |exact − converged| per branch (vs RK4, vs compensated):"
