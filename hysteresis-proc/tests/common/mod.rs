@@ -2,7 +2,7 @@
 //! the bisection that finds where a marched piece crosses η = 0.
 #![allow(dead_code)]
 
-use hysteresis_proc::BoucWenParams;
+use hysteresis_proc::{BoucWen, BoucWenError, BoucWenParams};
 
 /// μ1 = 1, μ2 = 2, an RK4 cap of 100,000 pieces, v_{−1} = 0, and the
 /// shape (β, χ, n) of docs/MODEL.md §6.
@@ -35,4 +35,31 @@ pub fn crossing(hp: f64, below: impl Fn(f64) -> bool) -> f64 {
         }
     }
     0.5 * (lo + hi)
+}
+
+/// `bw` after a step to 0.4 refuses a non-finite v, then (after a step to
+/// −1e308) a finite v whose Δv overflows, each with `NonFinite` and its
+/// state (ς, v_{k−1}) unchanged to the bit; returns it.
+pub fn refuses_non_finite(mut bw: BoucWen) -> BoucWen {
+    let unchanged = |bw: &BoucWen, (s, vp): (f64, f64)| {
+        assert_eq!(bw.varsigma().to_bits(), s.to_bits());
+        assert_eq!(bw.v_prev().to_bits(), vp.to_bits());
+    };
+    bw.step(0.4).expect("a finite step");
+    let state = (bw.varsigma(), bw.v_prev());
+    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+        match bw.step(bad) {
+            Err(BoucWenError::NonFinite { v }) => assert!(v.is_nan() || v == bad),
+            other => panic!("expected NonFinite, got {other:?}"),
+        }
+        unchanged(&bw, state);
+    }
+    bw.step(-1e308).expect("a finite step");
+    let state = (bw.varsigma(), bw.v_prev());
+    assert!(matches!(
+        bw.step(1e308),
+        Err(BoucWenError::NonFinite { .. })
+    ));
+    unchanged(&bw, state);
+    bw
 }

@@ -5,7 +5,7 @@
 //! checked in `bouc_wen_exact.rs`.
 #![allow(clippy::unwrap_used)]
 
-use crate::common::params;
+use crate::common::{params, refuses_non_finite};
 use hysteresis_proc::{integrate_increment, BoucWen, BoucWenError, BoucWenParams, Method};
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Lcg128Xsl64;
@@ -302,26 +302,8 @@ fn zero_increment_leaves_state() {
 
 #[test]
 fn non_finite_refused_state_unchanged() {
-    let mut bw = BoucWen::with_method(params(2.0, 1.0, 2.0), Method::Rk4).unwrap();
-    bw.step(0.4).unwrap();
-    let (s, vp) = (bw.varsigma(), bw.v_prev());
-    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-        match bw.step(bad) {
-            Err(BoucWenError::NonFinite { v }) => assert!(v.is_nan() || v == bad),
-            other => panic!("expected NonFinite, got {other:?}"),
-        }
-        assert_eq!(bw.varsigma().to_bits(), s.to_bits());
-        assert_eq!(bw.v_prev().to_bits(), vp.to_bits());
-    }
-    // finite v whose Δv overflows
-    bw.step(-1e308).unwrap();
-    let (s, vp) = (bw.varsigma(), bw.v_prev());
-    assert!(matches!(
-        bw.step(1e308),
-        Err(BoucWenError::NonFinite { .. })
-    ));
-    assert_eq!(bw.varsigma().to_bits(), s.to_bits());
-    assert_eq!(bw.v_prev().to_bits(), vp.to_bits());
+    let bw = BoucWen::with_method(params(2.0, 1.0, 2.0), Method::Rk4).unwrap();
+    refuses_non_finite(bw);
     // the error message names the value
     let msg = BoucWenError::NonFinite { v: f64::NAN }.to_string();
     assert!(msg.contains("NaN"), "{msg}");

@@ -3,7 +3,7 @@
 //! crossing, and their structural properties (docs/MODEL.md §6).
 #![allow(clippy::unwrap_used)]
 
-use crate::common::{crossing, params};
+use crate::common::{crossing, params, refuses_non_finite};
 use hysteresis_proc::{
     exact_increment, integrate_increment, BoucWen, BoucWenError, BoucWenParams, Method,
 };
@@ -473,23 +473,9 @@ fn exact_edge_cases() {
 #[test]
 fn exact_non_finite_refused_state_unchanged() {
     for n in [1.0, 2.0] {
-        let mut bw = BoucWen::new(params(2.0, 1.0, n));
-        bw.step(0.4).unwrap();
-        let (s, vp) = (bw.varsigma(), bw.v_prev());
-        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-            assert!(matches!(bw.step(bad), Err(BoucWenError::NonFinite { .. })));
-            assert_eq!(bw.varsigma().to_bits(), s.to_bits());
-            assert_eq!(bw.v_prev().to_bits(), vp.to_bits());
-        }
-        bw.step(-1e308).unwrap();
+        let bw = refuses_non_finite(BoucWen::new(params(2.0, 1.0, n)));
+        // the step to −1e308 ended on the bound
         assert_eq!(bw.varsigma(), -bw.bound());
-        let (s, vp) = (bw.varsigma(), bw.v_prev());
-        assert!(matches!(
-            bw.step(1e308),
-            Err(BoucWenError::NonFinite { .. })
-        ));
-        assert_eq!(bw.varsigma().to_bits(), s.to_bits());
-        assert_eq!(bw.v_prev().to_bits(), vp.to_bits());
     }
 }
 

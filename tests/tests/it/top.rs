@@ -77,11 +77,14 @@ fn is_figures(l: &str) -> bool {
     l.starts_with("t ")
 }
 
+/// The watched run is linear-pd's: stable for any latency below 0.35 s, so
+/// the deadline misses of a loaded machine (the other tests of this binary
+/// run beside it) cannot make it diverge before the second tap joins.
 #[test]
 fn the_tap_watches_leaves_rejoins_and_changes_nothing() {
     let args = [
         "--scenario",
-        "example2",
+        "linear-pd",
         "--seed",
         "17",
         "--duration",
