@@ -6,7 +6,11 @@
 # which drops --no-build from ARGS, builds with `cargo build --release
 # --quiet CARGO_BUILD_ARGS` unless --no-build was given or cargo is
 # absent, checks that BIN/BINARY exists, and execs it with the rest of
-# ARGS (in the caller's folder).
+# ARGS (in the caller's folder). The scripts build `--workspace --bins`:
+# the features of the whole workspace, as `cargo build --release
+# --workspace` and the tests resolve them, so that a script after the
+# tests (or the tests after a script) rebuilds nothing. A subset of the
+# packages (`-p ...`) resolves other features and rebuilds every crate.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[1]}")/.." && pwd)"
 BIN="${CARGO_TARGET_DIR:-$ROOT/target}/release"

@@ -42,7 +42,7 @@ mkdir -p "$OUT"
 
 upper="$(echo "$TRIPLE" | tr 'a-z-' 'A-Z_')"
 if [ "$BUILD" = 1 ]; then
-  (cd "$ROOT" && cargo build --release --quiet -p cosim) \
+  (cd "$ROOT" && cargo build --release --quiet --workspace --bins) \
     || { echo "cross-check.sh: the host build failed" >&2; exit 1; }
   rustup target list --installed 2>/dev/null | grep -qx "$TRIPLE" \
     || { echo "cross-check.sh: no standard library for $TRIPLE (run: rustup target add $TRIPLE)" >&2; exit 1; }

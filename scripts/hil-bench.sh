@@ -44,7 +44,7 @@ for tool in ip jq; do
   command -v "$tool" >/dev/null 2>&1 || { echo "hil-bench.sh: '$tool' not found (Debian: apt-get install iproute2 jq)" >&2; exit 1; }
 done
 if [ "$BUILD" = 1 ]; then
-  (cd "$ROOT" && cargo build --release --quiet -p cosim -p plant-proc -p ctrl-proc -p hysteresis-proc) \
+  (cd "$ROOT" && cargo build --release --quiet --workspace --bins) \
     || { echo "hil-bench.sh: cargo build failed" >&2; exit 1; }
 fi
 for b in cosim plant-proc ctrl-proc hysteresis-proc; do

@@ -41,7 +41,7 @@ THREAD_ARGS=()
 if [ -n "${THREADS:-}" ]; then THREAD_ARGS=(--threads "$THREADS"); fi
 step() { [[ " $STEPS " == *" $1 "* ]]; }
 
-cargo build --release -p cosim -p plant-proc -p ctrl-proc -p hysteresis-proc
+cargo build --release --workspace --bins
 B=target/release/cosim
 mkdir -p "$OUT" "$FIG"
 load() { cut -d' ' -f1-3 /proc/loadavg; }
