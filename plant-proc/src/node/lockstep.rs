@@ -88,15 +88,19 @@ impl<Tr: Transport> Peers for Lockstep<'_, Tr> {
 
 /// Step until done, shut down, render.
 pub(super) fn run<Tr: Transport>(
-    mut link: Link<Tr>,
+    link: Link<Tr>,
     cfg: &PlantConfig,
     mut world: World,
     mut rec: Recorder,
 ) -> Outcome {
-    let (ports, waiter, transport) = (&mut link.ports, link.waiter, link.transport);
+    let Link {
+        mut ports,
+        waiter,
+        transport,
+    } = link;
     let n = world.order() as u32;
     let mut peers = Lockstep {
-        ports: &mut *ports,
+        ports: &mut ports,
         waiter,
         n,
         round_trip: LatencyHist::new(),

@@ -46,19 +46,23 @@ pub(crate) const PINGS: u64 = 200;
 
 /// Warm up, tick until done, shut down, render.
 pub(crate) fn run<Tr: Transport>(
-    mut link: Link<Tr>,
+    link: Link<Tr>,
     cfg: &PlantConfig,
     mut world: World,
     mut rec: Recorder,
 ) -> Outcome {
-    let (ports, waiter, transport) = (&mut link.ports, link.waiter, link.transport);
+    let Link {
+        mut ports,
+        waiter,
+        transport,
+    } = link;
     let n = world.order() as u32;
     let hygiene = HygieneReport {
         plant: cfg.hygiene.clone(),
         ctrl: hygiene_of(ports.peers.hello(Role::Ctrl)),
         act: hygiene_of(ports.peers.hello(Role::Actuator)),
     };
-    if let Err(e) = warm_up(ports, &waiter, n) {
+    if let Err(e) = warm_up(&mut ports, &waiter, n) {
         let end = End::Failed(e);
         ports.shutdown(&end, 0, n, &waiter);
         let r = LoopResult::failed_end(end, transport);
@@ -67,7 +71,7 @@ pub(crate) fn run<Tr: Transport>(
     let t0 = mono_ns() + LEAD_NS;
     rec.set_t0(t0);
     let mut clock = RtClock::new(t0, cfg.period_ns, cfg.spin_ns);
-    let mut peers = RealtimePeers::new(ports, cfg, &world, t0);
+    let mut peers = RealtimePeers::new(&mut ports, cfg, &world, t0);
     let end = engine::run(&mut world, &mut peers, &mut clock, &mut rec);
     let loop_end = mono_ns();
     let allocs = clock.warm.map(AllocSnapshot::since);
