@@ -129,15 +129,7 @@ fn list(names: &[String]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A fresh folder under the system's temporary folder, removed on drop.
-    fn scratch(tag: &str) -> tempfile::TempDir {
-        let prefix = format!("shared-types-folder-{tag}-");
-        tempfile::Builder::new()
-            .prefix(&prefix)
-            .tempdir()
-            .expect("scratch")
-    }
+    use crate::record::scratch;
 
     fn touch(dir: &Path, name: &str) {
         std::fs::write(dir.join(name), b"x").expect("write");
@@ -197,7 +189,7 @@ mod tests {
 
     #[test]
     fn a_new_or_empty_folder_is_claimed() {
-        let s = scratch("new");
+        let s = scratch("folder-new");
         assert!(claim(&s.path().join("not-yet"), None)
             .expect("a new folder")
             .is_empty());
@@ -211,7 +203,7 @@ mod tests {
 
     #[test]
     fn an_earlier_run_is_replaced_and_named_in_one_line() {
-        let s = scratch("replace");
+        let s = scratch("folder-replace");
         for f in ["trace.csv", "summary.json", "x1.png", "launch.log"] {
             touch(s.path(), f);
         }
@@ -230,7 +222,7 @@ mod tests {
 
     #[test]
     fn many_files_are_listed_in_short() {
-        let s = scratch("many");
+        let s = scratch("folder-many");
         for i in 1..=6 {
             touch(s.path(), &format!("x{i}.png"));
         }
@@ -244,7 +236,7 @@ mod tests {
 
     #[test]
     fn exactly_the_run_files_are_removed() {
-        let s = scratch("exact");
+        let s = scratch("folder-exact");
         let run = [
             "record.bin",
             "trace.csv",
@@ -277,7 +269,7 @@ mod tests {
 
     #[test]
     fn the_replayed_run_is_not_replaced() {
-        let s = scratch("self");
+        let s = scratch("folder-self");
         touch(s.path(), "record.bin");
         let e = claim(s.path(), Some(&s.path().join(".")))
             .expect_err("refused")
@@ -295,7 +287,7 @@ mod tests {
 
     #[test]
     fn a_file_is_not_a_run_folder() {
-        let s = scratch("file");
+        let s = scratch("folder-file");
         let f = s.path().join("afile");
         touch(s.path(), "afile");
         let e = claim(&f, None).expect_err("refused").to_string();

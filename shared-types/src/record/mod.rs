@@ -27,6 +27,17 @@ pub mod summary;
 pub mod timing;
 pub mod trace;
 
+/// A fresh folder `shared-types-TAG-…` under the system's temporary
+/// folder, removed on drop (also when a test fails): the record's unit
+/// tests' scratch folder.
+#[cfg(test)]
+pub(crate) fn scratch(tag: &str) -> tempfile::TempDir {
+    tempfile::Builder::new()
+        .prefix(&format!("shared-types-{tag}-"))
+        .tempdir()
+        .expect("scratch")
+}
+
 pub use divergence::{Brief, Divergence, Signal};
 pub use error::RecordError;
 pub use log::{LogMeta, Recorder};

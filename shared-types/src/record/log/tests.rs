@@ -6,6 +6,7 @@
 
 use super::writer::tear;
 use super::{render, LogMeta, Recorder};
+use crate::record::scratch;
 use crate::record::summary::RunMode;
 use crate::record::trace::{ActuatorRecord, ControlRecord};
 use crate::record::{Missing, Sink};
@@ -17,16 +18,6 @@ use tempfile::TempDir;
 
 const N: usize = 2;
 const DT_NS: u64 = 1_000_000;
-
-/// A fresh folder under the system's temporary folder, removed on drop
-/// (also when a test fails).
-fn scratch(tag: &str) -> TempDir {
-    let prefix = format!("shared-types-log-{tag}-");
-    tempfile::Builder::new()
-        .prefix(&prefix)
-        .tempdir()
-        .expect("scratch")
-}
 
 /// One record event, as the world step reports it.
 #[derive(Debug, Clone)]
@@ -145,7 +136,7 @@ fn csvs(dir: &Path) -> (Vec<u8>, Vec<u8>) {
 
 /// Render `evs` with a writer that finishes normally.
 fn reference(tag: &str, steps: u64, evs: &[Ev]) -> (TempDir, (Vec<u8>, Vec<u8>)) {
-    let dir = scratch(tag);
+    let dir = scratch(&format!("log-{tag}"));
     let mut rec = Recorder::create(dir.path(), &meta(steps)).expect("reference record");
     feed(&mut rec, evs);
     rec.finish().expect("reference render");
@@ -180,7 +171,7 @@ struct Tear {
 /// between the words of the slot that event writes, and return the
 /// record's folder.
 fn killed_between_words(tag: &str, steps: u64, evs: &[Ev], tear: &Tear) -> TempDir {
-    let dir = scratch(tag);
+    let dir = scratch(&format!("log-{tag}"));
     let mut fds = [0; 2];
     // SAFETY: pipe fills the two descriptors we own.
     assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0, "pipe");
@@ -323,7 +314,7 @@ fn a_writer_killed_between_the_words_of_a_late_sample_keeps_exactly_the_committe
 fn dropped_pages_keep_their_words() {
     const STEPS: u64 = 100_000;
     let evs = events(STEPS, 3);
-    let dir = scratch("dropped");
+    let dir = scratch("log-dropped");
     let mut rec = Recorder::create(dir.path(), &meta(STEPS)).expect("record");
     // Every page behind the writer leaves the process after each step.
     for (i, e) in evs.iter().enumerate() {
@@ -344,7 +335,7 @@ fn dropped_pages_keep_their_words() {
 fn a_record_without_a_planned_length_takes_only_the_disk_it_uses() {
     const STEPS: u64 = 50_000;
     let evs = events(STEPS, 5);
-    let dir = scratch("until-stopped");
+    let dir = scratch("log-until-stopped");
     let mut rec = Recorder::create(dir.path(), &meta(LogMeta::UNTIL_STOPPED)).expect("record");
     feed(&mut rec, &evs);
     let len = std::fs::metadata(dir.path().join(super::LOG_FILE))
@@ -366,7 +357,7 @@ fn a_record_without_a_planned_length_takes_only_the_disk_it_uses() {
 
 #[test]
 fn a_file_is_not_a_run_folder() {
-    let dir = scratch("afile");
+    let dir = scratch("log-afile");
     let file = dir.path().join("afile");
     std::fs::write(&file, b"x").expect("write");
     for out in [file.clone(), file.join("run")] {
