@@ -10,7 +10,7 @@ use cosim::launch::{self, Bins, LaunchSpec};
 use shared_types::runtime::args::ScenarioArgs;
 use shared_types::runtime::exit_code;
 use shared_types::runtime::wait::WaitStrategy;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// The Wan & Li co-simulation: in-process runs, the three processes, figures, Monte Carlo.
@@ -105,6 +105,25 @@ impl EnsembleArgs {
             anyhow::bail!("--threads must be at least 1");
         }
         Ok(self.threads)
+    }
+
+    /// `out`, else runs/<scenario>-<kind>-seed<S>-n<N><suffix>.
+    fn out(
+        &self,
+        out: Option<&Path>,
+        s: &shared_types::Valid,
+        kind: &str,
+        suffix: &str,
+    ) -> PathBuf {
+        out.map_or_else(
+            || {
+                PathBuf::from(format!(
+                    "runs/{}-{kind}-seed{}-n{}{suffix}",
+                    s.name, s.sim.seed, self.paths
+                ))
+            },
+            Path::to_path_buf,
+        )
     }
 }
 
@@ -237,6 +256,16 @@ fn say(text: &str) {
     let _ = writeln!(std::io::stdout().lock(), "{text}");
 }
 
+/// What `cosim mc` and `cosim mc-merge` write.
+const MC_FILES: &str = "mc.json, mc_timecourse.csv, mc_paths.csv, mc_timing.json, mc.svg/png";
+
+/// Print `report`, then that `out` now holds `files`; exit code 0.
+fn wrote(report: &str, out: &Path, files: &str) -> Result<u8> {
+    say(report);
+    say(&format!("wrote {} ({files})", out.display()));
+    Ok(0)
+}
+
 /// `--actuation`, if given (the one rule of `Actuation` otherwise).
 fn actuation(a: Option<&str>) -> Result<Option<shared_types::latency::Actuation>> {
     a.map(|a| a.parse().map_err(anyhow::Error::msg)).transpose()
@@ -309,12 +338,7 @@ fn mc(a: &McArgs) -> Result<u8> {
     let shard = a.shard.map_or(String::new(), |sh| {
         format!("-shard{}of{}", sh.index(), sh.count())
     });
-    let out = a.out.clone().unwrap_or_else(|| {
-        PathBuf::from(format!(
-            "runs/{}-mc-seed{}-n{}{shard}",
-            s.name, s.sim.seed, a.ensemble.paths
-        ))
-    });
+    let out = a.ensemble.out(a.out.as_deref(), &s, "mc", &shard);
     let cfg = cosim::mc::McConfig {
         scenario: s,
         world: plant_proc::WorldConfig {
@@ -338,12 +362,7 @@ fn mc(a: &McArgs) -> Result<u8> {
     }
     let report = cosim::mc::run(&cfg)?;
     cosim::mc::write(&report, &out)?;
-    say(&report.human());
-    say(&format!(
-        "wrote {} (mc.json, mc_timecourse.csv, mc_paths.csv, mc_timing.json, mc.svg/png)",
-        out.display()
-    ));
-    Ok(0)
+    wrote(&report.human(), &out, MC_FILES)
 }
 
 fn sweep(a: &SweepArgs) -> Result<u8> {
@@ -353,12 +372,7 @@ fn sweep(a: &SweepArgs) -> Result<u8> {
         .iter()
         .map(|l| l.parse().map_err(anyhow::Error::msg))
         .collect::<Result<Vec<shared_types::latency::LatencySpec>>>()?;
-    let out = a.out.clone().unwrap_or_else(|| {
-        PathBuf::from(format!(
-            "runs/{}-sweep-seed{}-n{}",
-            s.name, s.sim.seed, a.ensemble.paths
-        ))
-    });
+    let out = a.ensemble.out(a.out.as_deref(), &s, "sweep", "");
     let cfg = cosim::sweep::SweepConfig {
         scenario: s,
         actuation: actuation(a.actuation.as_deref())?.unwrap_or_default(),
@@ -373,34 +387,28 @@ fn sweep(a: &SweepArgs) -> Result<u8> {
         let o = shared_types::scenario::load(other, &a.ensemble.scenario.overrides())?;
         let (first, second) = cosim::sweep::compare::run(&cfg, &o)?;
         cosim::sweep::compare::write(&first, &second, &out)?;
-        say(&first.human());
-        say(&second.human());
-        say(&format!(
-            "wrote {} (sweep.json, sweep_timing.json, sweep.svg/png; compare/: the same for {}; compare.svg/png: both)",
-            out.display(),
-            o.name
-        ));
-        return Ok(0);
+        return wrote(
+            &format!("{}\n{}", first.human(), second.human()),
+            &out,
+            &format!(
+                "sweep.json, sweep_timing.json, sweep.svg/png; compare/: the same for {}; compare.svg/png: both",
+                o.name
+            ),
+        );
     }
     let report = cosim::sweep::run(&cfg)?;
     cosim::sweep::write(&report, &out)?;
-    say(&report.human());
-    say(&format!(
-        "wrote {} (sweep.json, sweep_timing.json, sweep.svg/png)",
-        out.display()
-    ));
-    Ok(0)
+    wrote(
+        &report.human(),
+        &out,
+        "sweep.json, sweep_timing.json, sweep.svg/png",
+    )
 }
 
 fn mc_merge(a: &McMergeArgs) -> Result<u8> {
     let report = cosim::mc::merge(&a.dirs)?;
     cosim::mc::write(&report, &a.out)?;
-    say(&report.human());
-    say(&format!(
-        "wrote {} (mc.json, mc_timecourse.csv, mc_paths.csv, mc_timing.json, mc.svg/png)",
-        a.out.display()
-    ));
-    Ok(0)
+    wrote(&report.human(), &a.out, MC_FILES)
 }
 
 fn bench(a: &BenchArgs) -> Result<u8> {
@@ -487,10 +495,7 @@ fn launch_cmd(a: &LaunchArgs, domain_given: bool) -> Result<u8> {
         remote: a.remote,
     };
     spec.check_remote()?;
-    let bins = match &a.bin_dir {
-        Some(d) => Bins::in_dir(d),
-        None => Bins::beside_me()?,
-    };
+    let bins = Bins::in_dir_or_beside_me(a.bin_dir.as_deref())?;
     launch::catch_signals();
     let running = spec.spawn(&bins)?;
     let o = running.wait();

@@ -128,19 +128,25 @@ pub(crate) fn answer_header(
 /// Answer data sample k (not a ping, not an END) into the zeroed `out`: a
 /// replayed skip (our skip flag, or SKIPPED from upstream) gets a
 /// header-only SKIPPED sample and no step; any other sample is stepped on
-/// by the stage. Returns whether the stage stepped.
+/// by the stage. `last` is the step the stage stepped on last ([`NONE`]
+/// before the first), carried in the answer's header, and becomes k when it
+/// steps. Returns whether the stage stepped.
+///
+/// [`NONE`]: crate::wire::NONE
 #[inline]
-pub fn respond<S: Stage>(stage: &mut S, input: &S::In, last: u64, out: &mut S::Out) -> bool {
+pub fn respond<S: Stage>(stage: &mut S, input: &S::In, last: &mut u64, out: &mut S::Out) -> bool {
     let h = *input.header();
+    let prev = *last;
     let hop = hop(S::ROLE);
     let carried = h.flags() & hop.pass;
     if h.flags().intersects(hop.skip | Flags::SKIPPED) {
-        *out.header_mut() = answer_header(S::ROLE, &h, Flags::SKIPPED | carried, h.stamps, last);
+        *out.header_mut() = answer_header(S::ROLE, &h, Flags::SKIPPED | carried, h.stamps, prev);
         return false;
     }
     stage.process(input, out);
     let own = out.header().flags();
-    *out.header_mut() = answer_header(S::ROLE, &h, own | carried, h.stamps, last);
+    *out.header_mut() = answer_header(S::ROLE, &h, own | carried, h.stamps, prev);
+    *last = h.k;
     true
 }
 
@@ -236,13 +242,14 @@ mod tests {
 
     #[test]
     fn a_stage_steps_and_the_ring_fills_the_header() {
-        let mut out = ControlSample::zeroed();
+        let (mut out, mut last) = (ControlSample::zeroed(), 6);
         assert!(respond(
             &mut Double,
             &plant(7, Flags::SKIP_ACT),
-            6,
+            &mut last,
             &mut out
         ));
+        assert_eq!(last, 7, "the step it stepped on");
         assert_eq!(out.v, 3.0);
         assert_eq!(
             (out.header.k, out.header.n, out.header.ctrl_prev),
@@ -253,13 +260,14 @@ mod tests {
 
     #[test]
     fn a_replayed_skip_is_answered_without_a_step() {
-        let mut out = ControlSample::zeroed();
+        let (mut out, mut last) = (ControlSample::zeroed(), 2);
         assert!(!respond(
             &mut Double,
             &plant(3, Flags::SKIP_CTRL),
-            2,
+            &mut last,
             &mut out
         ));
+        assert_eq!(last, 2, "no step: the last stays");
         assert_eq!(out.v, 0.0, "no values");
         assert_eq!(out.header.flags(), Flags::SKIPPED);
         assert_eq!(out.header.ctrl_prev, 2);

@@ -372,6 +372,30 @@ pub fn summary(dir: &Path) -> Summary {
     Summary::read(dir).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// The flags of most tests' runs: `--scenario example2 --seed SEED
+/// --duration D` [s], then `more`.
+pub fn example2<'a>(seed: &'a str, duration: &'a str, more: &[&'a str]) -> Vec<&'a str> {
+    let mut a = vec![
+        "--scenario",
+        "example2",
+        "--seed",
+        seed,
+        "--duration",
+        duration,
+    ];
+    a.extend_from_slice(more);
+    a
+}
+
+/// The in-process replay of run folder `run`: the [`reference`] trace of
+/// `args` with `--latency replay:RUN`.
+pub fn replay(args: &[&str], run: &Path) -> Vec<u8> {
+    let latency = format!("replay:{}", run.display());
+    let mut a = args.to_vec();
+    a.extend(["--latency", &latency]);
+    reference(&a)
+}
+
 /// The in-process trace of `args` (scenario flags, --latency, --actuation).
 pub fn reference(args: &[&str]) -> Vec<u8> {
     let dir = Scratch::new("ref");

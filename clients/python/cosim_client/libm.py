@@ -185,6 +185,16 @@ _X1P24 = _from_bits(0x4170000000000000)  # 2^24
 _X1P_24 = _from_bits(0x3E70000000000000)  # 2^-24
 
 
+def _next_round(r, f_n, head, tail):
+    """One more round of the reduction of r by f_n pi/2, whose next bits are
+    head + tail: (r, w, y0) as musl's rounds 2 and 3 leave them."""
+    t = r
+    w = f_n * head
+    r = t - w
+    w = f_n * tail - ((t - r) - w)
+    return r, w, r - w
+
+
 def _medium(x, ix):
     """rem_pio2 for |x| < 2^20 pi/2 (and near multiples of pi/2)."""
     # rint(x/(pi/2)), assume round-to-nearest
@@ -197,22 +207,21 @@ def _medium(x, ix):
     ey = (_unpack_q(_pack_d(y0))[0] >> 52) & 0x7FF
     ex = ix >> 20
     if ex - ey > 16:
-        # 2nd round, good to 118 bits
-        t = r
-        w = f_n * _PIO2_2
-        r = t - w
-        w = f_n * _PIO2_2T - ((t - r) - w)
-        y0 = r - w
+        r, w, y0 = _next_round(r, f_n, _PIO2_2, _PIO2_2T)  # 2nd round, good to 118 bits
         ey = (_unpack_q(_pack_d(y0))[0] >> 52) & 0x7FF
         if ex - ey > 49:
             # 3rd round, good to 151 bits, covers all cases
-            t = r
-            w = f_n * _PIO2_3
-            r = t - w
-            w = f_n * _PIO2_3T - ((t - r) - w)
-            y0 = r - w
+            r, w, y0 = _next_round(r, f_n, _PIO2_3, _PIO2_3T)
     y1 = (r - y0) - w
     return n, y0, y1
+
+
+def _near(x, k):
+    """(k, y0, y1) for x near k pi/2, |k| <= 4 (one round, 85 bits)."""
+    z = x - k * _PIO2_1
+    y0 = z - k * _PIO2_1T
+    y1 = (z - y0) - k * _PIO2_1T
+    return k, y0, y1
 
 
 def _rem_pio2(x):
@@ -221,52 +230,24 @@ def _rem_pio2(x):
     sign = bits >> 63
     ix = (bits >> 32) & 0x7FFFFFFF
 
+    # Near k pi/2 with |k| <= 4: one round good to 85 bits. musl writes each
+    # k out (x - 2*pio2_1, x + 2*pio2_1, ...); k * _PIO2_1 rounds alike, and
+    # x - (-a) is x + a exactly, so one helper gives the same bits.
+    s = -1 if sign else 1
     if ix <= 0x400F6A7A:  # |x| ~<= 5pi/4
         if (ix & 0xFFFFF) == 0x921FB:  # |x| ~= pi/2 or 2pi/2
             return _medium(x, ix)  # cancellation -- use medium case
         if ix <= 0x4002D97C:  # |x| ~<= 3pi/4
-            if sign == 0:
-                z = x - _PIO2_1  # one round good to 85 bits
-                y0 = z - _PIO2_1T
-                y1 = (z - y0) - _PIO2_1T
-                return 1, y0, y1
-            z = x + _PIO2_1
-            y0 = z + _PIO2_1T
-            y1 = (z - y0) + _PIO2_1T
-            return -1, y0, y1
-        if sign == 0:
-            z = x - 2.0 * _PIO2_1
-            y0 = z - 2.0 * _PIO2_1T
-            y1 = (z - y0) - 2.0 * _PIO2_1T
-            return 2, y0, y1
-        z = x + 2.0 * _PIO2_1
-        y0 = z + 2.0 * _PIO2_1T
-        y1 = (z - y0) + 2.0 * _PIO2_1T
-        return -2, y0, y1
+            return _near(x, s)
+        return _near(x, 2 * s)
     if ix <= 0x401C463B:  # |x| ~<= 9pi/4
         if ix <= 0x4015FDBC:  # |x| ~<= 7pi/4
             if ix == 0x4012D97C:  # |x| ~= 3pi/2
                 return _medium(x, ix)
-            if sign == 0:
-                z = x - 3.0 * _PIO2_1
-                y0 = z - 3.0 * _PIO2_1T
-                y1 = (z - y0) - 3.0 * _PIO2_1T
-                return 3, y0, y1
-            z = x + 3.0 * _PIO2_1
-            y0 = z + 3.0 * _PIO2_1T
-            y1 = (z - y0) + 3.0 * _PIO2_1T
-            return -3, y0, y1
+            return _near(x, 3 * s)
         if ix == 0x401921FB:  # |x| ~= 4pi/2
             return _medium(x, ix)
-        if sign == 0:
-            z = x - 4.0 * _PIO2_1
-            y0 = z - 4.0 * _PIO2_1T
-            y1 = (z - y0) - 4.0 * _PIO2_1T
-            return 4, y0, y1
-        z = x + 4.0 * _PIO2_1
-        y0 = z + 4.0 * _PIO2_1T
-        y1 = (z - y0) + 4.0 * _PIO2_1T
-        return -4, y0, y1
+        return _near(x, 4 * s)
     if ix < 0x413921FB:  # |x| ~< 2^20*(pi/2), medium size
         return _medium(x, ix)
     # all other (large) arguments

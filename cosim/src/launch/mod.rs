@@ -98,6 +98,12 @@ impl Bins {
         Ok(b)
     }
 
+    /// The executables in `dir` (a `--bin-dir` flag) if given, else
+    /// [`Bins::beside_me`].
+    pub fn in_dir_or_beside_me(dir: Option<&Path>) -> Result<Bins, LaunchError> {
+        dir.map_or_else(Bins::beside_me, |d| Ok(Bins::in_dir(d)))
+    }
+
     fn of(&self, r: Role) -> &Path {
         match r {
             Role::Plant => &self.plant,

@@ -292,6 +292,11 @@ impl Axes {
     }
 }
 
+/// An axis of f64 values that plotters can draw and label.
+trait Axis: Ranged<ValueType = f64> + ValueFormatter<f64> {}
+
+impl<T: Ranged<ValueType = f64> + ValueFormatter<f64>> Axis for T {}
+
 /// A chart of the panel's coordinates.
 type Chart<'a, 'b, DB, X, Y> = &'b mut ChartContext<'a, DB, Cartesian2d<X, Y>>;
 
@@ -304,8 +309,8 @@ fn fill_chart<'a, DB, X, Y>(
 ) -> DrawResult<()>
 where
     DB: DrawingBackend + 'a,
-    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
-    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    X: Axis,
+    Y: Axis,
 {
     draw_mesh(c, p)?;
     let xr = c.x_range();
@@ -329,8 +334,8 @@ where
 fn draw_mesh<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel) -> DrawResult<()>
 where
     DB: DrawingBackend + 'a,
-    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
-    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    X: Axis,
+    Y: Axis,
 {
     let mut mesh = c.configure_mesh();
     mesh.x_desc(p.x_label.as_str())
@@ -349,8 +354,8 @@ where
 fn draw_bands<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel, ax: &Axes) -> DrawResult<bool>
 where
     DB: DrawingBackend + 'a,
-    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
-    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    X: Axis,
+    Y: Axis,
 {
     let mut labelled = false;
     for band in &p.bands {
@@ -388,8 +393,8 @@ where
 fn draw_series<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel, ax: &Axes) -> DrawResult<bool>
 where
     DB: DrawingBackend + 'a,
-    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
-    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    X: Axis,
+    Y: Axis,
 {
     let mut labelled = false;
     for s in &p.series {
@@ -453,8 +458,8 @@ fn draw_verticals<'a, DB, X, Y>(
 ) -> DrawResult<bool>
 where
     DB: DrawingBackend + 'a,
-    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
-    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    X: Axis,
+    Y: Axis,
 {
     let (y0, y1) = ax.y;
     // (where it is drawn, its x in data units, style, dashed, label)
@@ -491,8 +496,8 @@ where
 fn draw_empty_note<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel) -> DrawResult<()>
 where
     DB: DrawingBackend + 'a,
-    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
-    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    X: Axis,
+    Y: Axis,
 {
     let empty =
         p.series.iter().all(|s| s.points.is_empty()) && p.bands.iter().all(|b| b.points.is_empty());
@@ -516,8 +521,8 @@ where
 fn draw_legend<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel) -> DrawResult<()>
 where
     DB: DrawingBackend + 'a,
-    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
-    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    X: Axis,
+    Y: Axis,
 {
     c.configure_series_labels()
         .background_style(WHITE.mix(0.85))

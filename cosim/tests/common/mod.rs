@@ -145,6 +145,14 @@ pub fn cosim(args: &[&str]) -> (Option<i32>, String, String) {
     )
 }
 
+/// `cosim args`, which must exit 0 (else the test fails, showing its
+/// stderr); its stdout.
+pub fn cosim_ok(args: &[&str]) -> String {
+    let (code, out, err) = cosim(args);
+    assert_eq!(code, Some(0), "cosim {}: {err}", args.join(" "));
+    out
+}
+
 /// A path as the `&str` of an argument.
 pub fn s(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")

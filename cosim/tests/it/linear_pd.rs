@@ -6,9 +6,8 @@
 //! loop (input held over a step, derivative one step late) keeps it to
 //! 1.5 steps: stable at 354 ms, unstable at 355 ms.
 
-use crate::common::temp_dir;
+use crate::common::{cosim_ok, s, temp_dir};
 use shared_types::record::trace::read_trace;
-use std::process::Command;
 
 /// kp, kd of scenarios/linear-pd.toml.
 const KP: f64 = 4.0;
@@ -25,17 +24,18 @@ fn margin() -> f64 {
 /// `ms`, over max |x1| over the 10 s before: < 1 decays, > 1 grows.
 fn growth(ms: u32) -> f64 {
     let dir = temp_dir(&format!("linear-pd-{ms}"));
-    let out = Command::new(env!("CARGO_BIN_EXE_cosim"))
-        .args(["sim", "--scenario", "linear-pd", "--noise-scale", "0"])
-        .args(["--latency", &format!("const:{ms}ms"), "--out"])
-        .arg(dir.path())
-        .output()
-        .expect("run cosim sim");
-    assert!(
-        out.status.success(),
-        "cosim sim at {ms} ms: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let latency = format!("const:{ms}ms");
+    cosim_ok(&[
+        "sim",
+        "--scenario",
+        "linear-pd",
+        "--noise-scale",
+        "0",
+        "--latency",
+        &latency,
+        "--out",
+        s(dir.path()),
+    ]);
     let trace = read_trace(&dir.path().join("trace.csv")).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(trace.rows.len(), 60_000, "{ms} ms: the whole run");
     let peak = |from: f64, to: f64| {
@@ -78,17 +78,16 @@ fn the_sampled_loop_loses_one_and_a_half_steps_of_the_margin() {
 #[test]
 fn a_pd_leaves_the_diagnostic_columns_empty_and_gets_no_figures_for_them() {
     let dir = temp_dir("pd-columns");
-    let out = Command::new(env!("CARGO_BIN_EXE_cosim"))
-        .args(["sim", "--scenario", "example2-pd", "--duration", "0.05"])
-        .args(["--plot", "--out"])
-        .arg(dir.path())
-        .output()
-        .expect("run cosim sim");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    cosim_ok(&[
+        "sim",
+        "--scenario",
+        "example2-pd",
+        "--duration",
+        "0.05",
+        "--plot",
+        "--out",
+        s(dir.path()),
+    ]);
     let text = std::fs::read_to_string(dir.path().join("trace.csv")).expect("trace.csv");
     let mut lines = text.lines();
     let names: Vec<&str> = lines.next().expect("header").split(',').collect();

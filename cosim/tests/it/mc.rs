@@ -4,11 +4,10 @@
 //! to the single run, with one-line errors for bad shard sets.
 
 use crate::common::{
-    assert_figure, cosim, diverging_scenario, s, scenario, summary_number, temp_dir,
+    assert_figure, cosim, cosim_ok, diverging_scenario, s, scenario, summary_number, temp_dir,
 };
 use cosim::mc::{self, McConfig, Shard};
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn config(
     name: &str,
@@ -48,12 +47,7 @@ fn results_do_not_depend_on_thread_count() {
     assert_figure(d1.path(), "mc");
     // `cosim plot` on a Monte Carlo folder redraws the figure.
     std::fs::remove_file(d1.path().join("mc.png")).expect("rm");
-    let o = Command::new(env!("CARGO_BIN_EXE_cosim"))
-        .arg("plot")
-        .arg(d1.path())
-        .output()
-        .expect("run cosim plot");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    cosim_ok(&["plot", s(d1.path())]);
     assert_figure(d1.path(), "mc");
     // The run-folder plotter names a Monte Carlo folder instead of drawing it.
     let e = cosim::plot::plot_dir(d1.path()).expect_err("not a run folder");
@@ -79,33 +73,24 @@ fn results_do_not_depend_on_thread_count() {
 /// same summary numbers, through the binary.
 #[test]
 fn path_i_equals_cosim_sim_with_seed_s_plus_i() {
-    let exe = env!("CARGO_BIN_EXE_cosim");
     let dir = temp_dir("mc-paths");
     let mc_dir = dir.path().join("mc");
-    let st = Command::new(exe)
-        .args([
-            "mc",
-            "--scenario",
-            "example2",
-            "--paths",
-            "3",
-            "--seed",
-            "40",
-            "--duration",
-            "1",
-            "--threads",
-            "2",
-            "--quiet",
-            "--out",
-        ])
-        .arg(&mc_dir)
-        .output()
-        .expect("run cosim mc");
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
+    cosim_ok(&[
+        "mc",
+        "--scenario",
+        "example2",
+        "--paths",
+        "3",
+        "--seed",
+        "40",
+        "--duration",
+        "1",
+        "--threads",
+        "2",
+        "--quiet",
+        "--out",
+        s(&mc_dir),
+    ]);
     let paths = std::fs::read_to_string(mc_dir.join("mc_paths.csv")).expect("paths");
     let rows: Vec<Vec<String>> = paths
         .lines()
@@ -118,25 +103,17 @@ fn path_i_equals_cosim_sim_with_seed_s_plus_i() {
         assert_eq!(row[0], i.to_string());
         assert_eq!(row[1], seed.to_string());
         let sim_dir = dir.path().join(format!("sim{i}"));
-        let st = Command::new(exe)
-            .args([
-                "sim",
-                "--scenario",
-                "example2",
-                "--duration",
-                "1",
-                "--seed",
-                &seed.to_string(),
-                "--out",
-            ])
-            .arg(&sim_dir)
-            .output()
-            .expect("run cosim sim");
-        assert!(
-            st.status.success(),
-            "{}",
-            String::from_utf8_lossy(&st.stderr)
-        );
+        cosim_ok(&[
+            "sim",
+            "--scenario",
+            "example2",
+            "--duration",
+            "1",
+            "--seed",
+            &seed.to_string(),
+            "--out",
+            s(&sim_dir),
+        ]);
         let hash = mc::hash_trace_csv(&sim_dir.join("trace.csv")).expect("hash");
         assert_eq!(row[6], format!("{hash:016x}"), "trace hash of path {i}");
         let s = std::fs::read_to_string(sim_dir.join("summary.json")).expect("summary");

@@ -72,23 +72,19 @@ where
         self.plant = PlantSample::zeroed();
         write_x(b, self.n, &mut self.plant);
         self.control = ControlSample::zeroed();
-        if ring::respond(
+        ring::respond(
             &mut self.ctrl,
             &self.plant,
-            self.ctrl_last,
+            &mut self.ctrl_last,
             &mut self.control,
-        ) {
-            self.ctrl_last = b.k;
-        }
+        );
         self.actuator = ActuatorSample::zeroed();
-        if ring::respond(
+        ring::respond(
             &mut self.act,
             &self.control,
-            self.act_last,
+            &mut self.act_last,
             &mut self.actuator,
-        ) {
-            self.act_last = b.k;
-        }
+        );
         deliver(world, b.k, &self.control, &self.actuator, sink);
         Ok(())
     }

@@ -24,8 +24,10 @@ fn world(actuation: Actuation) -> (World, RowAssembler) {
     (w, rows)
 }
 
-fn act(u: f64) -> ActuatorRecord {
-    ActuatorRecord { u, varsigma: 0.0 }
+/// Actuator sample `j` (u = v = `u`, ς = 0) arriving at `at_ns` [ns from t_0].
+fn deliver(w: &mut World, rows: &mut RowAssembler, j: u64, u: f64, at_ns: u64) {
+    let a = ActuatorRecord { u, varsigma: 0.0 };
+    w.actuator(j, &a, u, false, Some((at_ns, 0)), rows);
 }
 
 /// x after one more `begin`.
@@ -40,7 +42,7 @@ fn an_input_acts_from_its_arrival() {
     let (mut w, mut rows) = world(Actuation::Arrival);
     let b = w.begin().expect("ok").expect("step 0");
     assert_eq!(b.x[0], X0);
-    w.actuator(0, &act(2.0), 2.0, false, Some((400_000, 0)), &mut rows);
+    deliver(&mut w, &mut rows, 0, 2.0, 400_000);
     w.finish(&mut rows).expect("finite");
     // [0, 0.4 ms) with u = 0 (nothing before), [0.4 ms, 1 ms) with u = 2.
     let mut inc = (-X0 + 0.0) * (400_000f64 / 1e9);
@@ -55,7 +57,7 @@ fn an_input_acts_from_its_arrival() {
 fn an_arrival_at_exactly_the_next_tick_acts_in_the_next_step() {
     let (mut w, mut rows) = world(Actuation::Arrival);
     w.begin().expect("ok");
-    w.actuator(0, &act(2.0), 2.0, false, Some((1_000_000, 0)), &mut rows);
+    deliver(&mut w, &mut rows, 0, 2.0, 1_000_000);
     w.finish(&mut rows).expect("finite");
     // Step 0: nothing arrived, u = 0 over the whole step.
     let x1 = X0 + (-X0 + 0.0) * 1e-3;
@@ -72,8 +74,8 @@ fn an_older_sample_arriving_after_a_newer_one_is_ignored() {
     w.finish(&mut rows).expect("finite");
     let x1 = x_now(&mut w);
     // In step 1: sample 1 (u = 3) at 1.2 ms, then the late sample 0 (u = 5).
-    w.actuator(1, &act(3.0), 3.0, false, Some((1_200_000, 0)), &mut rows);
-    w.actuator(0, &act(5.0), 5.0, false, Some((1_500_000, 0)), &mut rows);
+    deliver(&mut w, &mut rows, 1, 3.0, 1_200_000);
+    deliver(&mut w, &mut rows, 0, 5.0, 1_500_000);
     w.finish(&mut rows).expect("finite");
     let mut inc = (-x1 + 0.0) * (200_000f64 / 1e9);
     inc += (-x1 + 3.0) * (800_000f64 / 1e9);
@@ -89,7 +91,7 @@ fn an_older_sample_arriving_after_a_newer_one_is_ignored() {
 fn ideal_actuation_uses_u_k_over_the_whole_step() {
     let (mut w, mut rows) = world(Actuation::Ideal);
     w.begin().expect("ok");
-    w.actuator(0, &act(2.0), 2.0, false, Some((999_999, 0)), &mut rows);
+    deliver(&mut w, &mut rows, 0, 2.0, 999_999);
     w.finish(&mut rows).expect("finite");
     assert_eq!(x_now(&mut w), X0 + (-X0 + 2.0) * 1e-3);
 }
@@ -101,7 +103,11 @@ fn a_bad_input_stops_the_step_where_it_arrives() {
     w.finish(&mut rows).expect("finite");
     w.begin().expect("ok");
     // u_0 = 1e9 (above the limit of 1e6) arrives late, in step 1.
-    w.actuator(0, &act(1e9), 0.0, false, Some((1_100_000, 0)), &mut rows);
+    let a = ActuatorRecord {
+        u: 1e9,
+        varsigma: 0.0,
+    };
+    w.actuator(0, &a, 0.0, false, Some((1_100_000, 0)), &mut rows);
     let d = w.finish(&mut rows).expect_err("diverges");
     assert_eq!((d.k, d.signal.to_string()), (1, "u".to_string()));
 }

@@ -277,6 +277,23 @@ pub(crate) fn parse_trace<R: BufRead>(r: R, name: &str) -> Result<Trace, TraceEr
     Ok(Trace { n, rows })
 }
 
+/// Cell j of row `f` as a T, or a line naming its column (`names[j]`)
+/// and what it should be (`what`).
+fn cell<T: std::str::FromStr>(
+    f: &[&str],
+    names: &[&str],
+    j: usize,
+    what: &str,
+) -> Result<T, String> {
+    f[j].parse::<T>().map_err(|_| {
+        format!(
+            "column {} is not {what}: \"{}\"",
+            names[j],
+            truncate(f[j], 40)
+        )
+    })
+}
+
 /// One row of order n.
 pub(crate) fn parse_row(line: &str, n: usize) -> Result<StepRecord, String> {
     let f: Vec<&str> = line.split(',').collect();
@@ -285,15 +302,7 @@ pub(crate) fn parse_row(line: &str, n: usize) -> Result<StepRecord, String> {
     }
     let names = header(n);
     let names: Vec<&str> = names.split(',').collect();
-    let num = |j: usize| -> Result<f64, String> {
-        f[j].parse::<f64>().map_err(|_| {
-            format!(
-                "column {} is not a number: \"{}\"",
-                names[j],
-                truncate(f[j], 40)
-            )
-        })
-    };
+    let num = |j: usize| cell::<f64>(&f, &names, j, "a number");
     // A controller diagnostic: empty is a controller without it (NaN).
     let diag = |j: usize| -> Result<f64, String> {
         if f[j].is_empty() {
@@ -302,15 +311,7 @@ pub(crate) fn parse_row(line: &str, n: usize) -> Result<StepRecord, String> {
             num(j)
         }
     };
-    let int = |j: usize| -> Result<u64, String> {
-        f[j].parse::<u64>().map_err(|_| {
-            format!(
-                "column {} is not a whole number: \"{}\"",
-                names[j],
-                truncate(f[j], 40)
-            )
-        })
-    };
+    let int = |j: usize| cell::<u64>(&f, &names, j, "a whole number");
     let mut r = StepRecord {
         k: int(0)?,
         t: num(1)?,

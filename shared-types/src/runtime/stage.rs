@@ -213,10 +213,10 @@ where
             });
         }
         let recv_ns = mono_ns();
-        let last = self.last;
+        let mut last = self.last;
         let mut stepped = false;
         self.tx.send_with(|o| {
-            stepped = ring::respond(stage, &input, last, o);
+            stepped = ring::respond(stage, &input, &mut last, o);
             let compute_ns = mono_ns().saturating_sub(recv_ns);
             if stepped {
                 let st = &mut o.header_mut().stamps;
@@ -226,7 +226,7 @@ where
         self.k += 1;
         if stepped {
             self.last_stamp = h.stamps.plant_send_ns;
-            self.last = h.k;
+            self.last = last;
             self.report.handled += 1;
             if self.report.handled == WARMUP {
                 self.warm = Some(AllocSnapshot::now());

@@ -62,10 +62,7 @@ fn run(a: &Args) -> Result<bool, String> {
     cfg.steps = (a.min_step, a.max_step);
     cfg.keep = a.keep;
     cfg.check()?;
-    let bins = match &a.bin_dir {
-        Some(d) => Bins::in_dir(d),
-        None => Bins::beside_me()?,
-    };
+    let bins = Bins::in_dir_or_beside_me(a.bin_dir.as_deref())?;
     println!(
         "fault campaign: seed {seed} (again: --seed {seed}), {} trials, --timeout {} --grace {}, signals at steps {}..={}, folders in {}",
         cfg.trials,

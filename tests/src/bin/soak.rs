@@ -44,10 +44,7 @@ fn run(a: &Args) -> Result<Conclusion, String> {
     });
     let mut cfg = SoakConfig::new(a.minutes, a.rate_scale, out)?;
     cfg.scenario = a.scenario.clone();
-    let bins = match &a.bin_dir {
-        Some(d) => Bins::in_dir(d),
-        None => Bins::beside_me()?,
-    };
+    let bins = Bins::in_dir_or_beside_me(a.bin_dir.as_deref())?;
     eprintln!(
         "soak: {} min of {} in real time at {}× its rate, sampled every {} s (warm-up {} s); samples in {}",
         cfg.minutes,

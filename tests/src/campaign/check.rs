@@ -7,7 +7,7 @@ use super::{
     detection_bound, CampaignConfig, Check, Failure, Fault, Replay, TrialResult, REFERENCE_MARGIN,
     RUN_S,
 };
-use crate::{check_prefix, reference_in, rows};
+use crate::{check_prefix, example2, reference_in, rows};
 use cosim::launch::LaunchOutcome;
 use shared_types::record::summary::EndedBy;
 use shared_types::record::timing::{self, Skipped};
@@ -187,7 +187,7 @@ pub(crate) fn check(
     if t.mode == Mode::Lockstep {
         let n = r.rows as u64 + REFERENCE_MARGIN;
         let d = format!("{}.{:03}", n / 1000, n % 1000);
-        let args = ["--scenario", "example2", "--seed", &seed, "--duration", &d];
+        let args = example2(&seed, &d, &[]);
         match reference_in(&args, &scratch) {
             Ok(full) => {
                 if let Err(e) = check_prefix(&trace, &full) {
@@ -200,18 +200,11 @@ pub(crate) fn check(
         r.replay = replayable(&o.out);
         if r.replay == Replay::Compared {
             let replay = format!("replay:{}", o.out.display());
-            let args = [
-                "--scenario",
-                "example2",
-                "--seed",
+            let args = example2(
                 &seed,
-                "--duration",
                 RUN_S,
-                "--latency",
-                &replay,
-                "--actuation",
-                "arrival",
-            ];
+                &["--latency", &replay, "--actuation", "arrival"],
+            );
             match reference_in(&args, &scratch) {
                 Ok(full) => {
                     if let Err(e) = check_prefix(&trace, &full) {

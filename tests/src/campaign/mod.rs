@@ -41,7 +41,7 @@ mod report;
 pub(crate) use check::check;
 pub use report::{table, write_csv};
 
-use crate::{unique_domain, until_steps, Spec};
+use crate::{example2, unique_domain, until_steps, Spec};
 use cosim::launch::Bins;
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
@@ -293,20 +293,18 @@ impl TrialResult {
 
 /// The flags of a trial's run.
 fn run_args(t: &Trial, cfg: &CampaignConfig) -> Vec<String> {
-    [
-        "--scenario",
-        "example2",
-        "--seed",
+    example2(
         &t.seed.to_string(),
-        "--duration",
         RUN_S,
-        "--mode",
-        t.mode.name(),
-        "--timeout",
-        &cfg.timeout_s.to_string(),
-        "--grace",
-        &cfg.grace_s.to_string(),
-    ]
+        &[
+            "--mode",
+            t.mode.name(),
+            "--timeout",
+            &cfg.timeout_s.to_string(),
+            "--grace",
+            &cfg.grace_s.to_string(),
+        ],
+    )
     .iter()
     .map(|s| s.to_string())
     .collect()

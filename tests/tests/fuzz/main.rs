@@ -26,7 +26,7 @@ mod targets;
 
 use proptest::strategy::{Strategy, ValueTree};
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
@@ -300,116 +300,49 @@ fn case_root() -> PathBuf {
 }
 
 /// Remove the (empty) folder of `target`, and the temp folder of this
-/// process once no target uses it.
+/// process once no target (and no material) uses it.
 fn remove_case_root(target: &str) {
     let _ = std::fs::remove_dir(case_root().join(target));
+    let _ = std::fs::remove_dir(case_root().join("material"));
     let _ = std::fs::remove_dir(case_root());
 }
 
-/// The folder of one case, removed with what it holds when dropped (also
-/// when the case panicked).
-#[derive(Debug)]
-pub struct CaseDir(PathBuf);
-
-impl std::ops::Deref for CaseDir {
-    type Target = Path;
-    fn deref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl AsRef<Path> for CaseDir {
-    fn as_ref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for CaseDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 /// An empty folder for one case of `target`, of its own: no other case,
-/// worker or test shares it.
-fn case_dir(target: &str) -> CaseDir {
-    use std::sync::atomic::{AtomicU64, Ordering};
-    static N: AtomicU64 = AtomicU64::new(0);
-    let d = case_root()
-        .join(target)
-        .join(format!("case-{}", N.fetch_add(1, Ordering::Relaxed)));
-    std::fs::create_dir_all(&d).expect("case folder");
-    CaseDir(d)
+/// worker or test shares it. Removed with what it holds when dropped (also
+/// when the case panicked).
+fn case_dir(target: &str) -> tempfile::TempDir {
+    let parent = case_root().join(target);
+    std::fs::create_dir_all(&parent).expect("case folder");
+    tempfile::Builder::new()
+        .prefix("case-")
+        .tempdir_in(&parent)
+        .expect("case folder")
 }
 
-#[test]
-fn scenario_files() {
-    fuzz(
-        "scenario_files",
-        300,
-        targets::scenario::input,
-        targets::scenario::run,
-    );
+/// One `#[test]` a target: its name (the test's, and its folder's), its
+/// default cases, and its module under `targets`.
+macro_rules! fuzz_targets {
+    ($($name:ident: $cases:expr => $module:ident,)*) => {$(
+        #[test]
+        fn $name() {
+            fuzz(
+                stringify!($name),
+                $cases,
+                targets::$module::input,
+                targets::$module::run,
+            );
+        }
+    )*};
 }
 
-#[test]
-fn plant_expressions() {
-    fuzz(
-        "plant_expressions",
-        600,
-        targets::expr::input,
-        targets::expr::run,
-    );
-}
-
-#[test]
-fn switching_specs() {
-    fuzz(
-        "switching_specs",
-        600,
-        targets::switching::input,
-        targets::switching::run,
-    );
-}
-
-#[test]
-fn latency_specs() {
-    fuzz(
-        "latency_specs",
-        300,
-        targets::latency::input,
-        targets::latency::run,
-    );
-}
-
-#[test]
-fn plot_folders() {
-    fuzz(
-        "plot_folders",
-        150,
-        targets::plot::input,
-        targets::plot::run,
-    );
-}
-
-#[test]
-fn recover_folders() {
-    fuzz(
-        "recover_folders",
-        200,
-        targets::recover::input,
-        targets::recover::run,
-    );
-}
-
-#[test]
-fn figures() {
-    fuzz(
-        "figures",
-        60,
-        targets::figures::input,
-        targets::figures::run,
-    );
+fuzz_targets! {
+    scenario_files: 300 => scenario,
+    plant_expressions: 600 => expr,
+    switching_specs: 600 => switching,
+    latency_specs: 300 => latency,
+    plot_folders: 150 => plot,
+    recover_folders: 200 => recover,
+    figures: 60 => figures,
 }
 
 /// Found by the fuzzing (`scripts/fuzz.sh`, whose profile checks

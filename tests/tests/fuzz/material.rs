@@ -12,7 +12,7 @@ use shared_types::record::summary::{HygieneReport, Latencies, RealtimeStats};
 use shared_types::record::{LogMeta, Recorder, RunMode, Summary};
 use shared_types::scenario::{Scenario, BUILTIN};
 use shared_types::{Overrides, Valid};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::OnceLock;
 
 /// The text of every built-in scenario.
@@ -60,40 +60,6 @@ pub fn base_valid() -> &'static Valid {
 /// The latency model of the recorded run: late, lost and in-time samples.
 pub const BASE_LATENCY: &str = "uniform:300us:2500us,loss:0.2";
 
-/// A folder to make material `what` in, removed (with the folders above
-/// it, once empty) when dropped: the material is kept as bytes.
-struct MaterialDir(PathBuf);
-
-impl MaterialDir {
-    fn new(what: &str) -> MaterialDir {
-        let d = super::case_root().join("material").join(what);
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).expect("material folder");
-        MaterialDir(d)
-    }
-}
-
-impl std::ops::Deref for MaterialDir {
-    type Target = Path;
-    fn deref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl AsRef<Path> for MaterialDir {
-    fn as_ref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for MaterialDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-        let _ = std::fs::remove_dir(super::case_root().join("material"));
-        let _ = std::fs::remove_dir(super::case_root());
-    }
-}
-
 fn read(p: &Path) -> String {
     std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
@@ -118,13 +84,13 @@ pub struct RunFiles {
 pub fn run_files() -> &'static RunFiles {
     static F: OnceLock<RunFiles> = OnceLock::new();
     F.get_or_init(|| {
-        let dir = MaterialDir::new("run");
+        let dir = super::case_dir("material");
         let cfg = WorldConfig {
             actuation: Some(Actuation::Arrival),
             latency: BASE_LATENCY.parse().expect("latency"),
         };
-        cosim::run_in_process(base_valid(), &cfg, &dir).expect("material run");
-        let summary = read(&dir.join("summary.json"));
+        cosim::run_in_process(base_valid(), &cfg, dir.path()).expect("material run");
+        let summary = read(&dir.path().join("summary.json"));
         let mut s: Summary = serde_json::from_str(&summary).expect("summary");
         s.mode = RunMode::Realtime;
         s.realtime = Some(RealtimeStats {
@@ -143,8 +109,8 @@ pub fn run_files() -> &'static RunFiles {
             h.record(v * v * 37);
         }
         RunFiles {
-            trace: read(&dir.join("trace.csv")),
-            timing: read(&dir.join("timing.csv")),
+            trace: read(&dir.path().join("trace.csv")),
+            timing: read(&dir.path().join("timing.csv")),
             summary,
             summary_rt: serde_json::to_string_pretty(&s).expect("summary"),
             hgrm: h.hgrm().to_text(),
@@ -155,7 +121,7 @@ pub fn run_files() -> &'static RunFiles {
 /// `record.bin` of a run of `v`: finished (and kept), or stopped after
 /// `stop_after` steps without finishing (as a killed writer leaves it).
 fn log_of(v: &Valid, cfg: &WorldConfig, mode: RunMode, stop_after: Option<u64>) -> Vec<u8> {
-    let dir = MaterialDir::new(&format!("log-{}-{mode}-{stop_after:?}", v.name));
+    let dir = super::case_dir("material");
     let mut sim = Simulation::with_config(v, cfg).expect("material simulation");
     let meta = LogMeta {
         n: v.order(),
@@ -173,7 +139,7 @@ fn log_of(v: &Valid, cfg: &WorldConfig, mode: RunMode, stop_after: Option<u64>) 
             0
         },
     };
-    let mut rec = Recorder::create(&dir, &meta).expect("material record");
+    let mut rec = Recorder::create(dir.path(), &meta).expect("material record");
     let mut k = 0;
     while stop_after.is_none_or(|s| k < s) {
         match sim.step_into(&mut rec) {
@@ -187,7 +153,7 @@ fn log_of(v: &Valid, cfg: &WorldConfig, mode: RunMode, stop_after: Option<u64>) 
     } else {
         drop(rec);
     }
-    std::fs::read(dir.join("record.bin")).expect("material record.bin")
+    std::fs::read(dir.path().join("record.bin")).expect("material record.bin")
 }
 
 /// The scenario of the order-3 log: `example1`, 6 steps.
@@ -234,7 +200,7 @@ pub struct McFiles {
 pub fn mc_files() -> &'static McFiles {
     static F: OnceLock<McFiles> = OnceLock::new();
     F.get_or_init(|| {
-        let dir = MaterialDir::new("mc");
+        let dir = super::case_dir("material");
         let cfg = cosim::mc::McConfig {
             scenario: short("example2", 0.05),
             world: WorldConfig::default(),
@@ -244,10 +210,10 @@ pub fn mc_files() -> &'static McFiles {
             progress: false,
         };
         let report = cosim::mc::run(&cfg).expect("material Monte Carlo");
-        cosim::mc::write(&report, &dir).expect("material Monte Carlo files");
+        cosim::mc::write(&report, dir.path()).expect("material Monte Carlo files");
         McFiles {
-            json: read(&dir.join("mc.json")),
-            timecourse: read(&dir.join("mc_timecourse.csv")),
+            json: read(&dir.path().join("mc.json")),
+            timecourse: read(&dir.path().join("mc_timecourse.csv")),
         }
     })
 }

@@ -12,8 +12,8 @@
 use cosim::launch::{cleanup_domain, LaunchOutcome, ProcEnd};
 use cosim_tests::campaign::{self, CampaignConfig, Fault, Replay, Trial};
 use cosim_tests::{
-    assert_prefix, bins, flags, reference, rows, summary, unique_domain, wait_for_steps, Scratch,
-    Spec, Started,
+    assert_prefix, bins, example2, flags, reference, replay, rows, summary, unique_domain,
+    wait_for_steps, Scratch, Spec, Started,
 };
 use shared_types::record::summary::EndedBy;
 use shared_types::runtime::signals::process_alive;
@@ -36,20 +36,11 @@ fn long(mode: &str, seed: &str) -> Vec<&'static str> {
         "realtime"
     };
     let seed: &'static str = Box::leak(seed.to_string().into_boxed_str());
-    vec![
-        "--scenario",
-        "example2",
-        "--seed",
+    example2(
         seed,
-        "--duration",
         "100000",
-        "--mode",
-        mode,
-        "--timeout",
-        TIMEOUT,
-        "--grace",
-        GRACE,
-    ]
+        &["--mode", mode, "--timeout", TIMEOUT, "--grace", GRACE],
+    )
 }
 
 fn one_line_naming(o: &LaunchOutcome, who: Role) -> String {
@@ -114,22 +105,12 @@ fn whole_rows(spec: &Spec) -> Vec<u8> {
 /// The in-process run covering `n` rows of example2 seed `seed`.
 fn reference_rows(seed: &str, n: usize) -> Vec<u8> {
     let d = format!("{}", (n as f64 + 10.0) * 1e-3);
-    reference(&["--scenario", "example2", "--seed", seed, "--duration", &d])
+    reference(&example2(seed, &d, &[]))
 }
 
 /// The replay of a real-time run folder, in-process.
 fn replay_of(spec: &Spec, seed: &str) -> Vec<u8> {
-    let replay = format!("replay:{}", spec.out.display());
-    reference(&[
-        "--scenario",
-        "example2",
-        "--seed",
-        seed,
-        "--duration",
-        "100000",
-        "--latency",
-        &replay,
-    ])
+    replay(&example2(seed, "100000", &[]), &spec.out)
 }
 
 /// SIGKILL `victim` mid-run. Each survivor must notice the death by

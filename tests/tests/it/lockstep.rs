@@ -4,7 +4,7 @@
 //! supervisor's exit codes through `cosim launch`.
 
 use cosim_tests::{
-    assert_ok, assert_same_trace, cosim_bin, reference, rows, summary, Scratch, Spec,
+    assert_ok, assert_same_trace, cosim_bin, example2, reference, rows, summary, Scratch, Spec,
 };
 use shared_types::record::divergence::Signal;
 use shared_types::record::summary::EndedBy;
@@ -51,22 +51,13 @@ fn lockstep(tag: &str, args: &[&str]) -> Spec {
 #[test]
 fn three_processes_equal_the_in_process_run_over_iceoryx2_unix_sockets_and_zenoh() {
     for (args, transport) in [
-        (
-            &["--scenario", "example2", "--seed", "1", "--duration", "6"][..],
-            "iceoryx2",
-        ),
+        (&example2("1", "6", &[])[..], "iceoryx2"),
         (
             &["--scenario", "example1", "--seed", "2", "--duration", "0.6"][..],
             "iceoryx2",
         ),
-        (
-            &["--scenario", "example2", "--seed", "3", "--duration", "3"][..],
-            "uds",
-        ),
-        (
-            &["--scenario", "example2", "--seed", "4", "--duration", "3"][..],
-            "zenoh",
-        ),
+        (&example2("3", "3", &[])[..], "uds"),
+        (&example2("4", "3", &[])[..], "zenoh"),
     ] {
         let mut a = args.to_vec();
         a.extend(["--transport", transport]);
@@ -90,14 +81,8 @@ fn three_processes_equal_the_in_process_run_over_iceoryx2_unix_sockets_and_zenoh
 
 #[test]
 fn concurrent_runs_in_different_domains_both_match() {
-    let a = lockstep(
-        "ls-a",
-        &["--scenario", "example2", "--seed", "3", "--duration", "4"],
-    );
-    let b = lockstep(
-        "ls-b",
-        &["--scenario", "example2", "--seed", "4", "--duration", "4"],
-    );
+    let a = lockstep("ls-a", &example2("3", "4", &[]));
+    let b = lockstep("ls-b", &example2("4", "4", &[]));
     assert_ne!(a.domain, b.domain);
     let (ra, rb) = (a.start(), b.start());
     let (oa, ob) = (ra.wait(), rb.wait());

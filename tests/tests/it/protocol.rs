@@ -6,7 +6,9 @@
 //! and skips (forced by stalling the controller) equals its replay,
 //! in-process and over the ring.
 
-use cosim_tests::{assert_same_trace, mem_run, mem_run_stalled, reference, rows, summary, Stall};
+use cosim_tests::{
+    assert_same_trace, example2, mem_run, mem_run_stalled, reference, rows, summary, Stall,
+};
 use shared_types::record::summary::EndedBy;
 
 /// FNV-1a over the bytes of a file: a stable fingerprint of today's traces.
@@ -26,31 +28,16 @@ fn lockstep_over_memory_equals_the_in_process_run_and_todays_bytes() {
     // again: 0x6c3a_98af_fc5a_3599 before it. These are the bytes on
     // x86_64 and on aarch64 alike.)
     let cases: [(&[&str], Option<u64>); 5] = [
-        (
-            &["--scenario", "example2", "--seed", "1", "--duration", "5"],
-            Some(0x4099_b10b_137a_9182),
-        ),
+        (&example2("1", "5", &[]), Some(0x4099_b10b_137a_9182)),
         (
             &["--scenario", "example1", "--seed", "2", "--duration", "0.3"],
             Some(0x0205_7555_681e_17f2),
         ),
         (
-            &[
-                "--scenario",
-                "example2",
-                "--seed",
-                "3",
-                "--duration",
-                "2",
-                "--switching",
-                "random:0.05",
-            ],
+            &example2("3", "2", &["--switching", "random:0.05"]),
             Some(0xc924_aed0_6fce_aa6d),
         ),
-        (
-            &["--scenario", "example2", "--seed", "2", "--duration", "6"],
-            None,
-        ),
+        (&example2("2", "6", &[]), None),
         (
             &["--scenario", "example1", "--seed", "1", "--duration", "0.6"],
             None,
@@ -83,7 +70,7 @@ fn lockstep_over_memory_equals_the_in_process_run_and_todays_bytes() {
 
 #[test]
 fn every_wait_strategy_gives_the_same_trace_and_says_so() {
-    let base = ["--scenario", "example2", "--seed", "1", "--duration", "1.5"];
+    let base = example2("1", "1.5", &[]);
     let want = reference(&base);
     for wait in ["yield", "spin:50,yield", "block", "spin:10,yield:10,block"] {
         let mut a = base.to_vec();
@@ -102,7 +89,7 @@ fn every_wait_strategy_gives_the_same_trace_and_says_so() {
 
 #[test]
 fn a_latency_within_the_step_changes_nothing_under_ideal_actuation() {
-    let base = ["--scenario", "example2", "--seed", "1", "--duration", "2"];
+    let base = example2("1", "2", &[]);
     let mut a = base.to_vec();
     a.extend(["--latency", "const:700us", "--actuation", "ideal"]);
     assert_same_trace(&reference(&a), &reference(&base), "700 us < dt, ideal");
@@ -116,7 +103,7 @@ fn a_latency_within_the_step_changes_nothing_under_ideal_actuation() {
 
 #[test]
 fn zero_latency_on_arrival_is_ideal_actuation() {
-    let base = ["--scenario", "example2", "--seed", "1", "--duration", "5"];
+    let base = example2("1", "5", &[]);
     let ideal = reference(&base);
     assert_eq!(fnv(&ideal), 0x4099_b10b_137a_9182);
     let mut a = base.to_vec();
@@ -135,18 +122,7 @@ fn a_latency_model_gives_the_same_bytes_in_process_and_over_the_ring() {
         ("uniform:100us:3ms,loss:0.2", "arrival"),
         ("const:300us,loss:0.5", "ideal"),
     ] {
-        let args = [
-            "--scenario",
-            "example2",
-            "--seed",
-            "4",
-            "--duration",
-            "2",
-            "--latency",
-            lat,
-            "--actuation",
-            act,
-        ];
+        let args = example2("4", "2", &["--latency", lat, "--actuation", act]);
         let want = reference(&args);
         let ideal = reference(&args[..6]);
         assert!(want != ideal, "{lat}: the latency acts on the physics");
@@ -171,7 +147,7 @@ fn a_realtime_run_with_misses_equals_its_replay() {
     // The controller stalls on sample 300 while the plant ticks 30 more
     // steps (2 kHz of wall time): those steps miss, its late sample arrives
     // after them and the samples it lost meanwhile are skipped.
-    let base = ["--scenario", "example2", "--seed", "6", "--duration", "1"];
+    let base = example2("6", "1", &[]);
     let mut a = base.to_vec();
     a.extend(["--mode", "realtime", "--rate-scale", "2", "--grace", "5"]);
     let stall = Stall { at: 300, steps: 30 };

@@ -16,7 +16,7 @@
 //! (python_common: `COSIM_PYTHON`, `COSIM_REQUIRE_PYTHON`).
 
 use crate::python_common::{assert_all_ok, fingerprint, python, Run};
-use cosim_tests::{assert_same_trace, reference, rows};
+use cosim_tests::{assert_same_trace, example2, reference, replay, rows};
 use shared_types::record::trace::read_trace;
 use std::time::Duration;
 
@@ -32,7 +32,7 @@ fn lockstep<'a>(args: &[&'a str]) -> Vec<&'a str> {
 fn the_python_port_of_the_paper_controller_equals_ctrl_proc_byte_for_byte() {
     let Some(py) = python() else { return };
     for args in [
-        &["--scenario", "example2", "--seed", "1", "--duration", "3"][..],
+        &example2("1", "3", &[])[..],
         &[
             "--scenario",
             "example1-noise0.1",
@@ -41,16 +41,7 @@ fn the_python_port_of_the_paper_controller_equals_ctrl_proc_byte_for_byte() {
             "--duration",
             "0.3",
         ][..],
-        &[
-            "--scenario",
-            "example2",
-            "--seed",
-            "3",
-            "--duration",
-            "3",
-            "--switching",
-            "random:0.3",
-        ][..],
+        &example2("3", "3", &["--switching", "random:0.3"])[..],
     ] {
         let mut run = Run::start("py-paper", py, "examples/paper.py", &lockstep(args), &[]);
         let ended = run.wait(DEADLINE);
@@ -69,7 +60,7 @@ fn the_python_port_of_the_paper_controller_equals_ctrl_proc_byte_for_byte() {
 #[test]
 fn the_python_pid_follows_the_documented_law_bit_for_bit() {
     let Some(py) = python() else { return };
-    let args = ["--scenario", "example2", "--seed", "1", "--duration", "3"];
+    let args = example2("1", "3", &[]);
     let (kp, ki, kd) = (10.0_f64, 0.5_f64, 5.0_f64);
     let gains = ["--kp", "10", "--ki", "0.5", "--kd", "5"];
     let mut run = Run::start("py-pid", py, "examples/pid.py", &lockstep(&args), &gains);
@@ -103,7 +94,7 @@ fn the_python_pid_follows_the_documented_law_bit_for_bit() {
 #[test]
 fn a_real_time_run_with_the_python_paper_controller_equals_its_replay() {
     let Some(py) = python() else { return };
-    let base = ["--scenario", "example2", "--seed", "7", "--duration", "2"];
+    let base = example2("7", "2", &[]);
     let mut a = base.to_vec();
     a.extend(["--mode", "realtime"]);
     let hygiene = ["--no-fifo", "--no-pin"];
@@ -123,11 +114,8 @@ fn a_real_time_run_with_the_python_paper_controller_equals_its_replay() {
     assert_eq!(s.timing.unknown_fate, 0, "{:?}", s.timing);
     // The replay runs ctrl-proc's controller in-process: equal bytes say
     // that the Python loop stepped on exactly the samples it said it did.
-    let replay = format!("replay:{}", run.out.display());
-    let mut r = base.to_vec();
-    r.extend(["--latency", &replay]);
     assert_same_trace(
-        &reference(&r),
+        &replay(&base, &run.out),
         &got,
         "in-process replay of a real-time run with paper.py",
     );

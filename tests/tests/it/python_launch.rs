@@ -18,7 +18,9 @@
 
 use crate::python_common::{client, python};
 use cosim::launch::{Foreign, LaunchOutcome, LaunchSpec};
-use cosim_tests::{assert_ok, assert_same_trace, bins, reference, rows, wait_for_steps, Spec};
+use cosim_tests::{
+    assert_ok, assert_same_trace, bins, example2, reference, rows, wait_for_steps, Spec,
+};
 use shared_types::services::Role;
 use std::path::Path;
 use std::time::Duration;
@@ -65,22 +67,11 @@ fn names_the_command(o: &LaunchOutcome, ctrl: &str) -> String {
 #[test]
 fn lockstep_with_the_python_paper_controller_through_the_supervisor_equals_the_in_process_run() {
     let Some(py) = python() else { return };
-    let args = [
-        "--scenario",
-        "example2",
-        "--seed",
-        "4",
-        "--duration",
-        "2",
-        "--mode",
-        "lockstep",
-        "--timeout",
-        "20",
-    ];
+    let args = example2("4", "2", &["--mode", "lockstep", "--timeout", "20"]);
     let spec = Spec::new("pyl-lock", &args);
     let o = run(&spec, &command(py, "examples/paper.py", ""));
     assert_ok(&o);
-    let want = reference(&["--scenario", "example2", "--seed", "4", "--duration", "2"]);
+    let want = reference(&example2("4", "2", &[]));
     assert_eq!(rows(&want), 2000);
     assert_same_trace(&spec.trace(), &want, "paper.py under cosim launch");
     let log = std::fs::read_to_string(spec.out.join("launch.log")).unwrap_or_default();
@@ -93,7 +84,7 @@ fn lockstep_with_the_python_paper_controller_through_the_supervisor_equals_the_i
 #[test]
 fn a_real_time_run_with_the_python_pid_equals_its_replay_with_the_same_command() {
     let Some(py) = python() else { return };
-    let base = ["--scenario", "example2", "--seed", "5", "--duration", "2"];
+    let base = example2("5", "2", &[]);
     let mut a = base.to_vec();
     a.extend([
         "--mode",
@@ -145,18 +136,7 @@ fn a_real_time_run_with_the_python_pid_equals_its_replay_with_the_same_command()
 #[test]
 fn sigkill_of_the_python_controller_mid_run_is_named_with_its_command() {
     let Some(py) = python() else { return };
-    let args = [
-        "--scenario",
-        "example2",
-        "--seed",
-        "6",
-        "--duration",
-        "100000",
-        "--mode",
-        "lockstep",
-        "--timeout",
-        "2",
-    ];
+    let args = example2("6", "100000", &["--mode", "lockstep", "--timeout", "2"]);
     let ctrl = command(py, "examples/pid.py", "");
     let spec = Spec::new("pyl-kill", &args);
     let running = with_ctrl(&spec, &ctrl)
@@ -194,39 +174,40 @@ fn lockstep_example2(timeout: &str) -> [&str; 8] {
     ]
 }
 
-#[test]
-fn a_client_of_another_protocol_is_refused_in_one_line_naming_it() {
+/// Launch `script` (under clients/python, with `extra` arguments) as the
+/// controller, and require that the launch ends with exit 1 and a one-line
+/// failure that names the command, says "before the first step" and holds
+/// each of `says`.
+fn refused_before_the_first_step(tag: &str, script: &str, extra: &str, says: &[&str]) {
     let Some(py) = python() else { return };
-    let args = lockstep_example2("20");
-    let ctrl = command(py, "examples/pid.py", "--protocol 2");
-    let spec = Spec::new("pyl-proto", &args);
+    let ctrl = command(py, script, extra);
+    let spec = Spec::new(tag, &lockstep_example2("20"));
     let o = run(&spec, &ctrl);
     assert_eq!(o.exit, 1, "{o:?}");
     let f = names_the_command(&o, &ctrl);
-    assert!(
-        f.contains("before the first step")
-            && f.contains("protocol mismatch")
-            && f.contains("protocol v2")
-            && f.contains("v3"),
-        "{f}"
+    assert!(f.contains("before the first step"), "{f}");
+    for s in says {
+        assert!(f.contains(s), "{s:?} not in: {f}");
+    }
+}
+
+#[test]
+fn a_client_of_another_protocol_is_refused_in_one_line_naming_it() {
+    refused_before_the_first_step(
+        "pyl-proto",
+        "examples/pid.py",
+        "--protocol 2",
+        &["protocol mismatch", "protocol v2", "v3"],
     );
 }
 
 #[test]
 fn a_client_of_another_payload_size_is_refused_in_one_line_naming_it() {
-    let Some(py) = python() else { return };
-    let args = lockstep_example2("20");
-    let ctrl = command(py, "tests/wrong_size.py", "");
-    let spec = Spec::new("pyl-size", &args);
-    let o = run(&spec, &ctrl);
-    assert_eq!(o.exit, 1, "{o:?}");
-    let f = names_the_command(&o, &ctrl);
-    assert!(
-        f.contains("before the first step")
-            && f.contains("cosim/v3/ctrl/control")
-            && f.contains("is 400 bytes")
-            && f.contains("gives 392 bytes"),
-        "{f}"
+    refused_before_the_first_step(
+        "pyl-size",
+        "tests/wrong_size.py",
+        "",
+        &["cosim/v3/ctrl/control", "is 400 bytes", "gives 392 bytes"],
     );
 }
 

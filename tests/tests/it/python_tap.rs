@@ -8,7 +8,7 @@
 //! the iceoryx2 wheel (python_common).
 
 use crate::python_common::{client, python};
-use cosim_tests::{assert_ok, assert_same_trace, reference, rows, Spec};
+use cosim_tests::{assert_ok, assert_same_trace, example2, reference, replay, rows, Spec};
 use std::io::{BufRead, BufReader};
 use std::process::{Child, ChildStdout, Command, Stdio};
 
@@ -63,7 +63,7 @@ impl Drop for Tap {
 #[test]
 fn a_tap_changes_nothing_in_lockstep_whether_it_reads_or_not() {
     let Some(py) = python() else { return };
-    let args = ["--scenario", "example2", "--seed", "5", "--duration", "3"];
+    let args = example2("5", "3", &[]);
     let want = reference(&args);
     for how in ["--hold", "--read"] {
         let mut a = args.to_vec();
@@ -85,7 +85,7 @@ fn a_tap_changes_nothing_in_lockstep_whether_it_reads_or_not() {
 #[test]
 fn a_real_time_run_with_a_tap_equals_its_replay() {
     let Some(py) = python() else { return };
-    let base = ["--scenario", "example2", "--seed", "6", "--duration", "2"];
+    let base = example2("6", "2", &[]);
     let mut a = base.to_vec();
     a.extend(["--grace", "5"]);
     let spec = Spec::new("tap-rt", &a);
@@ -96,11 +96,8 @@ fn a_real_time_run_with_a_tap_equals_its_replay() {
     assert_eq!(rows(&got), 2000);
     let seen = tap.stop();
     assert!(seen.iter().all(|c| *c > 0), "the tap saw {seen:?}");
-    let replay = format!("replay:{}", spec.out.display());
-    let mut r = base.to_vec();
-    r.extend(["--latency", &replay]);
     assert_same_trace(
-        &reference(&r),
+        &replay(&base, &spec.out),
         &got,
         "in-process replay of a run with a tap",
     );

@@ -11,8 +11,8 @@
 //! how fast the machine is.
 
 use cosim_tests::{
-    assert_ok, assert_same_trace, cosim_bin, reference, rows, summary, trace, wait_for_steps,
-    Scratch, Spec,
+    assert_ok, assert_same_trace, cosim_bin, example2, reference, rows, summary, trace,
+    wait_for_steps, Scratch, Spec,
 };
 use shared_types::record::hist::Hgrm;
 use shared_types::record::summary::EndedBy;
@@ -24,20 +24,18 @@ use std::time::Duration;
 fn rt(tag: &str, seed: &str, duration: &str, rate: &str, transport: &str) -> Spec {
     Spec::new(
         tag,
-        &[
-            "--scenario",
-            "example2",
-            "--seed",
+        &example2(
             seed,
-            "--duration",
             duration,
-            "--rate-scale",
-            rate,
-            "--transport",
-            transport,
-            "--grace",
-            "5",
-        ],
+            &[
+                "--rate-scale",
+                rate,
+                "--transport",
+                transport,
+                "--grace",
+                "5",
+            ],
+        ),
     )
 }
 
@@ -48,14 +46,7 @@ fn check_replay(spec: &Spec, seed: &str, duration: &str) {
     assert_eq!(s.steps as usize, rows(&got));
     assert_eq!(s.timing.unknown_fate, 0, "{:?}", s.timing);
     let replay = format!("replay:{}", spec.out.display());
-    let base = [
-        "--scenario",
-        "example2",
-        "--seed",
-        seed,
-        "--duration",
-        duration,
-    ];
+    let base = example2(seed, duration, &[]);
     let mut a = base.to_vec();
     a.extend(["--latency", &replay]);
     assert_same_trace(&reference(&a), &got, "in-process replay");

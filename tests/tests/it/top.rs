@@ -5,7 +5,7 @@
 //! the run, watched all along, still equals its replay byte for byte. No
 //! assertion depends on how fast the machine is (progress, not time).
 
-use cosim_tests::{assert_ok, assert_same_trace, cosim_bin, reference, Spec};
+use cosim_tests::{assert_ok, assert_same_trace, cosim_bin, replay, Spec};
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{channel, Receiver};
@@ -132,11 +132,8 @@ fn the_tap_watches_leaves_rejoins_and_changes_nothing() {
         "cosim top at the end of the run"
     );
     // The watched run equals its replay.
-    let replay = format!("replay:{}", spec.out.display());
-    let mut a = args.to_vec();
-    a.extend(["--latency", &replay]);
     assert_same_trace(
-        &reference(&a),
+        &replay(&args, &spec.out),
         &spec.trace(),
         "the replay of the watched run",
     );

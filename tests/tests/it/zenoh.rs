@@ -8,8 +8,8 @@
 //! inside the namespaces made here.
 
 use cosim_tests::{
-    assert_same_trace, bins, cosim_bin, reference, run_ok, trace, unique_domain, wait_for_steps,
-    Scratch, Spec,
+    assert_same_trace, bins, cosim_bin, example2, reference, replay, run_ok, trace, unique_domain,
+    wait_for_steps, Scratch, Spec,
 };
 use shared_types::services::Role;
 use std::process::{Command, Stdio};
@@ -19,22 +19,20 @@ use std::time::Duration;
 fn a_killed_controller_over_zenoh_is_named_by_the_survivors() {
     let spec = Spec::new(
         "zn-kill",
-        &[
-            "--scenario",
-            "example2",
-            "--seed",
+        &example2(
             "6",
-            "--duration",
             "100000",
-            "--mode",
-            "realtime",
-            "--transport",
-            "zenoh",
-            "--timeout",
-            "2",
-            "--grace",
-            "0.5",
-        ],
+            &[
+                "--mode",
+                "realtime",
+                "--transport",
+                "zenoh",
+                "--timeout",
+                "2",
+                "--grace",
+                "0.5",
+            ],
+        ),
     );
     let r = spec.start();
     wait_for_steps(&r, 1500, Duration::from_secs(60));
@@ -65,6 +63,14 @@ struct Netns {
 impl Netns {
     fn ip(args: &[&str]) -> Result<(), String> {
         run_ok(Command::new("ip").args(args))
+    }
+
+    /// [`Netns::make`], or None where this machine has no network
+    /// namespaces for the test (it says why, and the test is skipped).
+    fn or_skip(net: u8) -> Option<Netns> {
+        Netns::make(net)
+            .map_err(|why| eprintln!("skipped: no network namespaces here ({why})"))
+            .ok()
     }
 
     /// `A` (10.231.X.1) and `B` (10.231.X.2), or why not.
@@ -174,12 +180,8 @@ fn remote_run(ns: &Netns, net: u8, extra: &[&str], out: &std::path::Path) {
 /// Lockstep, the controller across the veth pair: the in-process bytes.
 #[test]
 fn a_remote_controller_in_another_network_namespace_gives_the_in_process_bytes() {
-    let ns = match Netns::make(7) {
-        Ok(ns) => ns,
-        Err(why) => {
-            eprintln!("skipped: no network namespaces here ({why})");
-            return;
-        }
+    let Some(ns) = Netns::or_skip(7) else {
+        return;
     };
     let dir = Scratch::new("zn-netns");
     let out = dir.join("run");
@@ -196,7 +198,7 @@ fn a_remote_controller_in_another_network_namespace_gives_the_in_process_bytes()
     remote_run(&ns, 7, &run, &out);
     assert_same_trace(
         &trace(&out),
-        &reference(&["--scenario", "example2", "--seed", "5", "--duration", "2"]),
+        &reference(&example2("5", "2", &[])),
         "lockstep, the controller across a veth pair",
     );
     drop(ns);
@@ -209,12 +211,8 @@ fn a_remote_controller_in_another_network_namespace_gives_the_in_process_bytes()
 /// run equals its replay byte for byte.
 #[test]
 fn netem_delay_on_the_veth_moves_the_loop_latency_and_the_run_still_replays() {
-    let ns = match Netns::make(8) {
-        Ok(ns) => ns,
-        Err(why) => {
-            eprintln!("skipped: no network namespaces here ({why})");
-            return;
-        }
+    let Some(ns) = Netns::or_skip(8) else {
+        return;
     };
     let dir = Scratch::new("zn-netem");
     let run = [
@@ -238,18 +236,8 @@ fn netem_delay_on_the_veth_moves_the_loop_latency_and_the_run_still_replays() {
             .p50
     };
     let replays = |out: &std::path::Path| {
-        let replay = format!("replay:{}", out.display());
         assert_same_trace(
-            &reference(&[
-                "--scenario",
-                "example2",
-                "--seed",
-                "2",
-                "--duration",
-                "3",
-                "--latency",
-                &replay,
-            ]),
+            &replay(&example2("2", "3", &[]), out),
             &trace(out),
             &format!("replay of {}", out.display()),
         );

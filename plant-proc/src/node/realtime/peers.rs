@@ -131,14 +131,9 @@ impl<'a, Tr: Transport> RealtimePeers<'a, Tr> {
         while let Some(cs) = self.ports.rx_ctrl.try_recv()? {
             let now = mono_ns();
             self.last_ctrl_seen = now;
-            end_is_abort(&cs.header, Role::Ctrl, k)?;
-            if cs.header.is_ping() {
+            let Some(j) = admit(&cs.header, Role::Ctrl, "ControlSample", k)? else {
                 continue;
-            }
-            let j = cs.header.k;
-            if j > k {
-                return Err(sequence(Role::Ctrl, "ControlSample", k, j));
-            }
+            };
             self.skips.control(j, cs.header.ctrl_prev, sink);
             let at = self.arrival(now);
             world.control(j, &ring::control_record(&cs), Some(at), sink);
@@ -161,14 +156,9 @@ impl<'a, Tr: Transport> RealtimePeers<'a, Tr> {
         while let Some(a) = self.ports.rx_act.try_recv()? {
             let now = mono_ns();
             self.last_act_seen = now;
-            end_is_abort(&a.header, Role::Actuator, k)?;
-            if a.header.is_ping() {
+            let Some(j) = admit(&a.header, Role::Actuator, "ActuatorSample", k)? else {
                 continue;
-            }
-            let j = a.header.k;
-            if j > k {
-                return Err(sequence(Role::Actuator, "ActuatorSample", k, j));
-            }
+            };
             let st = a.header.stamps;
             let lat = now.saturating_sub(st.plant_send_ns);
             self.h.loop_latency.record(lat);
@@ -345,12 +335,21 @@ impl<Tr: Transport> Peers for RealtimePeers<'_, Tr> {
     }
 }
 
+/// The rules for a sample `what` from `peer` received in step k: an END
+/// (the peer aborts) is an error, a warm-up ping is passed over (None), a
+/// sample of a step after k is out of sequence; else its step j.
 #[inline]
-fn end_is_abort(h: &Header, peer: Role, k: u64) -> Result<(), NodeError> {
+fn admit(h: &Header, peer: Role, what: &'static str, k: u64) -> Result<Option<u64>, NodeError> {
     if h.is_end() {
         return Err(NodeError::from_abort(peer, k, h.flags()));
     }
-    Ok(())
+    if h.is_ping() {
+        return Ok(None);
+    }
+    if h.k > k {
+        return Err(sequence(peer, what, k, h.k));
+    }
+    Ok(Some(h.k))
 }
 
 #[cold]

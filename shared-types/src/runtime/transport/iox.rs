@@ -187,6 +187,16 @@ impl Iox {
         })
     }
 
+    /// This role's port is taken: another process of the role runs in the
+    /// domain (its pid unknown here).
+    fn busy(&self) -> NodeError {
+        NodeError::DomainBusy {
+            domain: self.opts.domain.clone(),
+            role: self.opts.role,
+            pid: 0,
+        }
+    }
+
     fn open_err(&self, what: &'static str, service: &'static str, reason: String) -> NodeError {
         NodeError::Open {
             what,
@@ -419,11 +429,7 @@ impl Transport for Iox {
             .create()
             .map_err(|e| match e {
                 iceoryx2::port::publisher::PublisherCreateError::ExceedsMaxSupportedPublishers => {
-                    NodeError::DomainBusy {
-                        domain: self.opts.domain.clone(),
-                        role: self.opts.role,
-                        pid: 0,
-                    }
+                    self.busy()
                 }
                 e => self.open_err("publisher", link.service, format!("{e:?}")),
             })?;
@@ -450,13 +456,7 @@ impl Transport for Iox {
             .buffer_size(buffer_size(self.opts.mode, self.opts.role))
             .create()
             .map_err(|e| match e {
-                iceoryx2::port::subscriber::SubscriberCreateError::ExceedsMaxSupportedSubscribers => {
-                    NodeError::DomainBusy {
-                        domain: self.opts.domain.clone(),
-                        role: self.opts.role,
-                        pid: 0,
-                    }
-                }
+                iceoryx2::port::subscriber::SubscriberCreateError::ExceedsMaxSupportedSubscribers => self.busy(),
                 e => self.open_err("subscriber", link.service, format!("{e:?}")),
             })?;
         let (listener, event) = if self.opts.blocking {

@@ -134,7 +134,7 @@ pub fn run(input: &Input) {
     let text = match &input.spec {
         Spec::Text(t) => t.clone(),
         Spec::Hgrm(f, loss) => {
-            let p = dir.join("loop_latency.hgrm");
+            let p = dir.path().join("loop_latency.hgrm");
             std::fs::write(&p, f.bytes(&files.hgrm, ' ')).expect("write hgrm");
             match loss {
                 Some(l) => format!("hgrm:{},loss:{l}", p.display()),
@@ -142,7 +142,7 @@ pub fn run(input: &Input) {
             }
         }
         Spec::Replay(summary, timing) => {
-            let d = &dir;
+            let d = dir.path();
             if let Some(s) = summary {
                 std::fs::write(d.join("summary.json"), s.bytes(&files.summary))
                     .expect("write summary");

@@ -82,7 +82,8 @@ pub fn input() -> impl Strategy<Value = Input> {
 /// Write the folder, read and build its figures, maybe draw one.
 pub fn run(input: &Input) {
     let dir = crate::case_dir("plot_folders");
-    let put = |name: &str, bytes: Vec<u8>| std::fs::write(dir.join(name), bytes).expect("write");
+    let put =
+        |name: &str, bytes: Vec<u8>| std::fs::write(dir.path().join(name), bytes).expect("write");
     let figures = match input {
         Input::Run {
             trace,
@@ -107,7 +108,7 @@ pub fn run(input: &Input) {
             for (name, h) in hgrms {
                 put(&format!("{name}.hgrm"), h.bytes(&f.hgrm, ' '));
             }
-            cosim::plot::run_figures(&dir)
+            cosim::plot::run_figures(dir.path())
                 .map(|figs| draw.map(|i| figs[usize::from(i) % figs.len()].1.clone()))
         }
         Input::Mc {
@@ -120,8 +121,8 @@ pub fn run(input: &Input) {
                 put("mc.json", j.bytes(&f.json));
             }
             put("mc_timecourse.csv", timecourse.bytes(&f.timecourse, ','));
-            assert!(cosim::mc::is_mc_folder(&dir));
-            cosim::mc::mc_figure(&dir).map(|fig| draw.then_some(fig))
+            assert!(cosim::mc::is_mc_folder(dir.path()));
+            cosim::mc::mc_figure(dir.path()).map(|fig| draw.then_some(fig))
         }
     };
     match figures {

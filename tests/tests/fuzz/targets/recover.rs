@@ -38,25 +38,25 @@ pub fn run(input: &Input) {
         Input::Edited(i, edits) => gen::bin_edited(&logs[*i % logs.len()], edits),
         Input::Bytes(b) => b.clone(),
     };
-    std::fs::write(dir.join("record.bin"), bytes).expect("write record.bin");
-    let r = match cosim::launch::recover(&dir) {
+    std::fs::write(dir.path().join("record.bin"), bytes).expect("write record.bin");
+    let r = match cosim::launch::recover(dir.path()) {
         Ok(r) => r,
         Err(e) => return crate::one_line("cosim recover", &e),
     };
-    let trace = shared_types::record::trace::read_trace(&dir.join("trace.csv"))
+    let trace = shared_types::record::trace::read_trace(&dir.path().join("trace.csv"))
         .unwrap_or_else(|e| panic!("recovered trace.csv does not read back: {e}"));
     assert_eq!(trace.rows.len() as u64, r.committed, "recovered rows");
-    let timing = shared_types::record::timing::read(&dir.join("timing.csv"))
+    let timing = shared_types::record::timing::read(&dir.path().join("timing.csv"))
         .unwrap_or_else(|e| panic!("recovered timing.csv does not read back: {e}"));
     assert_eq!(timing.len() as u64, r.committed, "recovered timing rows");
-    shared_types::record::Summary::read(&dir)
+    shared_types::record::Summary::read(dir.path())
         .unwrap_or_else(|e| panic!("recovered summary.json does not read back: {e}"));
-    if let Err(e) = cosim::plot::run_figures(&dir) {
+    if let Err(e) = cosim::plot::run_figures(dir.path()) {
         panic!("cosim plot refuses a recovered folder: {e:#}");
     }
     if let Input::Edited(i, edits) = input {
         replay(
-            &dir,
+            dir.path(),
             material::log_scenario(*i % logs.len()),
             edits.is_empty(),
         );
@@ -72,7 +72,7 @@ fn replay(dir: &std::path::Path, v: &shared_types::Valid, exact: bool) {
         latency: spec.parse().unwrap_or_else(|e| panic!("{spec}: {e}")),
     };
     let out = crate::case_dir("recover_folders");
-    match cosim::run_in_process(v, &cfg, &out) {
+    match cosim::run_in_process(v, &cfg, out.path()) {
         Err(e) => {
             assert!(
                 !exact,
@@ -85,7 +85,7 @@ fn replay(dir: &std::path::Path, v: &shared_types::Valid, exact: bool) {
                 std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
             };
             assert!(
-                read(&out.join("trace.csv")) == read(&dir.join("trace.csv")),
+                read(&out.path().join("trace.csv")) == read(&dir.join("trace.csv")),
                 "the replay of an unedited record differs from its recovered trace"
             );
         }

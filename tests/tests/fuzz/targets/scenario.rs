@@ -104,7 +104,7 @@ pub fn input() -> impl Strategy<Value = Input> {
 /// Load the file as `--scenario PATH` with the overrides.
 pub fn run(input: &Input) {
     let dir = crate::case_dir("scenario_files");
-    let path = dir.join("scenario.toml");
+    let path = dir.path().join("scenario.toml");
     std::fs::write(&path, input.text.bytes()).expect("write scenario");
     let path = path.to_string_lossy().into_owned();
     match shared_types::scenario::load(&path, &input.overrides) {

@@ -162,7 +162,7 @@ pub fn run(input: &Input) {
         Signal::Flag(text, file) => {
             let spec = match file {
                 Some(bytes) => {
-                    let p = dir.join("schedule.txt");
+                    let p = dir.path().join("schedule.txt");
                     std::fs::write(&p, bytes).expect("write schedule");
                     format!("schedule:{}", p.display())
                 }
