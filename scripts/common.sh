@@ -16,6 +16,17 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[1]}")/.." && pwd)"
 BIN="${CARGO_TARGET_DIR:-$ROOT/target}/release"
 SCRIPT="$(basename "${BASH_SOURCE[1]}")"
 
+# For the scripts that parse their own arguments: `usage` prints the
+# caller's header comment (its --help), `bad_arg ARG` says in one line that
+# ARG is unknown and exits 1.
+usage() {
+  awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$ROOT/scripts/$SCRIPT"
+}
+bad_arg() {
+  echo "$SCRIPT: unknown argument '$1' (see --help)" >&2
+  exit 1
+}
+
 build_then_exec() {
   local binary="$1" build=1
   shift

@@ -35,8 +35,8 @@ while [ "$#" -gt 0 ]; do
     --cpu) CPU="$2"; shift 2 ;;
     --out) OUT="$2"; shift 2 ;;
     --no-build) BUILD=0; shift ;;
-    -h|--help) awk 'NR > 1 && /^#/ { sub(/^# ?/, ""); print; next } NR > 1 { exit }' "$0"; exit 0 ;;
-    *) echo "hil-bench.sh: unknown argument '$1' (see --help)" >&2; exit 1 ;;
+    -h|--help) usage; exit 0 ;;
+    *) bad_arg "$1" ;;
   esac
 done
 [ "$(id -u)" = 0 ] || { echo "hil-bench.sh: needs root (network namespaces, SCHED_FIFO)" >&2; exit 1; }
