@@ -98,106 +98,83 @@ macro_rules! fields {
     };
 }
 
+/// (doc name, type name, size, align, fields) of payload `$t`, its
+/// fields listed in order.
+macro_rules! payload {
+    ($t:ident { $($f:ident),+ $(,)? }) => {
+        (
+            stringify!($t),
+            // SAFETY: type_name has no preconditions.
+            unsafe { <$t as ZeroCopySend>::type_name() },
+            size_of::<$t>(),
+            align_of::<$t>(),
+            fields!($t { $($f),+ }),
+        )
+    };
+}
+
 /// (doc name, type name, size, align, fields) of every payload.
 fn payloads() -> Vec<(&'static str, &'static str, usize, usize, Vec<Field>)> {
-    // SAFETY: type_name has no preconditions.
-    let tn = |f: unsafe fn() -> &'static str| unsafe { f() };
     vec![
-        (
-            "Stamps",
-            tn(<Stamps as ZeroCopySend>::type_name),
-            size_of::<Stamps>(),
-            align_of::<Stamps>(),
-            fields!(Stamps {
-                plant_send_ns,
-                ctrl_recv_ns,
-                ctrl_send_ns,
-                act_recv_ns,
-                act_send_ns,
-                plant_recv_ns,
-                ctrl_compute_ns,
-                act_compute_ns
-            }),
-        ),
-        (
-            "Header",
-            tn(<Header as ZeroCopySend>::type_name),
-            size_of::<Header>(),
-            align_of::<Header>(),
-            fields!(Header {
-                k,
-                t,
-                flags,
-                n,
-                stamps,
-                ctrl_prev,
-                act_prev
-            }),
-        ),
-        (
-            "PlantSample",
-            tn(<PlantSample as ZeroCopySend>::type_name),
-            size_of::<PlantSample>(),
-            align_of::<PlantSample>(),
-            fields!(PlantSample {
-                header,
-                sigma,
-                _pad,
-                x
-            }),
-        ),
-        (
-            "ControlSample",
-            tn(<ControlSample as ZeroCopySend>::type_name),
-            size_of::<ControlSample>(),
-            align_of::<ControlSample>(),
-            fields!(ControlSample {
-                header,
-                v,
-                yd,
-                iota,
-                vbar,
-                z,
-                theta
-            }),
-        ),
-        (
-            "ActuatorSample",
-            tn(<ActuatorSample as ZeroCopySend>::type_name),
-            size_of::<ActuatorSample>(),
-            align_of::<ActuatorSample>(),
-            fields!(ActuatorSample {
-                header,
-                u,
-                varsigma,
-                v,
-                cap_hits
-            }),
-        ),
-        (
-            "Hello",
-            tn(<Hello as ZeroCopySend>::type_name),
-            size_of::<Hello>(),
-            align_of::<Hello>(),
-            fields!(Hello {
-                protocol,
-                role,
-                fingerprint,
-                seed,
-                steps,
-                pid,
-                name_len,
-                name,
-                fifo,
-                priority,
-                cpus,
-                hygiene,
-                _pad,
-                timer_slack_ns,
-                node_id,
-                reserved
-            }),
-        ),
+        payload!(Stamps {
+            plant_send_ns,
+            ctrl_recv_ns,
+            ctrl_send_ns,
+            act_recv_ns,
+            act_send_ns,
+            plant_recv_ns,
+            ctrl_compute_ns,
+            act_compute_ns
+        }),
+        payload!(Header {
+            k,
+            t,
+            flags,
+            n,
+            stamps,
+            ctrl_prev,
+            act_prev
+        }),
+        payload!(PlantSample {
+            header,
+            sigma,
+            _pad,
+            x
+        }),
+        payload!(ControlSample {
+            header,
+            v,
+            yd,
+            iota,
+            vbar,
+            z,
+            theta
+        }),
+        payload!(ActuatorSample {
+            header,
+            u,
+            varsigma,
+            v,
+            cap_hits
+        }),
+        payload!(Hello {
+            protocol,
+            role,
+            fingerprint,
+            seed,
+            steps,
+            pid,
+            name_len,
+            name,
+            fifo,
+            priority,
+            cpus,
+            hygiene,
+            _pad,
+            timer_slack_ns,
+            node_id,
+            reserved
+        }),
     ]
 }
 
