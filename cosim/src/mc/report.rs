@@ -423,8 +423,11 @@ pub(crate) fn build(run: &RunKey, stats: &Stats, paths_csv: String, timing: Timi
 }
 
 /// "1.2346" or "n/a".
+/// `v` to `digits` decimals; "n/a" for none or a NaN (a value the
+/// controller does not have: a PID's θ̂, ι and z2..zn).
 fn num(v: Option<f64>, digits: usize) -> String {
-    v.map_or("n/a".into(), |x| format!("{x:.digits$}"))
+    v.filter(|x| !x.is_nan())
+        .map_or("n/a".into(), |x| format!("{x:.digits$}"))
 }
 
 impl McReport {
@@ -464,7 +467,9 @@ impl McReport {
                 "at t = {} s over {} surviving paths: E[Σ z_j^4] = {}, z1 5/50/95 % = {} / {} / {}\n",
                 last.t,
                 last.alive,
-                last.e_sum_z4.map_or("n/a".into(), |v| format!("{v:.4e}")),
+                last.e_sum_z4
+                    .filter(|v| !v.is_nan())
+                    .map_or("n/a".into(), |v| format!("{v:.4e}")),
                 num(last.z1_q05, 4),
                 num(last.z1_q50, 4),
                 num(last.z1_q95, 4),
@@ -479,7 +484,7 @@ impl McReport {
             )));
         let parts: Vec<String> = named
             .filter_map(|(k, v)| {
-                let m = v.summary.as_ref()?;
+                let m = v.summary.as_ref().filter(|m| !m.mean.is_nan())?;
                 Some(format!("{k} {} ± {}", num(Some(m.mean), 4), num(m.std, 4)))
             })
             .collect();

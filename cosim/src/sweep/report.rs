@@ -258,6 +258,7 @@ impl SweepReport {
             let e4 = p
                 .e_sum_z4
                 .mean_second_half
+                .filter(|v| !v.is_nan())
                 .map_or("n/a".to_string(), |v| format!("{v:.4e}"));
             s += &format!(
                 "{:<28} {:>8.3} {:>9.4} {:>10.4} {:>12} {:>16}\n",

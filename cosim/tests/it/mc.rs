@@ -440,3 +440,38 @@ fn exact_sums_do_not_depend_on_order_or_grouping() {
     assert!(s.value().is_nan());
     assert_eq!(ExactSum::default().value().to_bits(), 0.0f64.to_bits());
 }
+
+/// A PD has no θ̂, ι or z2: the terminal summary of `cosim mc` says n/a
+/// for E[Σ z_j⁴] and leaves those finals out, with no NaN on the screen;
+/// `cosim sweep` says n/a in its E[Σz⁴] column.
+#[test]
+fn a_pd_ensemble_prints_no_nan() {
+    let dir = temp_dir("mc-pd");
+    let base = [
+        "--scenario",
+        "example2-pd",
+        "--paths",
+        "2",
+        "--duration",
+        "0.05",
+    ];
+    let mc_out = dir.path().join("mc");
+    let mut a = vec!["mc"];
+    a.extend(base);
+    a.extend(["--quiet", "--out", s(&mc_out)]);
+    let out = cosim_ok(&a);
+    assert!(out.contains("E[Σ z_j^4] = n/a"), "{out}");
+    assert!(!out.contains("NaN") && !out.contains("theta1"), "{out}");
+    assert!(out.contains("z1_rms_second_half"), "{out}");
+    let sweep_out = dir.path().join("sweep");
+    let mut a = vec!["sweep"];
+    a.extend(base);
+    a.extend(["--latency", "none", "--quiet", "--out", s(&sweep_out)]);
+    let out = cosim_ok(&a);
+    assert!(!out.contains("NaN"), "{out}");
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("none ") && l.ends_with("n/a")),
+        "{out}"
+    );
+}

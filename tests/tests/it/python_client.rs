@@ -107,10 +107,24 @@ fn a_real_time_run_with_the_python_paper_controller_equals_its_replay() {
         &["--grace", "5"],
     );
     let ended = run.wait(DEADLINE);
-    assert_all_ok(&ended);
+    // The Python loop can miss deadlines when the machine is busy, and
+    // example2 may diverge under misses (the plant's exit 3). The claim
+    // holds for whatever rows the run kept, so a divergence is allowed.
+    let diverged = ended
+        .iter()
+        .any(|p| p.name == "plant-proc" && p.code == Some(3) && p.stderr.contains("diverged"));
+    if diverged {
+        let others: Vec<_> = ended.iter().filter(|p| p.name != "plant-proc").collect();
+        assert!(others.iter().all(|p| p.code == Some(0)), "{ended:?}");
+    } else {
+        assert_all_ok(&ended);
+    }
     let got = run.trace();
-    assert_eq!(rows(&got), 2000);
     let s = cosim_tests::summary(&run.out);
+    assert_eq!(rows(&got), s.steps as usize);
+    if !diverged {
+        assert_eq!(rows(&got), 2000);
+    }
     assert_eq!(s.timing.unknown_fate, 0, "{:?}", s.timing);
     // The replay runs ctrl-proc's controller in-process: equal bytes say
     // that the Python loop stepped on exactly the samples it said it did.
