@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Fuzz everything a user hands in (tests/tests/fuzz): N generated inputs per
+# Fuzz everything a user hands in (tests/tests/it/fuzz): N generated inputs per
 # target (default 1,000,000), release code with overflow checks (the `fuzz`
 # profile of Cargo.toml), one target after the other, each on every CPU
 # (--threads T: T worker threads; default the number of CPUs).
@@ -45,7 +45,7 @@ esac
 [ ${#targets[@]} -gt 0 ] || targets=("${all[@]}")
 
 echo "building the fuzz targets (release)..."
-cargo test --profile fuzz -p cosim-tests --test fuzz --no-run 2>&1 | tail -n 2
+cargo test --profile fuzz -p cosim-tests --test it --no-run 2>&1 | tail -n 2
 
 log_dir=$(mktemp -d "${TMPDIR:-/tmp}/cosim-fuzz-logs.XXXXXX")
 echo "load before: $(cat /proc/loadavg); $threads worker thread(s) per target"
@@ -54,7 +54,7 @@ failed=0
 for t in "${targets[@]}"; do
   if COSIM_FUZZ_CASES="$cases" COSIM_FUZZ_HANG_SECS="$hang" COSIM_FUZZ_MAX_SECS="$max_secs" \
       COSIM_FUZZ_THREADS="$threads" \
-      cargo test --profile fuzz -q -p cosim-tests --test fuzz -- --exact "$t" --nocapture \
+      cargo test --profile fuzz -q -p cosim-tests --test it -- --exact "fuzz::$t" --nocapture \
       >"$log_dir/$t.log" 2>&1; then
     result=ok
   else

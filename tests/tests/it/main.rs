@@ -1,15 +1,15 @@
 //! The ring's integration tests in one binary (one link, not ten): the
 //! protocol over memory, lockstep and real time with the three
 //! processes, faults, the live tap, zenoh, the Python client, and the
-//! processes' imports of the C library's math. The fuzz harness
-//! (`fuzz/`) is a binary of its own.
+//! processes' imports of the C library's math, and the fuzz targets
+//! (`fuzz/`, which `scripts/fuzz.sh` runs one by one as `fuzz::NAME`).
 
 mod faults;
+mod fuzz;
 mod libc_math;
 mod lockstep;
 mod protocol;
 mod python_client;
-#[path = "../python_common/mod.rs"]
 mod python_common;
 mod python_launch;
 mod python_tap;

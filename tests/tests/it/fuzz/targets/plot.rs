@@ -6,7 +6,7 @@
 //! line), and now and then one of them is drawn.
 
 use super::latency::{file, json, File, Json};
-use crate::material;
+use crate::fuzz::material;
 use proptest::prelude::*;
 use proptest::sample::select;
 
@@ -81,7 +81,7 @@ pub fn input() -> impl Strategy<Value = Input> {
 
 /// Write the folder, read and build its figures, maybe draw one.
 pub fn run(input: &Input) {
-    let dir = crate::case_dir("plot_folders");
+    let dir = crate::fuzz::case_dir("plot_folders");
     let put =
         |name: &str, bytes: Vec<u8>| std::fs::write(dir.path().join(name), bytes).expect("write");
     let figures = match input {
@@ -126,10 +126,10 @@ pub fn run(input: &Input) {
         }
     };
     match figures {
-        Err(e) => crate::one_line("cosim plot", &format!("{e:#}")),
+        Err(e) => crate::fuzz::one_line("cosim plot", &format!("{e:#}")),
         Ok(Some(fig)) => {
             if let Err(e) = cosim::plot::draw(&fig) {
-                crate::one_line("cosim plot (drawing)", &format!("{e:#}"));
+                crate::fuzz::one_line("cosim plot (drawing)", &format!("{e:#}"));
             }
         }
         Ok(None) => {}

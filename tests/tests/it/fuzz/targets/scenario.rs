@@ -4,8 +4,8 @@
 //! the way every front end loads one. A refusal is one line; an accepted
 //! scenario must build all three models and step a few times.
 
-use crate::gen::{self, Edit, TreeEdit};
-use crate::material;
+use crate::fuzz::gen::{self, Edit, TreeEdit};
+use crate::fuzz::material;
 use cosim::Simulation;
 use proptest::prelude::*;
 use shared_types::scenario::ControllerModel;
@@ -103,12 +103,12 @@ pub fn input() -> impl Strategy<Value = Input> {
 
 /// Load the file as `--scenario PATH` with the overrides.
 pub fn run(input: &Input) {
-    let dir = crate::case_dir("scenario_files");
+    let dir = crate::fuzz::case_dir("scenario_files");
     let path = dir.path().join("scenario.toml");
     std::fs::write(&path, input.text.bytes()).expect("write scenario");
     let path = path.to_string_lossy().into_owned();
     match shared_types::scenario::load(&path, &input.overrides) {
-        Err(e) => crate::one_line("scenario", &e.to_string()),
+        Err(e) => crate::fuzz::one_line("scenario", &e.to_string()),
         Ok(v) => exercise(&v),
     }
 }

@@ -7,8 +7,8 @@
 //! line; an accepted expression evaluates at extreme inputs, and a ψ the
 //! validator accepts for Milstein differentiates by every state.
 
-use crate::gen;
-use crate::material;
+use crate::fuzz::gen;
+use crate::fuzz::material;
 use plant_proc::{CompiledExpr, MAX_SLOTS};
 use proptest::prelude::*;
 use proptest::sample::select;
@@ -105,10 +105,10 @@ pub fn run(input: &Input) {
     let checked = check_expression(field, text, n, input.allow_u);
     let compiled = CompiledExpr::compile(text, n, input.allow_u, field);
     if let Err(e) = &checked {
-        crate::one_line("expression (validator)", &e.to_string());
+        crate::fuzz::one_line("expression (validator)", &e.to_string());
     }
     if let Err(e) = &compiled {
-        crate::one_line("expression (plant)", &e.to_string());
+        crate::fuzz::one_line("expression (plant)", &e.to_string());
     }
     // The validator also bounds the length (the compiler does not).
     if (1..=MAX_ORDER).contains(&n) && text.len() <= MAX_EXPRESSION_LEN {

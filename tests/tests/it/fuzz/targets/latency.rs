@@ -5,8 +5,8 @@
 //! refusal is one line; an accepted model drives a short run of the three
 //! models with ideal and on-arrival actuation.
 
-use crate::gen::{self, CsvEdit, Edit, TreeEdit};
-use crate::material;
+use crate::fuzz::gen::{self, CsvEdit, Edit, TreeEdit};
+use crate::fuzz::material;
 use cosim::Simulation;
 use plant_proc::{LatencyModel, WorldConfig};
 use proptest::prelude::*;
@@ -130,7 +130,7 @@ pub fn input() -> impl Strategy<Value = Input> {
 /// Parse, build the model, run a few steps.
 pub fn run(input: &Input) {
     let files = material::run_files();
-    let dir = crate::case_dir("latency_specs");
+    let dir = crate::fuzz::case_dir("latency_specs");
     let text = match &input.spec {
         Spec::Text(t) => t.clone(),
         Spec::Hgrm(f, loss) => {
@@ -156,12 +156,12 @@ pub fn run(input: &Input) {
     };
     let spec = match text.parse::<LatencySpec>() {
         Ok(s) => s,
-        Err(e) => return crate::one_line("--latency", &e),
+        Err(e) => return crate::fuzz::one_line("--latency", &e),
     };
     let v = material::base_valid();
     let model = match LatencyModel::new(&spec, v) {
         Ok(m) => m,
-        Err(e) => return crate::one_line("--latency (model)", &e),
+        Err(e) => return crate::fuzz::one_line("--latency (model)", &e),
     };
     let _ = model.max_delay_ns(v.dt_ns());
     // A replay takes its actuation from the run it replays (a conflicting

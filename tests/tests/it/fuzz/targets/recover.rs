@@ -8,8 +8,8 @@
 //! refusal is one line, and the recovered folder of an unedited record
 //! replays to its own trace, byte for byte).
 
-use crate::gen::{self, BinEdit};
-use crate::material;
+use crate::fuzz::gen::{self, BinEdit};
+use crate::fuzz::material;
 use proptest::prelude::*;
 
 /// One record.
@@ -32,7 +32,7 @@ pub fn input() -> impl Strategy<Value = Input> {
 
 /// Write record.bin, recover, and read back what recovery wrote.
 pub fn run(input: &Input) {
-    let dir = crate::case_dir("recover_folders");
+    let dir = crate::fuzz::case_dir("recover_folders");
     let logs = material::logs();
     let bytes = match input {
         Input::Edited(i, edits) => gen::bin_edited(&logs[*i % logs.len()], edits),
@@ -41,7 +41,7 @@ pub fn run(input: &Input) {
     std::fs::write(dir.path().join("record.bin"), bytes).expect("write record.bin");
     let r = match cosim::launch::recover(dir.path()) {
         Ok(r) => r,
-        Err(e) => return crate::one_line("cosim recover", &e),
+        Err(e) => return crate::fuzz::one_line("cosim recover", &e),
     };
     let trace = shared_types::record::trace::read_trace(&dir.path().join("trace.csv"))
         .unwrap_or_else(|e| panic!("recovered trace.csv does not read back: {e}"));
@@ -71,14 +71,14 @@ fn replay(dir: &std::path::Path, v: &shared_types::Valid, exact: bool) {
         actuation: Some(shared_types::latency::Actuation::Arrival),
         latency: spec.parse().unwrap_or_else(|e| panic!("{spec}: {e}")),
     };
-    let out = crate::case_dir("recover_folders");
+    let out = crate::fuzz::case_dir("recover_folders");
     match cosim::run_in_process(v, &cfg, out.path()) {
         Err(e) => {
             assert!(
                 !exact,
                 "the replay refuses the recovered folder of an unedited record: {e:#}"
             );
-            crate::one_line("the replay of a recovered folder", &format!("{e:#}"));
+            crate::fuzz::one_line("the replay of a recovered folder", &format!("{e:#}"));
         }
         Ok(_) if exact => {
             let read = |p: &std::path::Path| {

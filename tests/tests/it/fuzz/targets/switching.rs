@@ -4,8 +4,8 @@
 //! signal is stepped through a run's k (with jumps ahead) and must give
 //! a mode in 1..=m at every k, without hanging.
 
-use crate::gen;
-use crate::material;
+use crate::fuzz::gen;
+use crate::fuzz::material;
 use plant_proc::Switching;
 use proptest::prelude::*;
 use proptest::sample::select;
@@ -157,7 +157,7 @@ fn scenario(m: usize, dt: f64) -> Scenario {
 /// Parse, validate, step the signal.
 pub fn run(input: &Input) {
     let mut s = scenario(input.modes, input.dt);
-    let dir = crate::case_dir("switching_specs");
+    let dir = crate::fuzz::case_dir("switching_specs");
     match &input.signal {
         Signal::Flag(text, file) => {
             let spec = match file {
@@ -170,14 +170,14 @@ pub fn run(input: &Input) {
             };
             match parse_switching_override(&spec, &s.switching) {
                 Ok(sw) => s.switching = sw,
-                Err(e) => return crate::one_line("--switching", &e.to_string()),
+                Err(e) => return crate::fuzz::one_line("--switching", &e.to_string()),
             }
         }
         Signal::Table(t) => s.switching = t.clone(),
     }
     let v = match s.into_valid() {
         Ok(v) => v,
-        Err(e) => return crate::one_line("switching", &e.to_string()),
+        Err(e) => return crate::fuzz::one_line("switching", &e.to_string()),
     };
     let m = v.modes();
     let mut sw = Switching::new(&v.switching, m, input.seed, v.sim.dt);

@@ -5,7 +5,7 @@
 //! scenario name, an `.hgrm` file name). Drawing must succeed or fail
 //! with one line.
 
-use crate::gen;
+use crate::fuzz::gen;
 use cosim::plot::{color, Band, Figure, Panel, Series, Style, FIG_SIZE};
 use proptest::prelude::*;
 use proptest::sample::select;
@@ -93,6 +93,6 @@ pub fn input() -> impl Strategy<Value = Figure> {
 /// Draw it.
 pub fn run(fig: &Figure) {
     if let Err(e) = cosim::plot::draw(fig) {
-        crate::one_line("drawing", &format!("{e:#}"));
+        crate::fuzz::one_line("drawing", &format!("{e:#}"));
     }
 }
