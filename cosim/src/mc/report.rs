@@ -422,9 +422,8 @@ pub(crate) fn build(run: &RunKey, stats: &Stats, paths_csv: String, timing: Timi
     }
 }
 
-/// "1.2346" or "n/a".
-/// `v` to `digits` decimals; "n/a" for none or a NaN (a value the
-/// controller does not have: a PID's θ̂, ι and z2..zn).
+/// `v` to `digits` decimals ("1.2346"); "n/a" for none or a NaN (a value
+/// the controller does not have: a PID's θ̂, ι and z2..zn).
 fn num(v: Option<f64>, digits: usize) -> String {
     v.filter(|x| !x.is_nan())
         .map_or("n/a".into(), |x| format!("{x:.digits$}"))
