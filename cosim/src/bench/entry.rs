@@ -8,6 +8,7 @@
 //! `DIR/summary.json` → [`Summary`] (+ [`Jitter`]) → [`Entry`].
 
 use serde::{Deserialize, Serialize};
+use serde_with::skip_serializing_none;
 use shared_types::record::hist::HistStats;
 use shared_types::record::summary::{Hygiene, HygieneReport, SchedPolicy, Summary};
 use std::path::Path;
@@ -45,6 +46,7 @@ impl From<&HistStats> for Q4 {
 }
 
 /// The spread of the period between successive u arrivals [ns].
+#[skip_serializing_none]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct PeriodStats {
     /// Median.
@@ -53,19 +55,18 @@ pub struct PeriodStats {
     pub p99: u64,
     /// Standard deviation (absent where the summary has none; summary.json
     /// calls it `stddev`, as its every histogram).
-    #[serde(default, alias = "stddev", skip_serializing_if = "Option::is_none")]
+    #[serde(alias = "stddev")]
     pub stdev: Option<f64>,
 }
 
 /// The jitter of the u arrivals: within the window after a mode switch
 /// (`after_switch_window_s` of the summary) and outside it.
+#[skip_serializing_none]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Jitter {
     /// Steps within the window after a switch.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub after_switch: Option<PeriodStats>,
     /// The other steps.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub steady: Option<PeriodStats>,
 }
 
@@ -96,53 +97,43 @@ impl Jitter {
 }
 
 /// One configuration of the benchmark, in one round.
+#[skip_serializing_none]
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Entry {
     /// The round (1-based) it was measured in.
     #[serde(default)]
     pub round: usize,
     /// x_k published → u_k received [ns].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub loop_latency_ns: Option<Q4>,
     /// The controller's receive → send, its compute per sample [ns].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ctrl_compute_ns: Option<Q4>,
     /// From the scheduled tick [ns].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub loop_latency_co_ns: Option<Q4>,
     /// The period between successive u arrivals.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub u_period_ns: Option<Jitter>,
     /// Actual − scheduled tick (the floors: the wake-up latency) [ns].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tick_lateness_ns: Option<Q4>,
     /// Lockstep round trip [ns].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub round_trip_ns: Option<Q4>,
     /// Deadline misses / steps (missed slots / slots for the floors).
+    #[serialize_always]
     pub miss_rate: Option<f64>,
     /// Deadline misses (missed slots).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub deadline_misses: Option<u64>,
     /// Steps run (slots).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub steps: Option<u64>,
     /// Steps per second of the run's own loop.
+    #[serialize_always]
     pub steps_per_s: Option<f64>,
     /// Simulated per wall time.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub real_time_factor: Option<f64>,
     /// How the run ended.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ended_by: Option<String>,
     /// The hygiene in force, one line.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hygiene: Option<String>,
     /// The CPUs the loop's processes (or the floor's threads) ran on.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cpus: Option<Vec<usize>>,
     /// The window after a mode switch of the `after_switch` figures [s].
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub after_switch_window_s: Option<f64>,
 }
 
