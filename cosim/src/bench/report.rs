@@ -247,40 +247,35 @@ fn target_rows(b: &Bench) -> Vec<Target> {
             .and_then(|e| e.loop_latency_ns)
             .map(|q| q.p50 as f64)
     };
-    vec![
-        Target {
-            name: "1 kHz, defaults: miss rate ≤ 1.5 × the floor of the CPUs used",
-            ratios: per("iceoryx2-1khz", 1000, &miss),
-            limit: 1.5,
-        },
-        Target {
-            name: "1 kHz, defaults: loop p50 ≤ 1.2 × cyclictest's p50 on those CPUs",
-            ratios: per("iceoryx2-1khz", 1000, &p50),
-            limit: 1.2,
-        },
-        Target {
-            name: "1 kHz, defaults: loop p99.9 ≤ 2 × cyclictest's p99.9 on those CPUs",
-            ratios: per("iceoryx2-1khz", 1000, &p999),
-            limit: 2.0,
-        },
-        Target {
-            name: "10 kHz, defaults: miss rate ≤ 2 × the floor of the CPUs used",
-            ratios: per("iceoryx2-10khz", 10_000, &miss),
-            limit: 2.0,
-        },
-        Target {
-            name: "polling peers (pinned): iceoryx2 loop p50 ≤ 0.6 × the Unix-socket loop p50",
-            ratios: (1..=b.rounds)
-                .map(|r| {
-                    ratio(
-                        p50_of("iceoryx2-10khz-pinned", r),
-                        p50_of("uds-10khz-pinned", r),
-                    )
-                })
-                .collect(),
-            limit: 0.6,
-        },
-    ]
+    // (target, configuration, its rate [Hz], the figures, limit), a row a line.
+    #[rustfmt::skip]
+    let against_floor = [
+        ("1 kHz, defaults: miss rate ≤ 1.5 × the floor of the CPUs used", "iceoryx2-1khz", 1000, &miss as &Pair, 1.5),
+        ("1 kHz, defaults: loop p50 ≤ 1.2 × cyclictest's p50 on those CPUs", "iceoryx2-1khz", 1000, &p50, 1.2),
+        ("1 kHz, defaults: loop p99.9 ≤ 2 × cyclictest's p99.9 on those CPUs", "iceoryx2-1khz", 1000, &p999, 2.0),
+        ("10 kHz, defaults: miss rate ≤ 2 × the floor of the CPUs used", "iceoryx2-10khz", 10_000, &miss, 2.0),
+    ];
+    let mut rows: Vec<Target> = against_floor
+        .into_iter()
+        .map(|(name, key, rate, f, limit)| Target {
+            name,
+            ratios: per(key, rate, f),
+            limit,
+        })
+        .collect();
+    rows.push(Target {
+        name: "polling peers (pinned): iceoryx2 loop p50 ≤ 0.6 × the Unix-socket loop p50",
+        ratios: (1..=b.rounds)
+            .map(|r| {
+                ratio(
+                    p50_of("iceoryx2-10khz-pinned", r),
+                    p50_of("uds-10khz-pinned", r),
+                )
+            })
+            .collect(),
+        limit: 0.6,
+    });
+    rows
 }
 
 /// The targets as ratios: the median over the rounds, each round's, and
@@ -389,6 +384,25 @@ mod tests {
     use super::*;
     use crate::bench::{floor_key, Config, Q4};
 
+    /// A bench of `rounds` rounds of 1 s with 1 kHz configurations
+    /// `(key, flags, layout)`, and no entries yet.
+    fn bench(rounds: usize, configs: &[(&str, &str, Option<&str>)]) -> Bench {
+        Bench {
+            rounds,
+            seconds: 1.0,
+            configs: configs
+                .iter()
+                .map(|(key, flags, layout)| Config {
+                    key: key.to_string(),
+                    rate_hz: 1000,
+                    flags: flags.to_string(),
+                    layout: layout.map(str::to_string),
+                })
+                .collect(),
+            ..Bench::default()
+        }
+    }
+
     fn entry(round: usize, miss: f64, p50: u64, cpus: &[usize]) -> Entry {
         Entry {
             round,
@@ -414,23 +428,14 @@ mod tests {
     /// each Python controller that ran, with its compute time.
     #[test]
     fn the_controller_table_puts_python_beside_ctrl_proc() {
-        let mut b = Bench {
-            rounds: 1,
-            seconds: 1.0,
-            ..Bench::default()
-        };
-        for key in [
-            "iceoryx2-1khz-ring-cpu0",
-            "iceoryx2-1khz-ring-cpu1",
-            "python-pid-1khz",
-        ] {
-            b.configs.push(Config {
-                key: key.into(),
-                rate_hz: 1000,
-                flags: String::new(),
-                layout: None,
-            });
-        }
+        let mut b = bench(
+            1,
+            &[
+                ("iceoryx2-1khz-ring-cpu0", "", None),
+                ("iceoryx2-1khz-ring-cpu1", "", None),
+                ("python-pid-1khz", "", None),
+            ],
+        );
         let compute = |p50| Q4 {
             p50,
             p99: 3 * p50,
@@ -467,24 +472,14 @@ mod tests {
     /// the CPUs the run used; the verdict is on the median.
     #[test]
     fn targets_are_ratios_to_the_floor_of_the_cpus_used() {
-        let mut b = Bench {
-            rounds: 2,
-            seconds: 1.0,
-            ..Bench::default()
-        };
-        b.configs.push(Config {
-            key: "iceoryx2-1khz".into(),
-            rate_hz: 1000,
-            flags: "(defaults)".into(),
-            layout: Some("defaults".into()),
-        });
         let fk = floor_key(1000, &[0, 1]);
-        b.configs.push(Config {
-            key: fk.clone(),
-            rate_hz: 1000,
-            flags: "cyclictest".into(),
-            layout: None,
-        });
+        let mut b = bench(
+            2,
+            &[
+                ("iceoryx2-1khz", "(defaults)", Some("defaults")),
+                (&fk, "cyclictest", None),
+            ],
+        );
         b.push("iceoryx2-1khz", entry(1, 0.003, 24_000, &[0, 1]));
         b.push("iceoryx2-1khz", entry(2, 0.004, 30_000, &[0, 1]));
         b.push(&fk, entry(1, 0.002, 20_000, &[0, 1]));
@@ -514,19 +509,7 @@ mod tests {
     #[test]
     fn jitter_columns_show_what_the_summary_has() {
         use crate::bench::entry::{Jitter, PeriodStats};
-        let mut b = Bench {
-            rounds: 1,
-            seconds: 1.0,
-            ..Bench::default()
-        };
-        for key in ["with", "without"] {
-            b.configs.push(Config {
-                key: key.into(),
-                rate_hz: 1000,
-                flags: String::new(),
-                layout: None,
-            });
-        }
+        let mut b = bench(1, &[("with", "", None), ("without", "", None)]);
         let steady = PeriodStats {
             p50: 1_000_000,
             p99: 1_020_000,
