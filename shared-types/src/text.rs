@@ -20,6 +20,16 @@ pub fn one_line(s: &str) -> Cow<'_, str> {
     Cow::Owned(out)
 }
 
+/// At most the first `max` characters of [`one_line`]`(s)`, with `…` where
+/// it was cut: a long quote that still reads in one line.
+pub(crate) fn cut(s: &str, max: usize) -> String {
+    let s = one_line(s);
+    match s.char_indices().nth(max) {
+        Some((i, _)) => format!("{}…", &s[..i]),
+        None => s.into_owned(),
+    }
+}
+
 /// A path for a one-line message ([`one_line`] of its display form).
 pub(crate) fn path(p: &std::path::Path) -> String {
     one_line(&p.display().to_string()).into_owned()

@@ -233,7 +233,13 @@ impl Hgrm {
         let mut saw_header = false;
         for (i, line) in text.lines().enumerate() {
             let l = line.trim();
-            let bad = |what: &str| format!("{name} line {}: {what}: \"{}\"", i + 1, cut(l, 60));
+            let bad = |what: &str| {
+                format!(
+                    "{name} line {}: {what}: \"{}\"",
+                    i + 1,
+                    crate::text::cut(l, 60)
+                )
+            };
             if l.is_empty() {
                 continue;
             }
@@ -300,15 +306,6 @@ impl Hgrm {
         let text = std::fs::read_to_string(path)
             .map_err(|e| format!("cannot read {}: {e}", crate::text::path(path)))?;
         Hgrm::parse(&text, &path.display().to_string())
-    }
-}
-
-fn cut(s: &str, max: usize) -> String {
-    let s = crate::text::one_line(s);
-    if s.chars().count() <= max {
-        s.into_owned()
-    } else {
-        s.chars().take(max).collect::<String>() + "…"
     }
 }
 

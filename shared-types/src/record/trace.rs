@@ -258,7 +258,7 @@ pub(crate) fn parse_trace<R: BufRead>(r: R, name: &str) -> Result<Trace, TraceEr
             1,
             format!(
                 "not a trace header (expected k,t,sigma,x1..xn,yd,z1..zn,theta1..thetan,iota,vbar,v,varsigma,u,dw; found \"{}\")",
-                truncate(head, 120)
+                crate::text::cut(head, 120)
             ),
         ));
     }
@@ -289,7 +289,7 @@ fn cell<T: std::str::FromStr>(
         format!(
             "column {} is not {what}: \"{}\"",
             names[j],
-            truncate(f[j], 40)
+            crate::text::cut(f[j], 40)
         )
     })
 }
@@ -356,15 +356,6 @@ pub(crate) fn parse_row(line: &str, n: usize) -> Result<StepRecord, String> {
         })
     };
     Ok(r)
-}
-
-fn truncate(s: &str, max: usize) -> String {
-    let s = crate::text::one_line(s);
-    if s.chars().count() <= max {
-        s.into_owned()
-    } else {
-        s.chars().take(max).collect::<String>() + "…"
-    }
 }
 
 /// A 64-bit hash of a trace, row by row, over the exact bits of every field

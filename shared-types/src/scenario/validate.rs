@@ -99,10 +99,7 @@ impl Scenario {
         if s.noise_scale < 0.0 {
             return Err(invalid("sim.noise_scale", "must be >= 0"));
         }
-        finite("sim.divergence_limit", s.divergence_limit)?;
-        if s.divergence_limit <= 0.0 {
-            return Err(invalid("sim.divergence_limit", "must be > 0"));
-        }
+        positive("sim.divergence_limit", s.divergence_limit)?;
         Ok(())
     }
 
@@ -255,10 +252,7 @@ fn check_fuzzy_backstepping(c: &ControllerSpec, n: usize) -> Result<(), Scenario
         ));
     }
     finite_vec("controller.centres", &c.centres)?;
-    finite("controller.width", c.width)?;
-    if c.width <= 0.0 {
-        return Err(invalid("controller.width", "must be > 0"));
-    }
+    positive("controller.width", c.width)?;
     if c.substeps == 0 {
         return Err(invalid("controller.substeps", "must be >= 1"));
     }
@@ -307,10 +301,7 @@ impl SwitchingSpec {
                 period,
                 initial_mode,
             } => {
-                finite("switching.period", *period)?;
-                if *period <= 0.0 {
-                    return Err(invalid("switching.period", "must be > 0"));
-                }
+                positive("switching.period", *period)?;
                 at_least_a_step("switching.period", "the period", *period)?;
                 mode_ok("switching.initial_mode", *initial_mode)
             }
@@ -339,10 +330,7 @@ impl SwitchingSpec {
                 jump,
                 initial_mode,
             } => {
-                finite("switching.rate", *rate)?;
-                if *rate <= 0.0 {
-                    return Err(invalid("switching.rate", "must be > 0"));
-                }
+                positive("switching.rate", *rate)?;
                 at_least_a_step(
                     "switching.rate",
                     "the mean holding time 1/rate =",
@@ -401,6 +389,15 @@ fn finite(field: &str, v: f64) -> Result<(), ScenarioError> {
     } else {
         Err(invalid(field, format!("must be a finite number, got {v}")))
     }
+}
+
+/// [`finite`] and > 0.
+fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
+    finite(field, v)?;
+    if v <= 0.0 {
+        return Err(invalid(field, "must be > 0"));
+    }
+    Ok(())
 }
 
 fn finite_vec(field: &str, v: &[f64]) -> Result<(), ScenarioError> {
@@ -504,17 +501,9 @@ pub fn check_milstein_psi(field: &str, text: &str) -> Result<(), ScenarioError> 
             field,
             format!(
                 "Milstein differentiates psi, and `{}` has {ops} operations (+ - * / ^ and parentheses; at most {MAX_MILSTEIN_OPS}): simplify it or use integrator = \"euler-maruyama\"",
-                one_line(&cut(text, 60))
+                crate::text::cut(text, 60)
             ),
         ));
     }
     Ok(())
-}
-
-/// The first `max` characters of `s` (with `…` if cut).
-fn cut(s: &str, max: usize) -> String {
-    match s.char_indices().nth(max) {
-        Some((i, _)) => format!("{}…", &s[..i]),
-        None => s.to_string(),
-    }
 }
