@@ -21,6 +21,22 @@ fn expect_err(text: &str, needles: &[&str]) -> String {
     e
 }
 
+/// Each `(from, to, needles)`: example2 with its first `from` replaced by
+/// `to` is refused with an error naming every needle. (The tables are
+/// `rustfmt::skip`: a case a line.)
+fn refuses(cases: &[(&str, &str, &[&str])]) {
+    for (from, to, needles) in cases {
+        let r = Scenario::from_toml(&replace(from, to), "test.toml").and_then(|s| s.validate());
+        let e = r
+            .expect_err(&format!("`{to}` should be refused"))
+            .to_string();
+        assert!(!e.contains('\n'), "error must be one line: {e:?}");
+        for n in *needles {
+            assert!(e.contains(n), "`{to}`: error {e:?} lacks {n:?}");
+        }
+    }
+}
+
 fn replace(from: &str, to: &str) -> String {
     let t = base_text();
     assert!(t.contains(from), "base scenario lacks {from:?}");
@@ -87,45 +103,45 @@ fn expression_unknown_variable() {
 }
 
 #[test]
-fn dimension_mismatches() {
-    expect_err(
-        &replace("f   = [\"x2*(1 + x1^2)\", \"u\"]", "f   = [\"x2\"]"),
-        &["plant.modes[2].f", "expected 2 expressions"],
-    );
-    expect_err(
-        &replace("k = [2.0, 4.0]", "k = [2.0]"),
-        &["controller.k", "expected 2 values"],
-    );
-    expect_err(
-        &replace("theta0 = [0.2, 0.3]", "theta0 = [0.2, 0.3, 0.4]"),
-        &["controller.theta0", "expected 2 values"],
-    );
-    expect_err(
-        &replace("x0_next = [0.0]", "x0_next = [0.0, 1.0]"),
-        &["controller.x0_next", "expected 1 values"],
-    );
+#[rustfmt::skip]
+fn each_bad_value_is_refused_naming_its_field() {
+    let centres = "centres = [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5]";
+    refuses(&[
+        // lengths that do not match n
+        ("f   = [\"x2*(1 + x1^2)\", \"u\"]", "f   = [\"x2\"]", &["plant.modes[2].f", "expected 2 expressions"]),
+        ("k = [2.0, 4.0]", "k = [2.0]", &["controller.k", "expected 2 values"]),
+        ("theta0 = [0.2, 0.3]", "theta0 = [0.2, 0.3, 0.4]", &["controller.theta0", "expected 2 values"]),
+        ("x0_next = [0.0]", "x0_next = [0.0, 1.0]", &["controller.x0_next", "expected 1 values"]),
+        // sim.dt > 0
+        ("dt = 1e-3", "dt = 0.0", &["sim.dt", "> 0"]),
+        ("dt = 1e-3", "dt = -1e-3", &["sim.dt", "> 0"]),
+        // finite numbers
+        ("dt = 1e-3", "dt = nan", &["sim.dt", "finite"]),
+        ("mu2 = 2.0", "mu2 = inf", &["actuator.mu2", "finite"]),
+        ("x0 = [0.0, 0.3]", "x0 = [0.0, -inf]", &["plant.x0[2]", "finite"]),
+        ("a = [3.0, 2.0]", "a = [3.0, nan]", &["controller.a[2]", "finite"]),
+        // the controller's ranges
+        (centres, "centres = []", &["controller.centres", "got 0"]),
+        (centres, "centres = [0.0, nan]", &["controller.centres[2]", "finite"]),
+        ("width = 2.0", "width = 0.0", &["controller.width", "> 0"]),
+        ("width = 2.0", "width = inf", &["controller.width", "finite"]),
+        ("substeps = 1", "substeps = 0", &["controller.substeps", ">= 1"]),
+        ("k = [2.0, 4.0]", "k = [0.0, 4.0]", &["controller.k[1]", "> 0"]),
+        ("theta0 = [0.2, 0.3]", "theta0 = [-0.1, 0.3]", &["controller.theta0[1]", ">= 0"]),
+        ("gamma = 1.0", "gamma = inf", &["controller.gamma", "finite"]),
+        // the switching signal's values
+        ("period = 5.0", "period = 0.0", &["switching.period", "> 0"]),
+        ("initial_mode = 1", "initial_mode = 3", &["switching.initial_mode", "out of range 1..=2"]),
+    ]);
 }
 
 #[test]
-fn dt_must_be_positive() {
-    expect_err(&replace("dt = 1e-3", "dt = 0.0"), &["sim.dt", "> 0"]);
-    expect_err(&replace("dt = 1e-3", "dt = -1e-3"), &["sim.dt", "> 0"]);
-}
-
-#[test]
-fn non_finite_numbers() {
-    expect_err(&replace("dt = 1e-3", "dt = nan"), &["sim.dt", "finite"]);
+fn more_fuzzy_rules_than_the_limit_are_refused() {
+    let many = vec!["0.0"; shared_types::scenario::MAX_RULES + 1].join(", ");
+    let centres = "centres = [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5]";
     expect_err(
-        &replace("mu2 = 2.0", "mu2 = inf"),
-        &["actuator.mu2", "finite"],
-    );
-    expect_err(
-        &replace("x0 = [0.0, 0.3]", "x0 = [0.0, -inf]"),
-        &["plant.x0[2]", "finite"],
-    );
-    expect_err(
-        &replace("a = [3.0, 2.0]", "a = [3.0, nan]"),
-        &["controller.a[2]", "finite"],
+        &replace(centres, &format!("centres = [{many}]")),
+        &["controller.centres", "1..=32", "got 33"],
     );
 }
 
@@ -176,18 +192,6 @@ fn unknown_switching_spec() {
 }
 
 #[test]
-fn switching_values_checked() {
-    expect_err(
-        &replace("period = 5.0", "period = 0.0"),
-        &["switching.period"],
-    );
-    expect_err(
-        &replace("initial_mode = 1", "initial_mode = 3"),
-        &["switching.initial_mode", "out of range 1..=2"],
-    );
-}
-
-#[test]
 fn overrides_apply() {
     let mut s = Scenario::from_toml(&base_text(), "x").expect("parses");
     s.apply_overrides(&Overrides {
@@ -229,48 +233,6 @@ fn missing_file_is_clear() {
         "{e}"
     );
     assert!(e.contains("example2"), "lists built-ins: {e}");
-}
-
-#[test]
-fn controller_ranges() {
-    let many = vec!["0.0"; shared_types::scenario::MAX_RULES + 1].join(", ");
-    let centres = "centres = [-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5]";
-    expect_err(
-        &replace(centres, &format!("centres = [{many}]")),
-        &["controller.centres", "1..=32", "got 33"],
-    );
-    expect_err(
-        &replace(centres, "centres = []"),
-        &["controller.centres", "got 0"],
-    );
-    expect_err(
-        &replace(centres, "centres = [0.0, nan]"),
-        &["controller.centres[2]", "finite"],
-    );
-    expect_err(
-        &replace("width = 2.0", "width = 0.0"),
-        &["controller.width", "> 0"],
-    );
-    expect_err(
-        &replace("width = 2.0", "width = inf"),
-        &["controller.width", "finite"],
-    );
-    expect_err(
-        &replace("substeps = 1", "substeps = 0"),
-        &["controller.substeps", ">= 1"],
-    );
-    expect_err(
-        &replace("k = [2.0, 4.0]", "k = [0.0, 4.0]"),
-        &["controller.k[1]", "> 0"],
-    );
-    expect_err(
-        &replace("theta0 = [0.2, 0.3]", "theta0 = [-0.1, 0.3]"),
-        &["controller.theta0[1]", ">= 0"],
-    );
-    expect_err(
-        &replace("gamma = 1.0", "gamma = inf"),
-        &["controller.gamma", "finite"],
-    );
 }
 
 #[test]
