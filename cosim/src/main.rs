@@ -268,7 +268,8 @@ fn wrote(report: &str, out: &Path, files: &str) -> Result<u8> {
 
 /// `--actuation`, if given (the one rule of `Actuation` otherwise).
 fn actuation(a: Option<&str>) -> Result<Option<shared_types::latency::Actuation>> {
-    a.map(|a| a.parse().map_err(anyhow::Error::msg)).transpose()
+    a.map(|a| a.parse().map_err(|e| anyhow::anyhow!("--actuation: {e}")))
+        .transpose()
 }
 
 fn sim(a: &SimArgs) -> Result<u8> {

@@ -27,37 +27,12 @@ pub enum Actuation {
     Arrival,
 }
 
-impl Actuation {
-    /// `ideal` / `arrival`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Actuation::Ideal => "ideal",
-            Actuation::Arrival => "arrival",
-        }
-    }
-}
+crate::names::named!(pub Actuation, "an actuation", { Ideal => "ideal", Arrival => "arrival" });
 
 /// Compared with its name (`actuation == "arrival"`), as when it was text.
 impl PartialEq<&str> for Actuation {
     fn eq(&self, other: &&str) -> bool {
         self.name() == *other
-    }
-}
-
-impl std::fmt::Display for Actuation {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for Actuation {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "ideal" => Ok(Actuation::Ideal),
-            "arrival" => Ok(Actuation::Arrival),
-            _ => Err(format!("--actuation `{s}`: expected `arrival` or `ideal`")),
-        }
     }
 }
 

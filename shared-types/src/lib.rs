@@ -14,6 +14,7 @@
 
 pub mod latency;
 pub mod math;
+mod names;
 pub mod record;
 pub mod ring;
 pub mod scenario;

@@ -81,7 +81,7 @@ class JoinOptions:
         if self.mode == "real-time":
             self.mode = "realtime"
         if self.mode not in ("realtime", "lockstep"):
-            raise InputError(f"{self.mode_from}: `{self.mode}` is not a mode (expected realtime or lockstep)")
+            raise InputError(f"{self.mode_from}: `{self.mode}` is not a mode (expected lockstep or realtime)")
         d = self.domain
         if not (1 <= len(d) <= 64 and all(c.isascii() and (c.isalnum() or c in "._-") for c in d)):
             raise InputError(f"{self.domain_from}: `{d}` must be 1 to 64 characters of A-Z a-z 0-9 . _ -")

@@ -77,7 +77,7 @@ impl PlantConfig {
         let s = scenario.load()?;
         let bad = |flag: &'static str, message: String| NodeError::Flag { flag, message };
         let actuation = match &p.actuation {
-            Some(a) => Some(a.parse::<Actuation>().map_err(NodeError::Input)?),
+            Some(a) => Some(a.parse::<Actuation>().map_err(|e| bad("--actuation", e))?),
             None => None,
         };
         let latency = match &p.latency {

@@ -26,30 +26,11 @@ pub enum TransportKind {
     Zenoh,
 }
 
-impl TransportKind {
-    /// Name in flags and summaries.
-    pub(crate) fn name(self) -> &'static str {
-        match self {
-            TransportKind::Iceoryx2 => "iceoryx2",
-            TransportKind::Uds => "uds",
-            TransportKind::Zenoh => "zenoh",
-        }
-    }
-}
-
-impl std::str::FromStr for TransportKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "iceoryx2" | "iox2" | "iox" => Ok(TransportKind::Iceoryx2),
-            "uds" | "unix" => Ok(TransportKind::Uds),
-            "zenoh" => Ok(TransportKind::Zenoh),
-            _ => Err(format!(
-                "unknown transport `{s}` (expected iceoryx2, uds or zenoh)"
-            )),
-        }
-    }
-}
+crate::names::named!(pub(crate) TransportKind, "a transport", {
+    Iceoryx2 => "iceoryx2" | "iox2" | "iox",
+    Uds => "uds" | "unix",
+    Zenoh => "zenoh",
+});
 
 /// Every default of the processes and the supervisor, in one place. The
 /// real-time ones were chosen by measurement (BENCHMARKS.md).

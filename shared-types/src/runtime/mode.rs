@@ -12,31 +12,7 @@ pub enum Mode {
     Realtime,
 }
 
-impl Mode {
-    /// `lockstep` / `realtime`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Mode::Lockstep => "lockstep",
-            Mode::Realtime => "realtime",
-        }
-    }
-}
-
-impl std::fmt::Display for Mode {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for Mode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "lockstep" => Ok(Mode::Lockstep),
-            "realtime" | "real-time" => Ok(Mode::Realtime),
-            _ => Err(format!(
-                "`{s}` is not a mode (expected realtime or lockstep)"
-            )),
-        }
-    }
-}
+crate::names::named!(pub Mode, "a mode", {
+    Lockstep => "lockstep",
+    Realtime => "realtime" | "real-time",
+});
