@@ -50,7 +50,18 @@ _f64 = ctypes.c_double
 _vec = _f64 * MAX_ORDER
 
 
-class Stamps(ctypes.Structure):
+class _Wire(ctypes.Structure):
+    """A sample type of the ring: its iceoryx2 type name is its row of
+    :data:`LAYOUT`, the one place the names are written. A subclass
+    keeps the name of the ring type it derives from."""
+
+    @classmethod
+    def type_name(cls):
+        row = next(c for c in cls.__mro__ if c.__name__ in LAYOUT)
+        return LAYOUT[row.__name__][0]
+
+
+class Stamps(_Wire):
     """CLOCK_MONOTONIC timestamps [ns] of one step around the ring (0 = unset)."""
 
     _fields_ = [
@@ -64,12 +75,8 @@ class Stamps(ctypes.Structure):
         ("act_compute_ns", _u64),
     ]
 
-    @staticmethod
-    def type_name():
-        return "cosim::Stamps.v3"
 
-
-class Header(ctypes.Structure):
+class Header(_Wire):
     """The common header of every data sample."""
 
     _fields_ = [
@@ -82,12 +89,8 @@ class Header(ctypes.Structure):
         ("act_prev", _u64),
     ]
 
-    @staticmethod
-    def type_name():
-        return "cosim::Header.v3"
 
-
-class PlantSample(ctypes.Structure):
+class PlantSample(_Wire):
     """plant -> controller: k, t_k, sigma_k (1-based), x_k."""
 
     _fields_ = [
@@ -97,12 +100,8 @@ class PlantSample(ctypes.Structure):
         ("x", _vec),
     ]
 
-    @staticmethod
-    def type_name():
-        return "cosim::PlantSample.v3"
 
-
-class ControlSample(ctypes.Structure):
+class ControlSample(_Wire):
     """controller -> actuator and plant: v_k and the controller's record."""
 
     _fields_ = [
@@ -115,12 +114,8 @@ class ControlSample(ctypes.Structure):
         ("theta", _vec),
     ]
 
-    @staticmethod
-    def type_name():
-        return "cosim::ControlSample.v3"
 
-
-class ActuatorSample(ctypes.Structure):
+class ActuatorSample(_Wire):
     """actuator -> plant: u_k, varsigma_k, the v_k stepped on, cap hits."""
 
     _fields_ = [
@@ -131,12 +126,8 @@ class ActuatorSample(ctypes.Structure):
         ("cap_hits", _u64),
     ]
 
-    @staticmethod
-    def type_name():
-        return "cosim::ActuatorSample.v3"
 
-
-class Hello(ctypes.Structure):
+class Hello(_Wire):
     """The start-up handshake message (layout and name stay v2)."""
 
     _fields_ = [
@@ -157,10 +148,6 @@ class Hello(ctypes.Structure):
         ("node_id", _u64 * 2),
         ("reserved", _u64 * 2),
     ]
-
-    @staticmethod
-    def type_name():
-        return "cosim::Hello.v2"
 
     def scenario_name(self):
         """The scenario name carried (lossy if cut mid-character)."""
