@@ -8,50 +8,50 @@ use super::World;
 use shared_types::record::{ActuatorRecord, ControlRecord, Missing, Sink};
 use std::cmp::Ordering;
 
-/// An ActuatorSample on its way: it arrives at `at` [ns].
+/// Sample j of the ring on its way to the plant: it arrives at `at` [ns];
+/// `seq` orders equal arrival times first come, first served.
 #[derive(Debug, Clone, Copy)]
-pub(super) struct Arrival {
+pub(super) struct Queued<T> {
     pub(super) at: u64,
     pub(super) seq: u64,
     pub(super) j: u64,
+    pub(super) what: T,
+}
+
+/// An ActuatorSample on its way.
+pub(super) type Arrival = Queued<Actuated>;
+
+/// A ControlSample that arrives after the window of the step begun.
+pub(super) type LateControl = Queued<ControlRecord>;
+
+/// What an ActuatorSample brings: its record, the v_j it stepped on,
+/// whether it refused v_j, and the measured loop latency [ns] (0 when the
+/// latency model set the arrival).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Actuated {
     pub(super) rec: ActuatorRecord,
     pub(super) v: f64,
     pub(super) error: bool,
     pub(super) latency_ns: u64,
 }
 
-/// A ControlSample that arrives after the window of the step begun.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct LateControl {
-    pub(super) at: u64,
-    pub(super) seq: u64,
-    pub(super) j: u64,
-    pub(super) rec: ControlRecord,
-}
-
 /// Earliest first, FIFO among equal arrival times (a min-heap on (at, seq)).
-macro_rules! earliest_first {
-    ($t:ty) => {
-        impl PartialEq for $t {
-            fn eq(&self, o: &Self) -> bool {
-                (self.at, self.seq) == (o.at, o.seq)
-            }
-        }
-        impl Eq for $t {}
-        impl PartialOrd for $t {
-            fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-                Some(self.cmp(o))
-            }
-        }
-        impl Ord for $t {
-            fn cmp(&self, o: &Self) -> Ordering {
-                (o.at, o.seq).cmp(&(self.at, self.seq))
-            }
-        }
-    };
+impl<T> PartialEq for Queued<T> {
+    fn eq(&self, o: &Self) -> bool {
+        (self.at, self.seq) == (o.at, o.seq)
+    }
 }
-earliest_first!(Arrival);
-earliest_first!(LateControl);
+impl<T> Eq for Queued<T> {}
+impl<T> PartialOrd for Queued<T> {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl<T> Ord for Queued<T> {
+    fn cmp(&self, o: &Self) -> Ordering {
+        (o.at, o.seq).cmp(&(self.at, self.seq))
+    }
+}
 
 impl World {
     /// The earliest time an arrival can have: the start of the step
@@ -82,7 +82,7 @@ impl World {
                     at: a,
                     seq: self.seq,
                     j,
-                    rec: *rec,
+                    what: *rec,
                 });
             }
             None => sink.missing(j, Missing::Control),
@@ -113,10 +113,12 @@ impl World {
                     at,
                     seq: self.seq,
                     j,
-                    rec: *rec,
-                    v,
-                    error,
-                    latency_ns,
+                    what: Actuated {
+                        rec: *rec,
+                        v,
+                        error,
+                        latency_ns,
+                    },
                 };
                 if at < (self.k + 1) * self.dt_ns {
                     self.window.push(a);

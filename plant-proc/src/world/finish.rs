@@ -4,7 +4,7 @@
 //! and record each arrival while building the input pieces, draw ΔW_k and
 //! record the step, integrate x_{k+1}.
 
-use super::arrivals::Arrival;
+use super::arrivals::{Actuated, Arrival};
 use super::{World, MAX_PIECES};
 use shared_types::latency::Actuation;
 use shared_types::record::divergence::{check, Divergence, Signal};
@@ -80,7 +80,7 @@ impl World {
     fn drain_due<S: Sink>(&mut self, end: u64, sink: &mut S) {
         while self.late_controls.peek().is_some_and(|c| c.at < end) {
             if let Some(c) = self.late_controls.pop() {
-                sink.control(c.j, c.at, &c.rec);
+                sink.control(c.j, c.at, &c.what);
             }
         }
         while self.pending.peek().is_some_and(|a| a.at < end) {
@@ -113,10 +113,13 @@ impl World {
             let Arrival {
                 at,
                 j,
-                rec,
-                v,
-                error,
-                latency_ns,
+                what:
+                    Actuated {
+                        rec,
+                        v,
+                        error,
+                        latency_ns,
+                    },
                 ..
             } = self.window[i];
             let refused = if error {
