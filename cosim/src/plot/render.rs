@@ -312,229 +312,217 @@ where
     X: Axis,
     Y: Axis,
 {
-    draw_mesh(c, p)?;
     let xr = c.x_range();
-    let axes = Axes {
+    let ax = Axes {
         x: (xr.start, xr.end),
         y: (y0, y1),
         log_x: p.log_x,
         log_y: p.log_y,
     };
-    let mut labelled = draw_bands(c, p, &axes)?;
-    labelled |= draw_series(c, p, &axes)?;
-    labelled |= draw_verticals(c, p, &axes)?;
-    draw_empty_note(c, p)?;
+    let mut d = Drawing { c, p, ax };
+    d.mesh()?;
+    let mut labelled = d.bands()?;
+    labelled |= d.series()?;
+    labelled |= d.verticals()?;
+    d.empty_note()?;
     if labelled {
-        draw_legend(c, p)?;
+        d.legend()?;
     }
     Ok(())
 }
 
-/// The grid, the tick labels and the axis labels.
-fn draw_mesh<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel) -> DrawResult<()>
-where
-    DB: DrawingBackend + 'a,
-    X: Axis,
-    Y: Axis,
-{
-    let mut mesh = c.configure_mesh();
-    mesh.x_desc(p.x_label.as_str())
-        .y_desc(p.y_label.as_str())
-        .label_style((FONT, 13).into_font())
-        .axis_desc_style((FONT, 14).into_font())
-        .light_line_style(RGBColor(235, 235, 235))
-        .bold_line_style(RGBColor(205, 205, 205));
-    if p.percentile_x {
-        mesh.x_label_formatter(&percentile_label);
-    }
-    mesh.draw().map_err(err)
+/// Panel `p` being drawn on its chart `c`, whose axes are `ax`: the phases
+/// of [`fill_chart`], one method each.
+struct Drawing<'a, 'b, DB: DrawingBackend, X: Axis, Y: Axis> {
+    c: Chart<'a, 'b, DB, X, Y>,
+    p: &'b Panel,
+    ax: Axes,
 }
 
-/// The shaded bands (their drawable points only); whether one has a label.
-fn draw_bands<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel, ax: &Axes) -> DrawResult<bool>
+impl<'a, DB, X, Y> Drawing<'a, '_, DB, X, Y>
 where
     DB: DrawingBackend + 'a,
     X: Axis,
     Y: Axis,
 {
-    let mut labelled = false;
-    for band in &p.bands {
-        let pts: Vec<&(f64, f64, f64)> = band
-            .points
-            .iter()
-            .filter(|q| ax.ok_x(q.0) && ax.ok_y(q.1) && ax.ok_y(q.2))
-            .collect();
-        if pts.len() < 2 {
-            continue;
+    /// The grid, the tick labels and the axis labels.
+    fn mesh(&mut self) -> DrawResult<()> {
+        let Drawing { c, p, .. } = self;
+        let mut mesh = c.configure_mesh();
+        mesh.x_desc(p.x_label.as_str())
+            .y_desc(p.y_label.as_str())
+            .label_style((FONT, 13).into_font())
+            .axis_desc_style((FONT, 14).into_font())
+            .light_line_style(RGBColor(235, 235, 235))
+            .bold_line_style(RGBColor(205, 205, 205));
+        if p.percentile_x {
+            mesh.x_label_formatter(&percentile_label);
         }
-        let mut poly: Vec<(f64, f64)> = pts
-            .iter()
-            .map(|q| (ax.near_x(q.0), ax.near_y(q.1)))
-            .collect();
-        poly.extend(pts.iter().rev().map(|q| (ax.near_x(q.0), ax.near_y(q.2))));
-        let color = band.color;
-        let anno = c
-            .draw_series(std::iter::once(Polygon::new(
-                poly,
-                color.mix(0.25).filled(),
-            )))
-            .map_err(err)?;
-        if !band.label.is_empty() {
-            labelled = true;
-            anno.label(band.label.as_str()).legend(move |(x, y)| {
-                Rectangle::new([(x, y - 5), (x + 18, y + 5)], color.mix(0.25).filled())
-            });
-        }
+        mesh.draw().map_err(err)
     }
-    Ok(labelled)
-}
 
-/// The series in their styles; whether one has a label.
-fn draw_series<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel, ax: &Axes) -> DrawResult<bool>
-where
-    DB: DrawingBackend + 'a,
-    X: Axis,
-    Y: Axis,
-{
-    let mut labelled = false;
-    for s in &p.series {
-        let pts: Vec<(f64, f64)> = s
-            .points
-            .iter()
-            .copied()
-            .filter(|q| ax.ok_x(q.0) && ax.ok_y(q.1))
-            .map(|q| (ax.near_x(q.0), ax.near_y(q.1)))
-            .collect();
-        if pts.is_empty() {
-            continue;
-        }
-        let color = s.color;
-        let anno = match s.style {
-            Style::Dots => c
-                .draw_series(pts.iter().map(|q| Circle::new(*q, 1, color.filled())))
-                .map_err(err)?,
-            Style::Markers => c
-                .draw_series(pts.iter().map(|q| Circle::new(*q, 3, color.filled())))
-                .map_err(err)?,
-            Style::LineMarkers => {
-                c.draw_series(pts.iter().map(|q| Circle::new(*q, 3, color.filled())))
-                    .map_err(err)?;
-                c.draw_series(LineSeries::new(pts, color.stroke_width(2)))
-                    .map_err(err)?
+    /// The shaded bands (their drawable points only); whether one has a label.
+    fn bands(&mut self) -> DrawResult<bool> {
+        let Drawing { c, p, ax } = self;
+        let mut labelled = false;
+        for band in &p.bands {
+            let pts: Vec<&(f64, f64, f64)> = band
+                .points
+                .iter()
+                .filter(|q| ax.ok_x(q.0) && ax.ok_y(q.1) && ax.ok_y(q.2))
+                .collect();
+            if pts.len() < 2 {
+                continue;
             }
-            Style::Line | Style::Thin => {
-                // Dense (decimated) series are drawn 1 px wide: the
-                // bitmap backend leaves gaps in steep 2 px segments.
-                let w = if s.style == Style::Line && pts.len() < 1000 {
-                    2
-                } else {
-                    1
-                };
-                if pts.len() == 1 {
-                    c.draw_series(std::iter::once(Circle::new(pts[0], 3, color.filled())))
-                        .map_err(err)?
-                } else {
-                    c.draw_series(LineSeries::new(pts, color.stroke_width(w)))
+            let mut poly: Vec<(f64, f64)> = pts
+                .iter()
+                .map(|q| (ax.near_x(q.0), ax.near_y(q.1)))
+                .collect();
+            poly.extend(pts.iter().rev().map(|q| (ax.near_x(q.0), ax.near_y(q.2))));
+            let color = band.color;
+            let anno = c
+                .draw_series(std::iter::once(Polygon::new(
+                    poly,
+                    color.mix(0.25).filled(),
+                )))
+                .map_err(err)?;
+            if !band.label.is_empty() {
+                labelled = true;
+                anno.label(band.label.as_str()).legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 18, y + 5)], color.mix(0.25).filled())
+                });
+            }
+        }
+        Ok(labelled)
+    }
+
+    /// The series in their styles; whether one has a label.
+    fn series(&mut self) -> DrawResult<bool> {
+        let Drawing { c, p, ax } = self;
+        let mut labelled = false;
+        for s in &p.series {
+            let pts: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .copied()
+                .filter(|q| ax.ok_x(q.0) && ax.ok_y(q.1))
+                .map(|q| (ax.near_x(q.0), ax.near_y(q.1)))
+                .collect();
+            if pts.is_empty() {
+                continue;
+            }
+            let color = s.color;
+            let anno = match s.style {
+                Style::Dots => c
+                    .draw_series(pts.iter().map(|q| Circle::new(*q, 1, color.filled())))
+                    .map_err(err)?,
+                Style::Markers => c
+                    .draw_series(pts.iter().map(|q| Circle::new(*q, 3, color.filled())))
+                    .map_err(err)?,
+                Style::LineMarkers => {
+                    c.draw_series(pts.iter().map(|q| Circle::new(*q, 3, color.filled())))
+                        .map_err(err)?;
+                    c.draw_series(LineSeries::new(pts, color.stroke_width(2)))
                         .map_err(err)?
                 }
+                Style::Line | Style::Thin => {
+                    // Dense (decimated) series are drawn 1 px wide: the
+                    // bitmap backend leaves gaps in steep 2 px segments.
+                    let w = if s.style == Style::Line && pts.len() < 1000 {
+                        2
+                    } else {
+                        1
+                    };
+                    if pts.len() == 1 {
+                        c.draw_series(std::iter::once(Circle::new(pts[0], 3, color.filled())))
+                            .map_err(err)?
+                    } else {
+                        c.draw_series(LineSeries::new(pts, color.stroke_width(w)))
+                            .map_err(err)?
+                    }
+                }
+            };
+            if !s.label.is_empty() {
+                labelled = true;
+                anno.label(s.label.as_str()).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+                });
             }
-        };
-        if !s.label.is_empty() {
-            labelled = true;
-            anno.label(s.label.as_str()).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-            });
         }
+        Ok(labelled)
     }
-    Ok(labelled)
-}
 
-/// The vertical lines: the red ones (solid, 1 px), then the marks (dashed,
-/// 2 px, in their colours); whether one has a label.
-fn draw_verticals<'a, DB, X, Y>(
-    c: Chart<'a, '_, DB, X, Y>,
-    p: &Panel,
-    ax: &Axes,
-) -> DrawResult<bool>
-where
-    DB: DrawingBackend + 'a,
-    X: Axis,
-    Y: Axis,
-{
-    let (y0, y1) = ax.y;
-    // (where it is drawn, its x in data units, style, dashed, label)
-    let red = p.vlines.iter().map(|(x, label)| {
-        let style = RED.stroke_width(1);
-        (ax.near_x(*x), *x, style, false, label.as_str())
-    });
-    let marks = p
-        .marks
-        .iter()
-        .map(|m| (m.x, m.x, m.color.stroke_width(2), true, m.label.as_str()));
-    let mut labelled = false;
-    for (at, x, style, dashed, label) in red.chain(marks) {
-        if !ax.ok_x(x) {
-            continue;
+    /// The vertical lines: the red ones (solid, 1 px), then the marks (dashed,
+    /// 2 px, in their colours); whether one has a label.
+    fn verticals(&mut self) -> DrawResult<bool> {
+        let Drawing { c, p, ax } = self;
+        let (y0, y1) = ax.y;
+        // (where it is drawn, its x in data units, style, dashed, label)
+        let red = p.vlines.iter().map(|(x, label)| {
+            let style = RED.stroke_width(1);
+            (ax.near_x(*x), *x, style, false, label.as_str())
+        });
+        let marks = p
+            .marks
+            .iter()
+            .map(|m| (m.x, m.x, m.color.stroke_width(2), true, m.label.as_str()));
+        let mut labelled = false;
+        for (at, x, style, dashed, label) in red.chain(marks) {
+            if !ax.ok_x(x) {
+                continue;
+            }
+            let line = vec![(at, y0), (at, y1)];
+            let anno = if dashed {
+                c.draw_series(DashedLineSeries::new(line, 6, 4, style))
+            } else {
+                c.draw_series(LineSeries::new(line, style))
+            }
+            .map_err(err)?;
+            if !label.is_empty() {
+                labelled = true;
+                anno.label(label)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
+            }
         }
-        let line = vec![(at, y0), (at, y1)];
-        let anno = if dashed {
-            c.draw_series(DashedLineSeries::new(line, 6, 4, style))
-        } else {
-            c.draw_series(LineSeries::new(line, style))
-        }
-        .map_err(err)?;
-        if !label.is_empty() {
-            labelled = true;
-            anno.label(label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style));
-        }
+        Ok(labelled)
     }
-    Ok(labelled)
-}
 
-/// The panel's empty note, in red in the middle, if it has no point.
-fn draw_empty_note<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel) -> DrawResult<()>
-where
-    DB: DrawingBackend + 'a,
-    X: Axis,
-    Y: Axis,
-{
-    let empty =
-        p.series.iter().all(|s| s.points.is_empty()) && p.bands.iter().all(|b| b.points.is_empty());
-    if !empty || p.empty_note.is_empty() {
-        return Ok(());
+    /// The panel's empty note, in red in the middle, if it has no point.
+    fn empty_note(&mut self) -> DrawResult<()> {
+        let Drawing { c, p, .. } = self;
+        let empty = p.series.iter().all(|s| s.points.is_empty())
+            && p.bands.iter().all(|b| b.points.is_empty());
+        if !empty || p.empty_note.is_empty() {
+            return Ok(());
+        }
+        let area = c.plotting_area();
+        let (w, h) = area.dim_in_pixel();
+        let style = TextStyle::from((FONT, 16).into_font()).color(&RED).pos(
+            plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Center,
+            ),
+        );
+        area.strip_coord_spec()
+            .draw_text(&p.empty_note, &style, ((w / 2) as i32, (h / 2) as i32))
+            .map_err(err)
     }
-    let area = c.plotting_area();
-    let (w, h) = area.dim_in_pixel();
-    let style = TextStyle::from((FONT, 16).into_font()).color(&RED).pos(
-        plotters::style::text_anchor::Pos::new(
-            plotters::style::text_anchor::HPos::Center,
-            plotters::style::text_anchor::VPos::Center,
-        ),
-    );
-    area.strip_coord_spec()
-        .draw_text(&p.empty_note, &style, ((w / 2) as i32, (h / 2) as i32))
-        .map_err(err)
-}
 
-/// The legend box, upper right (upper left if the panel asks).
-fn draw_legend<'a, DB, X, Y>(c: Chart<'a, '_, DB, X, Y>, p: &Panel) -> DrawResult<()>
-where
-    DB: DrawingBackend + 'a,
-    X: Axis,
-    Y: Axis,
-{
-    c.configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(180, 180, 180))
-        .label_font((FONT, 13).into_font())
-        .position(if p.legend_left {
-            SeriesLabelPosition::UpperLeft
-        } else {
-            SeriesLabelPosition::UpperRight
-        })
-        .draw()
-        .map_err(err)
+    /// The legend box, upper right (upper left if the panel asks).
+    fn legend(&mut self) -> DrawResult<()> {
+        let Drawing { c, p, .. } = self;
+        c.configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(180, 180, 180))
+            .label_font((FONT, 13).into_font())
+            .position(if p.legend_left {
+                SeriesLabelPosition::UpperLeft
+            } else {
+                SeriesLabelPosition::UpperRight
+            })
+            .draw()
+            .map_err(err)
+    }
 }
 
 #[cfg(test)]
