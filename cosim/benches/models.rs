@@ -149,15 +149,7 @@ fn bench_sim(name: &str, steps: u64, reps: usize) -> (f64, u64, Method, f64) {
 /// ns per Bouc–Wen step with |Δv| ≈ 2 alternating (the Example 2 regime),
 /// for exponent n by `method`.
 fn bench_actuator(n: f64, method: Method, iters: usize, reps: usize) -> f64 {
-    let p = BoucWenParams {
-        mu1: 1.0,
-        mu2: 2.0,
-        beta: 2.0,
-        chi: 1.0,
-        n,
-        max_pieces: 100_000,
-        v_init: 0.0,
-    };
+    let p = BoucWenParams::example2_shaped(2.0, 1.0, n);
     let mut times = Vec::with_capacity(reps);
     for _ in 0..reps {
         let mut bw = BoucWen::with_method(p, method).expect("actuator");

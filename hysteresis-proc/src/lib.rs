@@ -99,6 +99,21 @@ pub struct BoucWenParams {
 }
 
 impl BoucWenParams {
+    /// Example 2's actuator (μ1 = 1, μ2 = 2, the default RK4 cap of 100,000
+    /// pieces, v_{−1} = 0) with the shape (β, χ, n) of docs/MODEL.md §6;
+    /// Example 2 itself is `example2_shaped(2.0, 1.0, 2.0)`.
+    pub fn example2_shaped(beta: f64, chi: f64, n: f64) -> Self {
+        BoucWenParams {
+            mu1: 1.0,
+            mu2: 2.0,
+            beta,
+            chi,
+            n,
+            max_pieces: 100_000,
+            v_init: 0.0,
+        }
+    }
+
     /// From a validated scenario's `[actuator]` (and `controller.v0` for
     /// v_{−1}).
     pub(crate) fn from_scenario(s: &Valid) -> Self {
@@ -681,15 +696,7 @@ mod tests {
     use super::*;
 
     fn params(beta: f64, chi: f64, n: f64) -> BoucWenParams {
-        BoucWenParams {
-            mu1: 1.0,
-            mu2: 2.0,
-            beta,
-            chi,
-            n,
-            max_pieces: 100_000,
-            v_init: 0.0,
-        }
+        BoucWenParams::example2_shaped(beta, chi, n)
     }
 
     /// The final clamp only trims rounding: before it, the closed forms

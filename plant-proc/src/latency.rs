@@ -244,6 +244,14 @@ fn read_replay(dir: &std::path::Path, s: &Valid) -> Result<(Vec<TimingRow>, Actu
 mod tests {
     use super::*;
 
+    /// A temporary folder named `prefix…`, removed on drop.
+    fn scratch(prefix: &str) -> tempfile::TempDir {
+        tempfile::Builder::new()
+            .prefix(prefix)
+            .tempdir()
+            .expect("temp dir")
+    }
+
     fn model(spec: &str) -> Result<LatencyModel, String> {
         let s = shared_types::scenario::load("example2", &Default::default())
             .unwrap_or_else(|e| panic!("example2: {e}"));
@@ -256,10 +264,7 @@ mod tests {
         assert_eq!(mean("none"), Some(0.0));
         assert_eq!(mean("const:2ms,loss:0.5"), Some(2e6));
         assert_eq!(mean("uniform:100us:300us"), Some(2e5));
-        let tmp = tempfile::Builder::new()
-            .prefix("latency-mean-")
-            .tempdir()
-            .expect("temp dir");
+        let tmp = scratch("latency-mean-");
         let dir = tmp.path();
         let f = dir.join("l.hgrm");
         // Half the mass at 10 µs, half at 30 µs: mean 20 µs.
@@ -271,10 +276,7 @@ mod tests {
 
     #[test]
     fn missing_or_malformed_hgrm_is_one_line() {
-        let tmp = tempfile::Builder::new()
-            .prefix("latency-bad-")
-            .tempdir()
-            .expect("temp dir");
+        let tmp = scratch("latency-bad-");
         let dir = tmp.path();
         let bad = dir.join("bad.hgrm");
         std::fs::write(&bad, "hello\n").expect("write");

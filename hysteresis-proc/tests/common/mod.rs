@@ -4,18 +4,10 @@
 
 use hysteresis_proc::{BoucWen, BoucWenError, BoucWenParams};
 
-/// μ1 = 1, μ2 = 2, an RK4 cap of 100,000 pieces, v_{−1} = 0, and the
-/// shape (β, χ, n) of docs/MODEL.md §6.
+/// [`BoucWenParams::example2_shaped`]: Example 2's actuator with the
+/// shape (β, χ, n).
 pub fn params(beta: f64, chi: f64, n: f64) -> BoucWenParams {
-    BoucWenParams {
-        mu1: 1.0,
-        mu2: 2.0,
-        beta,
-        chi,
-        n,
-        max_pieces: 100_000,
-        v_init: 0.0,
-    }
+    BoucWenParams::example2_shaped(beta, chi, n)
 }
 
 /// The middle of the last bracket [lo, hi] ⊂ [0, `hp`] with

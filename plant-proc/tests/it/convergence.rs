@@ -73,18 +73,20 @@ fn slope(points: &[(f64, f64)]) -> f64 {
     (n * sxy - sx * sy) / (n * sxx - sx * sx)
 }
 
+/// The strong errors of `i` fall with dt at a slope within `order`.
+fn assert_strong_order(i: Integrator, order: std::ops::RangeInclusive<f64>) {
+    let e = strong_errors(i);
+    let s = slope(&e);
+    println!("{i:?}: errors {e:?}, slope {s:.3}");
+    assert!(order.contains(&s), "{i:?} slope {s}, errors {e:?}");
+}
+
 #[test]
 fn euler_maruyama_strong_order_half() {
-    let e = strong_errors(Integrator::EulerMaruyama);
-    let s = slope(&e);
-    println!("Euler-Maruyama: errors {e:?}, slope {s:.3}");
-    assert!((0.35..=0.65).contains(&s), "EM slope {s}, errors {e:?}");
+    assert_strong_order(Integrator::EulerMaruyama, 0.35..=0.65);
 }
 
 #[test]
 fn milstein_strong_order_one() {
-    let e = strong_errors(Integrator::Milstein);
-    let s = slope(&e);
-    println!("Milstein: errors {e:?}, slope {s:.3}");
-    assert!((0.8..=1.2).contains(&s), "Milstein slope {s}, errors {e:?}");
+    assert_strong_order(Integrator::Milstein, 0.8..=1.2);
 }

@@ -112,12 +112,12 @@ fn random_without_min_dwell_mean_is_d() {
     assert!(run(&spec, 1, 9, 1e-3, 10_000).iter().all(|&m| m == 1));
 }
 
-/// A Markov chain of rate `rate` [1/s] and jump matrix `jump` (empty:
-/// uniform over the other modes) that starts in mode 1.
-fn markov_from_1(rate: f64, jump: Vec<Vec<f64>>) -> SwitchingSpec {
+/// A Markov chain of 3 modes, rate `rate` [1/s] and jump matrix rows
+/// `jump` (none: uniform over the other modes) that starts in mode 1.
+fn markov_from_1(rate: f64, jump: &[[f64; 3]]) -> SwitchingSpec {
     SwitchingSpec::Markov {
         rate,
-        jump,
+        jump: jump.iter().map(|r| r.to_vec()).collect(),
         initial_mode: 1,
     }
 }
@@ -126,7 +126,7 @@ fn markov_from_1(rate: f64, jump: Vec<Vec<f64>>) -> SwitchingSpec {
 fn markov_mean_holding_and_jump_matrix() {
     let q = 4.0;
     let dt = 1e-3;
-    let spec = markov_from_1(q, vec![]);
+    let spec = markov_from_1(q, &[]);
     let v = run(&spec, 3, 2, dt, 1_000_000);
     let dw = dwells(&v);
     let mean = dw.iter().sum::<usize>() as f64 * dt / dw.len() as f64;
@@ -138,14 +138,8 @@ fn markov_mean_holding_and_jump_matrix() {
     assert!((mean * q - 1.0).abs() < 0.1, "mean holding {mean}");
 
     // deterministic cycle 1 → 2 → 3 → 1 through the jump matrix
-    let spec = markov_from_1(
-        q,
-        vec![
-            vec![0.0, 1.0, 0.0],
-            vec![0.0, 0.0, 1.0],
-            vec![1.0, 0.0, 0.0],
-        ],
-    );
+    let cycle = [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]];
+    let spec = markov_from_1(q, &cycle);
     let v = run(&spec, 3, 2, dt, 200_000);
     // On the grid two jumps within one step (holding < dt, probability
     // 1 − e^{−q dt} ≈ 0.4 %) show as one jump 1 → 3.
@@ -160,14 +154,8 @@ fn markov_mean_holding_and_jump_matrix() {
     }
     assert!(f64::from(succ) / f64::from(total) > 0.98, "{succ}/{total}");
     // a biased row: from 1, go to 3 with probability 0.9
-    let spec = markov_from_1(
-        q,
-        vec![
-            vec![0.0, 0.1, 0.9],
-            vec![1.0, 0.0, 0.0],
-            vec![1.0, 0.0, 0.0],
-        ],
-    );
+    let biased = [[0.0, 0.1, 0.9], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]];
+    let spec = markov_from_1(q, &biased);
     let v = run(&spec, 3, 4, dt, 1_000_000);
     let (mut to2, mut to3) = (0, 0);
     for k in 1..v.len() {

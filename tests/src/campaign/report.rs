@@ -8,6 +8,17 @@ use shared_types::services::Role;
 use std::path::Path;
 use std::time::Duration;
 
+impl super::Trial {
+    /// Its mode, signal and victim, as the report names them.
+    fn names(&self) -> [&'static str; 3] {
+        [
+            self.mode.name(),
+            self.fault.name(),
+            self.victim.process_name(),
+        ]
+    }
+}
+
 impl TrialResult {
     /// Each failed check and its detail, `; `-separated (empty if none).
     fn failures_text(&self) -> String {
@@ -30,12 +41,10 @@ impl TrialResult {
         } else {
             self.failures_text()
         };
+        let [mode, fault, victim] = t.names();
         format!(
-            "#{:<3} {:<8} {} {:<15} at step {:>5} (seed {:>7}): detected in {det}, exit {}: {verdict}",
+            "#{:<3} {mode:<8} {fault} {victim:<15} at step {:>5} (seed {:>7}): detected in {det}, exit {}: {verdict}",
             t.index,
-            t.mode.name(),
-            t.fault.name(),
-            t.victim.process_name(),
             t.step,
             t.seed,
             self.exit.map_or("-".to_string(), |e| e.to_string()),
@@ -59,12 +68,10 @@ pub fn write_csv(path: &Path, results: &[TrialResult]) -> Result<(), String> {
             Replay::NotReplayable(why) => format!("not replayable: {why}"),
         };
         let failures = r.failures_text();
+        let [mode, fault, victim] = t.names();
         s += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{mode},{fault},{victim},{},{},{},{},{},{},{},{},{},{},{}\n",
             t.index,
-            t.mode.name(),
-            t.fault.name(),
-            t.victim.process_name(),
             t.seed,
             t.step,
             r.committed_at,

@@ -108,12 +108,24 @@ pub fn fingerprint(args: &[&str]) -> String {
     format!("{:016x}", s.fingerprint())
 }
 
+/// Flags for one process of a [`Run`] beyond the shared ones.
+#[derive(Debug, Default, Clone, Copy)]
+struct Only<'a> {
+    client: &'a [&'a str],
+    act: &'a [&'a str],
+    plant: &'a [&'a str],
+}
+
 impl Run {
     /// Start plant-proc and hysteresis-proc with `args` (scenario and mode
     /// flags) in a fresh domain, and `py script client_args` in the
     /// controller's role with the same flags.
     pub fn start(tag: &str, py: &Path, script: &str, args: &[&str], client_args: &[&str]) -> Run {
-        Self::spawn(tag, py, script, args, client_args, &[], &[])
+        let flags = Only {
+            client: client_args,
+            ..Only::default()
+        };
+        Self::spawn(tag, py, script, args, flags)
     }
 
     /// As [`Self::start`], with `rust_only` flags for plant-proc and
@@ -128,18 +140,15 @@ impl Run {
     ) -> Run {
         let mut p = rust_only.to_vec();
         p.extend(plant_only);
-        Self::spawn(tag, py, script, args, &[], rust_only, &p)
+        let flags = Only {
+            act: rust_only,
+            plant: &p,
+            ..Only::default()
+        };
+        Self::spawn(tag, py, script, args, flags)
     }
 
-    fn spawn(
-        tag: &str,
-        py: &Path,
-        script: &str,
-        args: &[&str],
-        client_args: &[&str],
-        act_only: &[&str],
-        plant_only: &[&str],
-    ) -> Run {
+    fn spawn(tag: &str, py: &Path, script: &str, args: &[&str], only: Only) -> Run {
         let dir = Scratch::new(tag);
         let out = dir.join("run");
         let domain = unique_domain(tag);
@@ -158,15 +167,15 @@ impl Run {
             cmd.stdout(Stdio::null()).stderr(Stdio::piped());
         };
         let mut plant = Command::new(&b.plant);
-        plant.args(&common).args(plant_only).arg("--out").arg(&out);
+        plant.args(&common).args(only.plant).arg("--out").arg(&out);
         quiet(&mut plant);
         let mut act = Command::new(&b.act);
-        act.args(&common).args(act_only);
+        act.args(&common).args(only.act);
         quiet(&mut act);
         let mut cl = Command::new(py);
         cl.arg(client(script))
             .args(&common)
-            .args(client_args)
+            .args(only.client)
             .env("COSIM_BIN", profile_dir())
             .env_remove("COSIM_FINGERPRINT");
         quiet(&mut cl);

@@ -227,10 +227,22 @@ fn steps_in(evs: &[Ev]) -> u64 {
     evs.iter().filter(|e| matches!(e, Ev::Step(..))).count() as u64
 }
 
-fn assert_torn_run_renders_its_committed_rows(tag: &str, pick: impl Fn(&[Ev]) -> Tear) {
+/// A writer killed after word `word` of the slot written by event `pick`
+/// (its index in the events and its slot) leaves a record that renders
+/// exactly the committed rows, byte-equal to a reference fed only them.
+fn assert_torn_run_renders_its_committed_rows(
+    tag: &str,
+    word: impl Fn(super::layout::Slot) -> usize,
+    pick: impl Fn(&[Ev]) -> (usize, u64),
+) {
     const STEPS: u64 = 40_000;
     let evs = events(STEPS, 11);
-    let tear = pick(&evs);
+    let (index, slot) = pick(&evs);
+    let tear = Tear {
+        index,
+        slot,
+        word: word(super::layout::Slot::new(N)),
+    };
     let crashed = killed_between_words(&format!("{tag}-killed"), STEPS, &evs, &tear);
     let committed = steps_in(&evs[..tear.index]);
     let (info, r) = render(crashed.path()).expect("recover renders the killed record");
@@ -252,62 +264,55 @@ fn assert_torn_run_renders_its_committed_rows(tag: &str, pick: impl Fn(&[Ev]) ->
 
 #[test]
 fn a_writer_killed_between_the_words_of_a_step_keeps_exactly_the_committed_rows() {
-    let s = super::layout::Slot::new(N);
-    assert_torn_run_renders_its_committed_rows("step", |evs| {
-        // σ and x_0 of step 30,000 written; x_1, ΔW and the counter not.
-        let index = evs
-            .iter()
-            .position(|e| matches!(e, Ev::Step(k, ..) if *k == 30_000))
-            .expect("step 30,000");
-        Tear {
-            index,
-            slot: 30_000,
-            word: s.x(0),
-        }
-    });
+    // σ and x_0 of step 30,000 written; x_1, ΔW and the counter not.
+    assert_torn_run_renders_its_committed_rows(
+        "step",
+        |s| s.x(0),
+        |evs| {
+            let index = evs
+                .iter()
+                .position(|e| matches!(e, Ev::Step(k, ..) if *k == 30_000))
+                .expect("step 30,000");
+            (index, 30_000)
+        },
+    );
 }
 
 #[test]
 fn a_writer_killed_between_the_words_of_a_control_sample_keeps_exactly_the_committed_rows() {
-    let s = super::layout::Slot::new(N);
-    assert_torn_run_renders_its_committed_rows("control", |evs| {
-        // y_d and z_0 of ControlSample j written; the rest and its presence not.
-        let (index, j) = evs
-            .iter()
-            .enumerate()
-            .find_map(|(i, e)| match e {
-                Ev::Control(j, at, _) if *j >= 30_000 && at / DT_NS == *j => Some((i, *j)),
-                _ => None,
-            })
-            .expect("a control sample on time");
-        Tear {
-            index,
-            slot: j,
-            word: s.z(0),
-        }
-    });
+    // y_d and z_0 of ControlSample j written; the rest and its presence not.
+    assert_torn_run_renders_its_committed_rows(
+        "control",
+        |s| s.z(0),
+        |evs| {
+            evs.iter()
+                .enumerate()
+                .find_map(|(i, e)| match e {
+                    Ev::Control(j, at, _) if *j >= 30_000 && at / DT_NS == *j => Some((i, *j)),
+                    _ => None,
+                })
+                .expect("a control sample on time")
+        },
+    );
 }
 
 #[test]
 fn a_writer_killed_between_the_words_of_a_late_sample_keeps_exactly_the_committed_rows() {
-    let s = super::layout::Slot::new(N);
-    assert_torn_run_renders_its_committed_rows("late", |evs| {
-        // ς of a late ActuatorSample j (its row already committed) written;
-        // u, the latency and its presence not.
-        let (index, j) = evs
-            .iter()
-            .enumerate()
-            .find_map(|(i, e)| match e {
-                Ev::Actuator(j, at, ..) if *j >= 30_000 && at / DT_NS > *j => Some((i, *j)),
-                _ => None,
-            })
-            .expect("a late actuator sample");
-        Tear {
-            index,
-            slot: j,
-            word: s.varsigma(),
-        }
-    });
+    // ς of a late ActuatorSample j (its row already committed) written;
+    // u, the latency and its presence not.
+    assert_torn_run_renders_its_committed_rows(
+        "late",
+        |s| s.varsigma(),
+        |evs| {
+            evs.iter()
+                .enumerate()
+                .find_map(|(i, e)| match e {
+                    Ev::Actuator(j, at, ..) if *j >= 30_000 && at / DT_NS > *j => Some((i, *j)),
+                    _ => None,
+                })
+                .expect("a late actuator sample")
+        },
+    );
 }
 
 #[test]

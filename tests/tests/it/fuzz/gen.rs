@@ -386,7 +386,11 @@ pub fn tree_edit() -> impl Strategy<Value = TreeEdit> {
 
 /// A parsed TOML or JSON tree, as [`TreeEdit`]s see it.
 trait Tree: Clone {
-    fn leaf(l: &Leaf) -> Self;
+    fn float(f: f64) -> Self;
+    fn int(i: i64) -> Self;
+    fn string(s: &str) -> Self;
+    fn boolean(b: bool) -> Self;
+    fn empty_table() -> Self;
     fn array(v: Vec<Self>) -> Self;
     /// The key of child `i` (modulo the number of keys) of a non-empty
     /// table; `None` for anything else.
@@ -396,89 +400,93 @@ trait Tree: Clone {
     /// Inserts into a table; does nothing to anything else.
     fn insert(&mut self, k: String, v: Self);
     fn array_mut(&mut self) -> Option<&mut Vec<Self>>;
+
+    fn leaf(l: &Leaf) -> Self {
+        match l {
+            Leaf::F(f) => Self::float(*f),
+            Leaf::I(i) => Self::int(*i),
+            Leaf::S(s) => Self::string(s),
+            Leaf::B(b) => Self::boolean(*b),
+            Leaf::Floats(v) => Self::array(v.iter().map(|f| Self::float(*f)).collect()),
+            Leaf::Strings(v) => Self::array(v.iter().map(|s| Self::string(s)).collect()),
+            Leaf::Pairs(v) => Self::array(
+                v.iter()
+                    .map(|(t, m)| Self::array(vec![Self::float(*t), Self::int(*m)]))
+                    .collect(),
+            ),
+            Leaf::Table => Self::empty_table(),
+        }
+    }
+}
+
+/// The table and array methods of [`Tree`], alike for both value types
+/// but for the names of their table accessors.
+macro_rules! table_methods {
+    ($table:ident, $table_mut:ident) => {
+        fn key_at(&self, i: u16) -> Option<String> {
+            let t = self.$table().filter(|t| !t.is_empty())?;
+            t.keys().nth(usize::from(i) % t.len()).cloned()
+        }
+        fn get_mut(&mut self, k: &str) -> Option<&mut Self> {
+            self.$table_mut()?.get_mut(k)
+        }
+        fn remove(&mut self, k: &str) -> Option<Self> {
+            self.$table_mut()?.remove(k)
+        }
+        fn insert(&mut self, k: String, v: Self) {
+            if let Some(t) = self.$table_mut() {
+                t.insert(k, v);
+            }
+        }
+        fn array_mut(&mut self) -> Option<&mut Vec<Self>> {
+            self.as_array_mut()
+        }
+    };
 }
 
 impl Tree for toml::Value {
-    fn leaf(l: &Leaf) -> Self {
-        use toml::Value as V;
-        match l {
-            Leaf::F(f) => V::Float(*f),
-            Leaf::I(i) => V::Integer(*i),
-            Leaf::S(s) => V::String(s.clone()),
-            Leaf::B(b) => V::Boolean(*b),
-            Leaf::Floats(v) => V::Array(v.iter().map(|f| V::Float(*f)).collect()),
-            Leaf::Strings(v) => V::Array(v.iter().map(|s| V::String(s.clone())).collect()),
-            Leaf::Pairs(v) => V::Array(
-                v.iter()
-                    .map(|(t, m)| V::Array(vec![V::Float(*t), V::Integer(*m)]))
-                    .collect(),
-            ),
-            Leaf::Table => V::Table(toml::Table::new()),
-        }
+    fn float(f: f64) -> Self {
+        toml::Value::Float(f)
+    }
+    fn int(i: i64) -> Self {
+        toml::Value::Integer(i)
+    }
+    fn string(s: &str) -> Self {
+        toml::Value::String(s.to_string())
+    }
+    fn boolean(b: bool) -> Self {
+        toml::Value::Boolean(b)
+    }
+    fn empty_table() -> Self {
+        toml::Value::Table(toml::Table::new())
     }
     fn array(v: Vec<Self>) -> Self {
         toml::Value::Array(v)
     }
-    fn key_at(&self, i: u16) -> Option<String> {
-        let t = self.as_table().filter(|t| !t.is_empty())?;
-        t.keys().nth(usize::from(i) % t.len()).cloned()
-    }
-    fn get_mut(&mut self, k: &str) -> Option<&mut Self> {
-        self.as_table_mut()?.get_mut(k)
-    }
-    fn remove(&mut self, k: &str) -> Option<Self> {
-        self.as_table_mut()?.remove(k)
-    }
-    fn insert(&mut self, k: String, v: Self) {
-        if let Some(t) = self.as_table_mut() {
-            t.insert(k, v);
-        }
-    }
-    fn array_mut(&mut self) -> Option<&mut Vec<Self>> {
-        self.as_array_mut()
-    }
+    table_methods!(as_table, as_table_mut);
 }
 
 impl Tree for serde_json::Value {
-    fn leaf(l: &Leaf) -> Self {
-        use serde_json::Value as V;
-        let num = |f: f64| serde_json::Number::from_f64(f).map_or(V::Null, V::Number);
-        match l {
-            Leaf::F(f) => num(*f),
-            Leaf::I(i) => V::from(*i),
-            Leaf::S(s) => V::String(s.clone()),
-            Leaf::B(b) => V::Bool(*b),
-            Leaf::Floats(v) => V::Array(v.iter().map(|f| num(*f)).collect()),
-            Leaf::Strings(v) => V::Array(v.iter().map(|s| V::String(s.clone())).collect()),
-            Leaf::Pairs(v) => V::Array(
-                v.iter()
-                    .map(|(t, m)| V::Array(vec![num(*t), V::from(*m)]))
-                    .collect(),
-            ),
-            Leaf::Table => V::Object(serde_json::Map::new()),
-        }
+    /// A non-finite float (which JSON cannot hold) becomes null.
+    fn float(f: f64) -> Self {
+        serde_json::Number::from_f64(f).map_or(serde_json::Value::Null, serde_json::Value::Number)
+    }
+    fn int(i: i64) -> Self {
+        serde_json::Value::from(i)
+    }
+    fn string(s: &str) -> Self {
+        serde_json::Value::String(s.to_string())
+    }
+    fn boolean(b: bool) -> Self {
+        serde_json::Value::Bool(b)
+    }
+    fn empty_table() -> Self {
+        serde_json::Value::Object(serde_json::Map::new())
     }
     fn array(v: Vec<Self>) -> Self {
         serde_json::Value::Array(v)
     }
-    fn key_at(&self, i: u16) -> Option<String> {
-        let t = self.as_object().filter(|t| !t.is_empty())?;
-        t.keys().nth(usize::from(i) % t.len()).cloned()
-    }
-    fn get_mut(&mut self, k: &str) -> Option<&mut Self> {
-        self.as_object_mut()?.get_mut(k)
-    }
-    fn remove(&mut self, k: &str) -> Option<Self> {
-        self.as_object_mut()?.remove(k)
-    }
-    fn insert(&mut self, k: String, v: Self) {
-        if let Some(t) = self.as_object_mut() {
-            t.insert(k, v);
-        }
-    }
-    fn array_mut(&mut self) -> Option<&mut Vec<Self>> {
-        self.as_array_mut()
-    }
+    table_methods!(as_object, as_object_mut);
 }
 
 /// Follow `path` from `v` and do `op` there.
