@@ -429,6 +429,13 @@ fn num(v: Option<f64>, digits: usize) -> String {
         .map_or("n/a".into(), |x| format!("{x:.digits$}"))
 }
 
+/// `v` in scientific notation, 4 decimals ("1.2346e-3"); "n/a" for none or
+/// a NaN (an E[Σ z_j⁴] over a controller without z2..zn).
+pub(crate) fn sci(v: Option<f64>) -> String {
+    v.filter(|x| !x.is_nan())
+        .map_or("n/a".into(), |x| format!("{x:.4e}"))
+}
+
 impl McReport {
     /// A few lines for the terminal.
     pub fn human(&self) -> String {
@@ -466,9 +473,7 @@ impl McReport {
                 "at t = {} s over {} surviving paths: E[Σ z_j^4] = {}, z1 5/50/95 % = {} / {} / {}\n",
                 last.t,
                 last.alive,
-                last.e_sum_z4
-                    .filter(|v| !v.is_nan())
-                    .map_or("n/a".into(), |v| format!("{v:.4e}")),
+                sci(last.e_sum_z4),
                 num(last.z1_q05, 4),
                 num(last.z1_q50, 4),
                 num(last.z1_q95, 4),

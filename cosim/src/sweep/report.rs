@@ -255,11 +255,7 @@ impl SweepReport {
                 .summary
                 .as_ref()
                 .map_or("n/a".to_string(), |d| format!("{:.4}", d.mean));
-            let e4 = p
-                .e_sum_z4
-                .mean_second_half
-                .filter(|v| !v.is_nan())
-                .map_or("n/a".to_string(), |v| format!("{v:.4e}"));
+            let e4 = crate::mc::report::sci(p.e_sum_z4.mean_second_half);
             s += &format!(
                 "{:<28} {:>8.3} {:>9.4} {:>10.4} {:>12} {:>16}\n",
                 p.latency, p.delay_mean_dt, p.misses.rate, p.diverged.fraction, z1, e4
