@@ -310,11 +310,8 @@ impl SwitchingSpec {
                 min_dwell,
                 initial_mode,
             } => {
-                finite("switching.mean_dwell", *mean_dwell)?;
+                positive("switching.mean_dwell", *mean_dwell)?;
                 finite("switching.min_dwell", *min_dwell)?;
-                if *mean_dwell <= 0.0 {
-                    return Err(invalid("switching.mean_dwell", "must be > 0"));
-                }
                 if *min_dwell < 0.0 {
                     return Err(invalid("switching.min_dwell", "must be >= 0"));
                 }
