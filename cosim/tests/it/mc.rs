@@ -225,8 +225,7 @@ fn sharded_runs_merge_to_the_single_run() {
         let mut a: Vec<&str> = run.to_vec();
         a.extend_from_slice(&["--paths", "9", "--quiet"]);
         a.extend_from_slice(extra);
-        let (code, _, err) = cosim(&a);
-        assert_eq!(code, Some(0), "cosim {a:?}: {err}");
+        cosim_ok(&a);
     };
     let single = dir.path().join("single");
     run(&["--threads", "2", "--out", s(&single)]);
@@ -246,8 +245,7 @@ fn sharded_runs_merge_to_the_single_run() {
         let mut a = vec!["mc-merge"];
         a.extend(shards.iter().map(|p| s(p)));
         a.extend(["--out", s(&merged)]);
-        let (code, out, err) = cosim(&a);
-        assert_eq!(code, Some(0), "merge of {n} shards: {err}");
+        let out = cosim_ok(&a);
         assert!(out.contains("merged from"), "{out}");
         for f in MERGED {
             assert_eq!(

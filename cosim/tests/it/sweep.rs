@@ -4,7 +4,7 @@
 //! that does not grow with the paths, measured run folders read, and bad
 //! input refused in one line with a non-zero exit.
 
-use crate::common::{assert_figure, cosim, s, scenario, temp_dir};
+use crate::common::{assert_figure, cosim, cosim_ok, s, scenario, temp_dir};
 use cosim::mc::{self, McConfig, PathFold};
 use cosim::sweep::stats::PointStats;
 use plant_proc::WorldConfig;
@@ -18,8 +18,7 @@ use std::path::Path;
 /// is given the real-time statistics of a 10 kHz loop (p50 30 µs, p99
 /// 80 µs, 5 % misses).
 fn fake_realtime_run(dir: &Path) {
-    let (code, _, err) = cosim(&["sim", "--duration", "0.05", "--out", s(dir)]);
-    assert_eq!(code, Some(0), "{err}");
+    cosim_ok(&["sim", "--duration", "0.05", "--out", s(dir)]);
     let mut sum = Summary::read(dir).expect("summary");
     sum.mode = RunMode::Realtime;
     sum.timing.deadline_misses = sum.steps / 20;
@@ -85,8 +84,7 @@ fn sweep_json_does_not_depend_on_thread_count() {
     fake_realtime_run(&rt);
     let (d1, d2) = (dir.path().join("t1"), dir.path().join("t2"));
     for (d, t) in [(&d1, "1"), (&d2, "2")] {
-        let (code, out, err) = cosim(&sweep_args(s(d), t, s(&rt)));
-        assert_eq!(code, Some(0), "{err}");
+        let out = cosim_ok(&sweep_args(s(d), t, s(&rt)));
         assert!(out.contains("const:1500us"), "{out}");
     }
     let a = std::fs::read(d1.join("sweep.json")).expect("sweep.json");
@@ -114,8 +112,7 @@ fn sweep_json_does_not_depend_on_thread_count() {
     assert_eq!(j.points[2].delay_mean_dt, 0.4);
     // `cosim plot` redraws a sweep folder from sweep.json.
     std::fs::remove_file(d1.join("sweep.png")).expect("rm");
-    let (code, _, err) = cosim(&["plot", s(&d1)]);
-    assert_eq!(code, Some(0), "{err}");
+    cosim_ok(&["plot", s(&d1)]);
     assert_figure(&d1, "sweep");
 }
 
@@ -252,7 +249,7 @@ fn bad_input_is_one_line_and_non_zero() {
     std::fs::create_dir_all(&bad_summary).expect("mkdir");
     std::fs::write(bad_summary.join("summary.json"), "{\"scenario\": 3}\n").expect("write");
     let in_process = dir.path().join("in-process");
-    let (code, _, err) = cosim(&[
+    cosim_ok(&[
         "sim",
         "--duration",
         "0.05",
@@ -261,7 +258,6 @@ fn bad_input_is_one_line_and_non_zero() {
         "--out",
         s(&in_process),
     ]);
-    assert_eq!(code, Some(0), "{err}");
     let hgrm_missing = format!("hgrm:{}", dir.path().join("absent.hgrm").display());
     let hgrm_bad = format!("hgrm:{}", bad_hgrm.display());
     let replay = format!("replay:{}", in_process.display());
