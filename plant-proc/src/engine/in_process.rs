@@ -4,8 +4,7 @@
 //! `cosim sweep`). No IPC, no clock: the latency model says when each
 //! answer arrives.
 
-use super::{deliver, write_x, Peers, Tick};
-use crate::world::{Begun, World};
+use super::{write_x, Peers, Round};
 use shared_types::record::{RecordError, Sink};
 use shared_types::ring::{self, Stage};
 use shared_types::wire::{ActuatorSample, ControlSample, PlantSample, Zeroed, NONE};
@@ -62,15 +61,9 @@ where
     type Error = RecordError;
 
     #[inline]
-    fn exchange<S: Sink>(
-        &mut self,
-        b: &Begun,
-        _tick: &Tick,
-        world: &mut World,
-        sink: &mut S,
-    ) -> Result<(), RecordError> {
+    fn exchange<S: Sink>(&mut self, round: &mut Round<'_, S>) -> Result<(), RecordError> {
         self.plant = PlantSample::zeroed();
-        write_x(b, self.n, &mut self.plant);
+        write_x(round.b, self.n, &mut self.plant);
         self.control = ControlSample::zeroed();
         ring::respond(
             &mut self.ctrl,
@@ -85,7 +78,7 @@ where
             &mut self.act_last,
             &mut self.actuator,
         );
-        deliver(world, b.k, &self.control, &self.actuator, sink);
+        round.deliver(&self.control, &self.actuator);
         Ok(())
     }
 }

@@ -8,7 +8,7 @@
 //!
 //! Data path of step k: [`Clock::tick`] → [`World::begin`] (σ_k, the check
 //! of x_k) → [`Peers::exchange`] (x_k out, the answers delivered to the
-//! world with [`deliver`] or with their measured arrival times) →
+//! world with [`Round::deliver`] or with their measured arrival times) →
 //! [`World::finish`] (the window, ΔW_k, the record, x_{k+1}) → the sink's
 //! health ([`Sink::error`]) → [`Peers::stepped`].
 
@@ -48,21 +48,58 @@ impl Clock for Virtual {
     }
 }
 
+/// Step k as the peers close it: the begun step and its tick, and the
+/// world that takes the answers (recording into the sink).
+#[derive(Debug)]
+pub struct Round<'a, S> {
+    /// The begun step: k, t_k, σ_k, x_k and the skip flags.
+    pub b: &'a Begun,
+    /// What time it is for step k.
+    pub tick: Tick,
+    /// The world that takes the answers.
+    pub world: &'a mut World,
+    /// Where the world records them.
+    pub sink: &'a mut S,
+}
+
+impl<S: Sink> Round<'_, S> {
+    /// The step, k.
+    #[inline]
+    pub fn k(&self) -> u64 {
+        self.b.k
+    }
+
+    /// The answers to PlantSample k that came back together (in-process
+    /// and lockstep), handed to the world by the ring's rules: a sample
+    /// the controller skipped means the actuator skipped it too;
+    /// otherwise v_k, then u_k (or the actuator's refusal, or its skip).
+    /// Their arrival times are the latency model's.
+    #[inline]
+    pub(crate) fn deliver(&mut self, c: &ControlSample, a: &ActuatorSample) {
+        use shared_types::record::Missing;
+        let (k, world, sink) = (self.b.k, &mut *self.world, &mut *self.sink);
+        if ring::skipped(&c.header) {
+            world.missing(k, Missing::CtrlSkipped, sink);
+            return;
+        }
+        world.control(k, &ring::control_record(c), None, sink);
+        if ring::skipped(&a.header) {
+            world.missing(k, Missing::ActSkipped, sink);
+        } else {
+            let error = ring::actuator_failed(a);
+            world.actuator(k, &ring::actuator_record(a), a.v, error, None, sink);
+        }
+    }
+}
+
 /// How the ring is closed for step k.
 pub trait Peers {
     /// Why the ring could not be closed (a peer, a signal, the record).
     type Error: From<RecordError>;
 
-    /// Publish x_k of step `b` and hand every sample that comes back
-    /// before the deadline of `tick` to `world` (which records into
-    /// `sink`).
-    fn exchange<S: Sink>(
-        &mut self,
-        b: &Begun,
-        tick: &Tick,
-        world: &mut World,
-        sink: &mut S,
-    ) -> Result<(), Self::Error>;
+    /// Publish x_k of the round's step and hand every sample that comes
+    /// back before the deadline of its tick to its world.
+    fn exchange<S: Sink>(&mut self, round: &mut Round<'_, S>) -> Result<(), Self::Error>;
 
     /// Step k is finished (its record committed).
     #[inline]
@@ -112,9 +149,13 @@ pub fn step<P: Peers, C: Clock, S: Sink>(
     let Some(b) = world.begin()? else {
         return Ok(false);
     };
-    peers
-        .exchange(&b, &tick, world, sink)
-        .map_err(Stop::Failed)?;
+    let mut round = Round {
+        b: &b,
+        tick,
+        world: &mut *world,
+        sink: &mut *sink,
+    };
+    peers.exchange(&mut round).map_err(Stop::Failed)?;
     world.finish(sink)?;
     if let Some(e) = sink.error() {
         return Err(Stop::Failed(e.clone().into()));
@@ -151,31 +192,4 @@ pub(crate) fn write_x(b: &Begun, n: u32, p: &mut PlantSample) {
     p.header.set_flags(b.skip.flags());
     p.sigma = b.sigma;
     p.x = b.x;
-}
-
-/// The answers to PlantSample k that came back together (in-process and
-/// lockstep), handed to the world by the ring's rules: a sample the
-/// controller skipped means the actuator skipped it too; otherwise v_k,
-/// then u_k (or the actuator's refusal, or its skip). Their arrival times
-/// are the latency model's.
-#[inline]
-pub(crate) fn deliver<S: Sink>(
-    world: &mut World,
-    k: u64,
-    c: &ControlSample,
-    a: &ActuatorSample,
-    sink: &mut S,
-) {
-    use shared_types::record::Missing;
-    if ring::skipped(&c.header) {
-        world.missing(k, Missing::CtrlSkipped, sink);
-        return;
-    }
-    world.control(k, &ring::control_record(c), None, sink);
-    if ring::skipped(&a.header) {
-        world.missing(k, Missing::ActSkipped, sink);
-    } else {
-        let error = ring::actuator_failed(a);
-        world.actuator(k, &ring::actuator_record(a), a.v, error, None, sink);
-    }
 }

@@ -1,21 +1,20 @@
 //! Lockstep peers: the ring closed over a transport with one sample in
 //! flight per hop and nothing dropped. Per step: publish x_k (with a
 //! replayed skip's flag), receive ControlSample k and ActuatorSample k,
-//! hand them to the world by the ring's rules ([`engine::deliver`], whose
+//! hand them to the world by the ring's rules ([`Round::deliver`], whose
 //! latency model says when they arrive: at once by default). The round
 //! trip and its five segments are timed. The loop is the engine's, with
 //! virtual time: the same loop as `cosim sim`.
 
-use super::outcome::{LoopResult, Outcome};
+use super::outcome::LoopResult;
 use super::ports::{check_seq, Ports};
-use super::{Link, PlantConfig};
-use crate::engine::{self, Peers, Tick, Virtual};
-use crate::world::{Begun, World};
+use crate::engine::{self, Peers, Round, Virtual};
+use crate::world::World;
 use shared_types::record::hist::LatencyHist;
 use shared_types::record::summary::{LockstepStats, Segments};
 use shared_types::record::{Recorder, Sink};
 use shared_types::runtime::clock::mono_ns;
-use shared_types::runtime::signals::stop_requested;
+use shared_types::runtime::signals::check_stop;
 use shared_types::runtime::transport::{Transport, Tx};
 use shared_types::runtime::wait::{Expect, Waiter};
 use shared_types::runtime::NodeError;
@@ -37,17 +36,9 @@ impl<Tr: Transport> Peers for Lockstep<'_, Tr> {
     type Error = NodeError;
 
     #[inline]
-    fn exchange<S: Sink>(
-        &mut self,
-        b: &Begun,
-        _tick: &Tick,
-        world: &mut World,
-        sink: &mut S,
-    ) -> Result<(), NodeError> {
-        if let Some(sig) = stop_requested() {
-            return Err(NodeError::Interrupted(sig));
-        }
-        let (k, n) = (b.k, self.n);
+    fn exchange<S: Sink>(&mut self, round: &mut Round<'_, S>) -> Result<(), NodeError> {
+        check_stop()?;
+        let (b, k, n) = (round.b, round.k(), self.n);
         self.ports.tx.send_with(|p| {
             engine::write_x(b, n, p);
             p.header.stamps.plant_send_ns = mono_ns();
@@ -66,7 +57,7 @@ impl<Tr: Transport> Peers for Lockstep<'_, Tr> {
         let a = self.waiter.recv(&mut self.ports.rx_act, act)?;
         let recv_ns = mono_ns();
         check_seq(&a.header, Role::Actuator, "ActuatorSample", k)?;
-        engine::deliver(world, k, &c, &a, sink);
+        round.deliver(&c, &a);
         self.cap_hits = a.cap_hits;
         let st = &a.header.stamps;
         self.round_trip
@@ -86,29 +77,24 @@ impl<Tr: Transport> Peers for Lockstep<'_, Tr> {
     }
 }
 
-/// Step until done, shut down, render.
+/// Step until done, then shut the ring down.
 pub(super) fn run<Tr: Transport>(
-    link: Link<Tr>,
-    cfg: &PlantConfig,
-    mut world: World,
-    mut rec: Recorder,
-) -> Outcome {
-    let Link {
-        mut ports,
-        waiter,
-        transport,
-    } = link;
+    ports: &mut Ports<Tr>,
+    waiter: &Waiter,
+    world: &mut World,
+    rec: &mut Recorder,
+) -> LoopResult {
     let n = world.order() as u32;
     let mut peers = Lockstep {
-        ports: &mut ports,
-        waiter,
+        ports: &mut *ports,
+        waiter: *waiter,
         n,
         round_trip: LatencyHist::new(),
         seg: Default::default(),
         cap_hits: 0,
     };
     let start = Instant::now();
-    let end = engine::run(&mut world, &mut peers, &mut Virtual, &mut rec);
+    let end = engine::run(world, &mut peers, &mut Virtual, rec);
     let wall_s = start.elapsed().as_secs_f64();
     let Lockstep {
         round_trip,
@@ -116,12 +102,11 @@ pub(super) fn run<Tr: Transport>(
         cap_hits,
         ..
     } = peers;
-    ports.shutdown(&end, rec.committed(), n, &waiter);
+    ports.shutdown(&end, rec.committed(), n, waiter);
     let [p2c, cc, c2a, ac, a2p] = seg.map(|h| h.stats());
-    let r = LoopResult {
+    LoopResult {
         end,
         wall_s,
-        transport,
         cap_hits,
         lockstep: Some(LockstepStats {
             round_trip_ns: round_trip.stats(),
@@ -133,7 +118,6 @@ pub(super) fn run<Tr: Transport>(
                 act_to_plant: a2p,
             },
         }),
-        realtime: None,
-    };
-    Outcome::finish(r, rec, &world, cfg)
+        ..LoopResult::default()
+    }
 }

@@ -203,38 +203,25 @@ fn run_opened<Tr: Transport>(
 }
 
 /// Run the plant over `tr` with a ready world and record: connect to the
-/// two peers, then the mode's loop.
+/// two peers, run the mode's loop (which shuts the ring down), and render
+/// the outcome.
 pub(crate) fn run<Tr: Transport>(
     mut tr: Tr,
     cfg: &PlantConfig,
-    world: World,
-    rec: Recorder,
+    mut world: World,
+    mut rec: Recorder,
 ) -> Outcome {
     let transport = tr.name();
-    let ports = match ports::connect(&mut tr, &cfg.hello, cfg.timeout) {
+    let mut ports = match ports::connect(&mut tr, &cfg.hello, cfg.timeout) {
         Ok(p) => p,
         Err(e) => return Outcome::finish(LoopResult::failed(e, transport), rec, &world, cfg),
     };
-    let link = Link {
-        ports,
-        waiter: Waiter::new(cfg.wait, cfg.timeout),
-        transport,
+    let waiter = Waiter::new(cfg.wait, cfg.timeout);
+    let r = match cfg.mode {
+        Mode::Lockstep => lockstep::run(&mut ports, &waiter, &mut world, &mut rec),
+        Mode::Realtime => realtime::run(&mut ports, &waiter, cfg, &mut world, &mut rec),
     };
-    match cfg.mode {
-        Mode::Lockstep => lockstep::run(link, cfg, world, rec),
-        Mode::Realtime => realtime::run(link, cfg, world, rec),
-    }
-}
-
-/// The plant connected to its two peers: what both modes' loops start from.
-#[derive(Debug)]
-pub(crate) struct Link<Tr: Transport> {
-    /// The three ports and the peers' Hellos.
-    pub(crate) ports: ports::Ports<Tr>,
-    /// How samples are awaited (the flags' strategy and timeout).
-    pub(crate) waiter: Waiter,
-    /// The transport's name, for the summary.
-    pub(crate) transport: &'static str,
+    Outcome::finish(LoopResult { transport, ..r }, rec, &world, cfg)
 }
 
 /// `run_opened` for tests: the in-memory transport. A hook of the

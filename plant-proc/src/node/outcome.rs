@@ -20,13 +20,8 @@ pub(crate) type End = crate::engine::End<NodeError>;
 impl LoopResult {
     /// A loop that could not start.
     pub(crate) fn failed(e: NodeError, transport: &'static str) -> Self {
-        Self::failed_end(End::Failed(e), transport)
-    }
-
-    /// A loop that ended before its first step.
-    pub(crate) fn failed_end(end: End, transport: &'static str) -> Self {
         LoopResult {
-            end,
+            end: End::Failed(e),
             transport,
             ..LoopResult::default()
         }

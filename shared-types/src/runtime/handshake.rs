@@ -7,7 +7,7 @@
 //! every process reports the mismatch, not a timeout.
 
 use super::error::NodeError;
-use super::signals::stop_requested;
+use super::signals::check_stop;
 use super::transport::Peers;
 use crate::scenario::Scenario;
 use crate::services::{Role, PROTOCOL_VERSION};
@@ -145,9 +145,7 @@ impl HelloCollector {
     /// Between two polls of a handshake: a stop request or the timeout
     /// (counted from `start`) ends it with its error, else pause 1 ms.
     pub(crate) fn pause(&self, start: Instant, timeout: Duration) -> Result<(), NodeError> {
-        if let Some(sig) = stop_requested() {
-            return Err(NodeError::Interrupted(sig));
-        }
+        check_stop()?;
         if start.elapsed() >= timeout {
             return Err(NodeError::HandshakeTimeout {
                 missing: self.missing(),

@@ -19,7 +19,7 @@ use super::alloc_count::{AllocSnapshot, WARMUP};
 use super::clock::{mono_ns, sleep_until};
 use super::error::NodeError;
 use super::mode::Mode;
-use super::signals::stop_requested;
+use super::signals::check_stop;
 use super::transport::{Rx, Transport, Tx, Wire};
 use super::wait::{Expect, WaitStrategy, Waiter};
 use crate::ring::{self, Hop, Stage};
@@ -173,9 +173,7 @@ where
         // A SIGINT/SIGTERM sent to us: checked every step, as the plant
         // does (the wait looks only when it falls back to polling, which a
         // lockstep peer that is always answered in time may never do).
-        if let Some(sig) = stop_requested() {
-            return Err(NodeError::Interrupted(sig));
-        }
+        check_stop()?;
         self.doze();
         let expect = Expect {
             peer: self.hop.upstream,

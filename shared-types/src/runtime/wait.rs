@@ -4,7 +4,7 @@
 //! the stop request.
 
 use super::error::NodeError;
-use super::signals::stop_requested;
+use super::signals::check_stop;
 use super::transport::{Rx, Wire};
 use crate::services::Role;
 use std::time::{Duration, Instant};
@@ -263,9 +263,7 @@ impl Waiter {
                 std::hint::spin_loop();
             }
             if blocking || polls & 63 == 0 {
-                if let Some(sig) = stop_requested() {
-                    return Err(NodeError::Interrupted(sig));
-                }
+                check_stop()?;
                 let now = Instant::now();
                 if now.duration_since(last_liveness) >= LIVENESS_EVERY {
                     last_liveness = now;
@@ -307,9 +305,7 @@ pub fn poll_until<F: FnMut() -> Result<bool, NodeError>>(
         if cond()? {
             return Ok(());
         }
-        if let Some(sig) = stop_requested() {
-            return Err(NodeError::Interrupted(sig));
-        }
+        check_stop()?;
         if start.elapsed() >= timeout {
             return Err(on_timeout());
         }

@@ -21,9 +21,9 @@ mod peers;
 mod skips;
 pub(crate) mod stats;
 
-use super::outcome::{End, LoopResult, Outcome};
+use super::outcome::{End, LoopResult};
 use super::ports::Ports;
-use super::{Link, PlantConfig};
+use super::PlantConfig;
 use crate::engine;
 use crate::world::World;
 use clock::RtClock;
@@ -44,41 +44,39 @@ const LEAD_NS: u64 = 2_000_000;
 /// Warm-up pings around the ring before tick 0.
 pub(crate) const PINGS: u64 = 200;
 
-/// Warm up, tick until done, shut down, render.
+/// Warm up, tick until done, then shut the ring down.
 pub(crate) fn run<Tr: Transport>(
-    link: Link<Tr>,
+    ports: &mut Ports<Tr>,
+    waiter: &Waiter,
     cfg: &PlantConfig,
-    mut world: World,
-    mut rec: Recorder,
-) -> Outcome {
-    let Link {
-        mut ports,
-        waiter,
-        transport,
-    } = link;
+    world: &mut World,
+    rec: &mut Recorder,
+) -> LoopResult {
     let n = world.order() as u32;
     let hygiene = HygieneReport {
         plant: cfg.hygiene.clone(),
         ctrl: hygiene_of(ports.peers.hello(Role::Ctrl)),
         act: hygiene_of(ports.peers.hello(Role::Actuator)),
     };
-    if let Err(e) = warm_up(&mut ports, &waiter, n) {
+    if let Err(e) = warm_up(ports, waiter, n) {
         let end = End::Failed(e);
-        ports.shutdown(&end, 0, n, &waiter);
-        let r = LoopResult::failed_end(end, transport);
-        return Outcome::finish(r, rec, &world, cfg);
+        ports.shutdown(&end, 0, n, waiter);
+        return LoopResult {
+            end,
+            ..LoopResult::default()
+        };
     }
     let t0 = mono_ns() + LEAD_NS;
     rec.set_t0(t0);
     let mut clock = RtClock::new(t0, cfg.period_ns, cfg.spin_ns);
-    let mut peers = RealtimePeers::new(&mut ports, cfg, &world, t0);
-    let end = engine::run(&mut world, &mut peers, &mut clock, &mut rec);
+    let mut peers = RealtimePeers::new(ports, cfg, world, t0);
+    let end = engine::run(world, &mut peers, &mut clock, rec);
     let loop_end = mono_ns();
     let allocs = clock.warm.map(AllocSnapshot::since);
     let wall_s = loop_end.saturating_sub(t0) as f64 * 1e-9;
     let committed = rec.committed();
-    peers.ports().shutdown(&end, committed, n, &waiter);
-    peers.skips.flush(committed, &mut rec);
+    peers.ports().shutdown(&end, committed, n, waiter);
+    peers.skips.flush(committed, rec);
     let mut h = std::mem::take(&mut peers.h);
     let cap_hits = peers.cap_hits;
     h.tick_lateness = clock.lateness;
@@ -101,15 +99,13 @@ pub(crate) fn run<Tr: Transport>(
         }),
         rt: hygiene,
     };
-    let r = LoopResult {
+    LoopResult {
         end,
         wall_s,
-        transport,
         cap_hits,
-        lockstep: None,
         realtime: Some(realtime),
-    };
-    Outcome::finish(r, rec, &world, cfg)
+        ..LoopResult::default()
+    }
 }
 
 /// A peer's hygiene as its Hello announced it.

@@ -11,19 +11,19 @@
 
 use super::skips::Skips;
 use super::stats::Hists;
-use crate::engine::{self, Peers, Tick};
+use crate::engine::{self, Peers, Round};
 use crate::node::ports::Ports;
 use crate::node::PlantConfig;
 use crate::world::{Begun, World};
 use shared_types::record::Sink;
 use shared_types::ring;
 use shared_types::runtime::clock::mono_ns;
-use shared_types::runtime::signals::stop_requested;
-use shared_types::runtime::transport::{Rx, Transport, Tx};
+use shared_types::runtime::signals::check_stop;
+use shared_types::runtime::transport::{Rx, Transport, Tx, Wire};
 use shared_types::runtime::wait::WaitStrategy;
 use shared_types::runtime::NodeError;
 use shared_types::services::Role;
-use shared_types::wire::Header;
+use shared_types::wire::{HasHeader, Header};
 use std::time::Duration;
 
 /// The real-time peers: the ports, the histograms, the skips, and when
@@ -121,22 +121,20 @@ impl<'a, Tr: Transport> RealtimePeers<'a, Tr> {
     /// Every ControlSample waiting: to the record (their own rows), with
     /// their arrival times; whether ControlSample k was among them.
     #[inline]
-    fn drain_ctrl<S: Sink>(
-        &mut self,
-        k: u64,
-        world: &mut World,
-        sink: &mut S,
-    ) -> Result<bool, NodeError> {
+    fn drain_ctrl<S: Sink>(&mut self, r: &mut Round<'_, S>) -> Result<bool, NodeError> {
+        let k = r.k();
         let mut got = false;
-        while let Some(cs) = self.ports.rx_ctrl.try_recv()? {
-            let now = mono_ns();
-            self.last_ctrl_seen = now;
-            let Some(j) = admit(&cs.header, Role::Ctrl, "ControlSample", k)? else {
-                continue;
-            };
-            self.skips.control(j, cs.header.ctrl_prev, sink);
+        while let Some((cs, j, now)) = next_admitted(
+            &mut self.ports.rx_ctrl,
+            &mut self.last_ctrl_seen,
+            Role::Ctrl,
+            "ControlSample",
+            k,
+        )? {
+            self.skips.control(j, cs.header.ctrl_prev, r.sink);
             let at = self.arrival(now);
-            world.control(j, &ring::control_record(&cs), Some(at), sink);
+            r.world
+                .control(j, &ring::control_record(&cs), Some(at), r.sink);
             got |= j == k;
         }
         Ok(got)
@@ -145,39 +143,35 @@ impl<'a, Tr: Transport> RealtimePeers<'a, Tr> {
     /// Every ActuatorSample waiting: to the world with its arrival time
     /// and loop latency; the hops of u_k timed; whether u_k was among them.
     #[inline]
-    fn drain_act<S: Sink>(
-        &mut self,
-        k: u64,
-        scheduled: u64,
-        world: &mut World,
-        sink: &mut S,
-    ) -> Result<bool, NodeError> {
+    fn drain_act<S: Sink>(&mut self, r: &mut Round<'_, S>) -> Result<bool, NodeError> {
+        let k = r.k();
         let mut got = false;
-        while let Some(a) = self.ports.rx_act.try_recv()? {
-            let now = mono_ns();
-            self.last_act_seen = now;
-            let Some(j) = admit(&a.header, Role::Actuator, "ActuatorSample", k)? else {
-                continue;
-            };
+        while let Some((a, j, now)) = next_admitted(
+            &mut self.ports.rx_act,
+            &mut self.last_act_seen,
+            Role::Actuator,
+            "ActuatorSample",
+            k,
+        )? {
             let st = a.header.stamps;
             let lat = now.saturating_sub(st.plant_send_ns);
             self.h.loop_latency.record(lat);
             self.skips
-                .actuator(j, a.header.ctrl_prev, a.header.act_prev, sink);
+                .actuator(j, a.header.ctrl_prev, a.header.act_prev, r.sink);
             let at = self.arrival(now);
             let error = ring::actuator_failed(&a);
-            world.actuator(
+            r.world.actuator(
                 j,
                 &ring::actuator_record(&a),
                 a.v,
                 error,
                 Some((at, lat)),
-                sink,
+                r.sink,
             );
             self.cap_hits = a.cap_hits;
             if j == k {
                 got = true;
-                self.own_arrived(k, now, scheduled, lat, &st);
+                self.own_arrived(k, now, r.tick.scheduled_ns, lat, &st);
             }
         }
         Ok(got)
@@ -225,24 +219,18 @@ impl<'a, Tr: Transport> RealtimePeers<'a, Tr> {
     /// Poll until ActuatorSample k and ControlSample k came, or `until`
     /// (tick k+1); returns whether u_k came.
     #[inline]
-    fn await_step<S: Sink>(
-        &mut self,
-        k: u64,
-        tick: &Tick,
-        world: &mut World,
-        sink: &mut S,
-    ) -> Result<bool, NodeError> {
+    fn await_step<S: Sink>(&mut self, r: &mut Round<'_, S>) -> Result<bool, NodeError> {
         let (mut got_ctrl, mut got_act) = (false, false);
-        let w = self.wait;
+        let (w, deadline_ns) = (self.wait, r.tick.deadline_ns);
         let mut polls: u64 = 0;
         loop {
-            got_ctrl |= self.drain_ctrl(k, world, sink)?;
-            got_act |= self.drain_act(k, tick.scheduled_ns, world, sink)?;
+            got_ctrl |= self.drain_ctrl(r)?;
+            got_act |= self.drain_act(r)?;
             if got_act && got_ctrl {
                 return Ok(true);
             }
             let now = mono_ns();
-            if now >= tick.deadline_ns {
+            if now >= deadline_ns {
                 return Ok(got_act);
             }
             polls += 1;
@@ -251,7 +239,7 @@ impl<'a, Tr: Transport> RealtimePeers<'a, Tr> {
             } else if w.yield_phase && (polls - w.spins <= w.yields || !w.block) {
                 std::thread::yield_now();
             } else if w.block {
-                let left = Duration::from_nanos((tick.deadline_ns - now).min(1_000_000));
+                let left = Duration::from_nanos((deadline_ns - now).min(1_000_000));
                 self.ports.rx_act.block(left)?;
             } else {
                 std::hint::spin_loop();
@@ -298,17 +286,9 @@ impl<Tr: Transport> Peers for RealtimePeers<'_, Tr> {
     type Error = NodeError;
 
     #[inline]
-    fn exchange<S: Sink>(
-        &mut self,
-        b: &Begun,
-        tick: &Tick,
-        world: &mut World,
-        sink: &mut S,
-    ) -> Result<(), NodeError> {
-        if let Some(sig) = stop_requested() {
-            return Err(NodeError::Interrupted(sig));
-        }
-        let k = b.k;
+    fn exchange<S: Sink>(&mut self, round: &mut Round<'_, S>) -> Result<(), NodeError> {
+        check_stop()?;
+        let (b, k) = (round.b, round.k());
         if b.switched {
             self.last_switch = Some(k);
         }
@@ -316,7 +296,7 @@ impl<Tr: Transport> Peers for RealtimePeers<'_, Tr> {
             .last_switch
             .is_some_and(|ks| k - ks < self.after_switch_steps);
         self.publish(b)?;
-        if !self.await_step(k, tick, world, sink)? {
+        if !self.await_step(round)? {
             // Deadline miss: the step runs with the input in force.
             let now = mono_ns();
             if now.saturating_sub(self.last_act_seen) >= self.grace_ns {
@@ -333,6 +313,28 @@ impl<Tr: Transport> Peers for RealtimePeers<'_, Tr> {
             .plant_compute
             .record(mono_ns().saturating_sub(self.compute_from));
     }
+}
+
+/// The next sample waiting on `rx` that step k takes, by [`admit`]'s
+/// rules (warm-up pings passed over): the sample, its step j, and when it
+/// was taken [ns, monotonic]. Every sample taken, admitted or not, is
+/// when `peer` was last heard (`seen`).
+#[inline]
+fn next_admitted<T: Wire + HasHeader>(
+    rx: &mut impl Rx<T>,
+    seen: &mut u64,
+    peer: Role,
+    what: &'static str,
+    k: u64,
+) -> Result<Option<(T, u64, u64)>, NodeError> {
+    while let Some(s) = rx.try_recv()? {
+        let now = mono_ns();
+        *seen = now;
+        if let Some(j) = admit(s.header(), peer, what, k)? {
+            return Ok(Some((s, j, now)));
+        }
+    }
+    Ok(None)
 }
 
 /// The rules for a sample `what` from `peer` received in step k: an END

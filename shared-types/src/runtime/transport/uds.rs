@@ -12,7 +12,7 @@ use super::{Peers, Rx, Transport, TransportOptions, Tx, Wire};
 use crate::runtime::args::Mode;
 use crate::runtime::error::NodeError;
 use crate::runtime::handshake::{check_peers, HelloCollector};
-use crate::runtime::signals::{process_alive, stop_requested};
+use crate::runtime::signals::{check_stop, process_alive, stop_requested};
 use crate::services::{Link, Role};
 use crate::wire::{Hello, Pod, Zeroed};
 use std::io::ErrorKind;
@@ -224,9 +224,7 @@ impl<T: Wire> Tx<T> for UdsTx<T> {
                     self.socks.push(s);
                     break;
                 }
-                if let Some(sig) = stop_requested() {
-                    return Err(NodeError::Interrupted(sig));
-                }
+                check_stop()?;
                 if start.elapsed() >= timeout {
                     return Err(NodeError::ConnectTimeout {
                         peer: *role,

@@ -30,7 +30,7 @@ use crate::runtime::alloc_count::ipc_scope;
 use crate::runtime::args::Mode;
 use crate::runtime::error::NodeError;
 use crate::runtime::handshake::{check_peers, HelloCollector, HELLO_LINGER};
-use crate::runtime::signals::stop_requested;
+use crate::runtime::signals::{check_stop, stop_requested};
 use crate::runtime::wait::poll_until;
 use crate::services::{Link, Role};
 use crate::wire::{Hello, Pod, Zeroed};
@@ -280,10 +280,7 @@ impl<T: Wire> Rx<T> for ZenohRx<T> {
                 .wait_timeout(q, max)
                 .map_err(|_| transport_err("wait", self.link.service, "poisoned"))?;
         }
-        if let Some(sig) = stop_requested() {
-            return Err(NodeError::Interrupted(sig));
-        }
-        Ok(())
+        check_stop()
     }
 
     fn wait_connected(&mut self, timeout: Duration) -> Result<(), NodeError> {
