@@ -305,6 +305,13 @@ impl Spec {
         self.start().wait()
     }
 
+    /// [`Spec::run`] a run that must succeed ([`assert_ok`]).
+    pub fn run_ok(&self) -> LaunchOutcome {
+        let o = self.run();
+        assert_ok(&o);
+        o
+    }
+
     /// The trace the plant wrote.
     pub fn trace(&self) -> Vec<u8> {
         trace(&self.out)
@@ -394,6 +401,20 @@ pub fn replay(args: &[&str], run: &Path) -> Vec<u8> {
     let mut a = args.to_vec();
     a.extend(["--latency", &latency]);
     reference(&a)
+}
+
+/// The flags that replay `latency` (`replay:DIR`) over the ring in
+/// lockstep, each u acting from its recorded arrival: how a real-time run
+/// is replayed through the processes.
+pub fn lockstep_replay(latency: &str) -> [&str; 6] {
+    [
+        "--mode",
+        "lockstep",
+        "--latency",
+        latency,
+        "--actuation",
+        "arrival",
+    ]
 }
 
 /// The in-process trace of `args` (scenario flags, --latency, --actuation).

@@ -11,6 +11,15 @@ fn periodic(period: f64, initial_mode: usize) -> SwitchingSpec {
     }
 }
 
+/// Exponential dwells of mean `mean_dwell` [s], each at least `min_dwell` [s].
+fn random(mean_dwell: f64, min_dwell: f64, initial_mode: usize) -> SwitchingSpec {
+    SwitchingSpec::Random {
+        mean_dwell,
+        min_dwell,
+        initial_mode,
+    }
+}
+
 /// σ_0..σ_{K-1}.
 fn run(spec: &SwitchingSpec, m: usize, seed: u64, dt: f64, steps: u64) -> Vec<u32> {
     let mut s = Switching::new(spec, m, seed, dt);
@@ -65,11 +74,7 @@ fn periodic_cycles_from_initial_mode() {
 #[test]
 fn random_dwell_min_and_mean() {
     let (d, min, dt) = (0.5, 0.2, 1e-3);
-    let spec = SwitchingSpec::Random {
-        mean_dwell: d,
-        min_dwell: min,
-        initial_mode: 1,
-    };
+    let spec = random(d, min, 1);
     let v = run(&spec, 3, 5, dt, 2_000_000); // 2000 s
     let dw = dwells(&v);
     assert!(dw.len() > 3000, "{} switches", dw.len());
@@ -98,11 +103,7 @@ fn random_dwell_min_and_mean() {
 
 #[test]
 fn random_without_min_dwell_mean_is_d() {
-    let spec = SwitchingSpec::Random {
-        mean_dwell: 0.2,
-        min_dwell: 0.0,
-        initial_mode: 2,
-    };
+    let spec = random(0.2, 0.0, 2);
     let v = run(&spec, 2, 9, 1e-3, 1_000_000);
     assert_eq!(v[0], 2);
     let dw = dwells(&v);
@@ -190,11 +191,7 @@ fn schedule_follows_entries() {
 
 #[test]
 fn same_seed_same_signal() {
-    let spec = SwitchingSpec::Random {
-        mean_dwell: 0.05,
-        min_dwell: 0.01,
-        initial_mode: 1,
-    };
+    let spec = random(0.05, 0.01, 1);
     let a = run(&spec, 4, 77, 1e-3, 100_000);
     let b = run(&spec, 4, 77, 1e-3, 100_000);
     assert_eq!(a, b);
@@ -231,16 +228,8 @@ fn signals_faster_than_a_step_do_not_hang() {
     let dt = 1e-3;
     let specs = [
         periodic(1e-300, 1),
-        SwitchingSpec::Random {
-            mean_dwell: 1e-12,
-            min_dwell: 0.0,
-            initial_mode: 1,
-        },
-        SwitchingSpec::Markov {
-            rate: 1e300,
-            jump: Vec::new(),
-            initial_mode: 1,
-        },
+        random(1e-12, 0.0, 1),
+        markov_from_1(1e300, &[]),
     ];
     for spec in &specs {
         let modes = run(spec, 3, 1, dt, 2000);

@@ -62,8 +62,7 @@ fn three_processes_equal_the_in_process_run_over_iceoryx2_unix_sockets_and_zenoh
         let mut a = args.to_vec();
         a.extend(["--transport", transport]);
         let spec = lockstep("ls-eq", &a);
-        let o = spec.run();
-        assert_ok(&o);
+        spec.run_ok();
         let got = spec.trace();
         assert_same_trace(
             &got,

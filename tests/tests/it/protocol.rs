@@ -7,7 +7,8 @@
 //! in-process and over the ring.
 
 use cosim_tests::{
-    assert_same_trace, example2, mem_run, mem_run_stalled, reference, rows, summary, Stall,
+    assert_same_trace, example2, lockstep_replay, mem_run, mem_run_stalled, reference, rows,
+    summary, Stall,
 };
 use shared_types::record::summary::EndedBy;
 
@@ -174,14 +175,7 @@ fn a_realtime_run_with_misses_equals_its_replay() {
     assert_same_trace(&reference(&a), &got, "in-process replay");
     // Lockstep replay over the ring.
     let mut a = base.to_vec();
-    a.extend([
-        "--mode",
-        "lockstep",
-        "--latency",
-        &replay,
-        "--actuation",
-        "arrival",
-    ]);
+    a.extend(lockstep_replay(&replay));
     let ls = mem_run("mem-replay", &a);
     assert_same_trace(&ls.trace(), &got, "lockstep replay");
 }

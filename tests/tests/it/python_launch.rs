@@ -19,7 +19,8 @@
 use crate::python_common::{client, python};
 use cosim::launch::{Foreign, LaunchOutcome, LaunchSpec};
 use cosim_tests::{
-    assert_ok, assert_same_trace, bins, example2, reference, rows, wait_for_steps, Spec,
+    assert_ok, assert_same_trace, bins, example2, lockstep_replay, reference, rows, wait_for_steps,
+    Spec,
 };
 use shared_types::services::Role;
 use std::path::Path;
@@ -111,19 +112,9 @@ fn a_real_time_run_with_the_python_pid_equals_its_replay_with_the_same_command()
     );
     // The replay, in lockstep through the supervisor with the same command.
     let replay = format!("replay:{}", spec.out.display());
-    let r = Spec::new(
-        "pyl-rt-replay",
-        &[
-            "--mode",
-            "lockstep",
-            "--latency",
-            &replay,
-            "--actuation",
-            "arrival",
-            "--timeout",
-            "20",
-        ],
-    );
+    let mut a = lockstep_replay(&replay).to_vec();
+    a.extend(["--timeout", "20"]);
+    let r = Spec::new("pyl-rt-replay", &a);
     let o = run(&r, &ctrl);
     assert_ok(&o);
     assert_same_trace(

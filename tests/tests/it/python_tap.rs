@@ -8,7 +8,7 @@
 //! the iceoryx2 wheel (python_common).
 
 use crate::python_common::{client, python};
-use cosim_tests::{assert_ok, assert_same_trace, example2, reference, replay, rows, Spec};
+use cosim_tests::{assert_same_trace, example2, reference, replay, rows, Spec};
 use std::io::{BufRead, BufReader};
 use std::process::{Child, ChildStdout, Command, Stdio};
 
@@ -70,8 +70,7 @@ fn a_tap_changes_nothing_in_lockstep_whether_it_reads_or_not() {
         a.extend(["--mode", "lockstep"]);
         let spec = Spec::new("tap-ls", &a);
         let tap = Tap::start(py, &spec.domain, "lockstep", how);
-        let o = spec.run();
-        assert_ok(&o);
+        spec.run_ok();
         assert_same_trace(&spec.trace(), &want, &format!("lockstep with a tap {how}"));
         let seen = tap.stop();
         if how == "--read" {
@@ -90,8 +89,7 @@ fn a_real_time_run_with_a_tap_equals_its_replay() {
     a.extend(["--grace", "5"]);
     let spec = Spec::new("tap-rt", &a);
     let tap = Tap::start(py, &spec.domain, "realtime", "--read");
-    let o = spec.run();
-    assert_ok(&o);
+    spec.run_ok();
     let got = spec.trace();
     assert_eq!(rows(&got), 2000);
     let seen = tap.stop();

@@ -52,7 +52,7 @@ fn check_replay(spec: &Spec, seed: &str, duration: &str) {
     assert_same_trace(&reference(&a), &got, "in-process replay");
     a.extend(["--mode", "lockstep"]);
     let ls = Spec::new("replay", &a);
-    assert_ok(&ls.run());
+    ls.run_ok();
     assert_same_trace(&ls.trace(), &got, "lockstep replay");
 }
 
@@ -137,8 +137,7 @@ fn check_sweep_reads(dir: &std::path::Path) {
 #[test]
 fn a_real_time_run_equals_its_replay() {
     let spec = rt("rt-1k", "11", "3", "1", "iceoryx2");
-    let o = spec.run();
-    assert_ok(&o);
+    spec.run_ok();
     let s = spec.summary();
     assert_eq!(s.ended_by, EndedBy::Completed);
     assert_eq!(s.timing.actuation, "arrival");
@@ -194,8 +193,7 @@ fn a_real_time_run_with_forced_misses_equals_its_replay() {
 #[test]
 fn the_plant_loop_allocates_nothing_after_warm_up_in_the_default_layout() {
     let spec = rt("rt-alloc", "14", "2", "1", "iceoryx2");
-    let o = spec.run();
-    assert_ok(&o);
+    let o = spec.run_ok();
     let s = spec.summary();
     let rt = s.realtime.expect("real-time stats");
     let a = rt.alloc.expect("counted after warm-up");
@@ -289,8 +287,7 @@ fn each_hygiene_item_can_be_turned_off_and_is_reported() {
         ]
         .map(String::from),
     );
-    let o = spec.run();
-    assert_ok(&o);
+    let o = spec.run_ok();
     assert!(
         o.warnings.is_empty(),
         "nothing to warn about: {:?}",
@@ -463,7 +460,7 @@ fn a_run_until_stopped_ends_on_ctrl_c_and_equals_its_replay() {
         "rt-inf-replay",
         &["--mode", "lockstep", "--latency", &replay],
     );
-    assert_ok(&ls.run());
+    ls.run_ok();
     assert_same_trace(&ls.trace(), &got, "lockstep replay");
 }
 

@@ -384,14 +384,13 @@ pub fn tree_edit() -> impl Strategy<Value = TreeEdit> {
     (proptest::collection::vec(any::<u16>(), 0..5), op).prop_map(|(path, op)| TreeEdit { path, op })
 }
 
-/// A parsed TOML or JSON tree, as [`TreeEdit`]s see it.
-trait Tree: Clone {
-    fn float(f: f64) -> Self;
-    fn int(i: i64) -> Self;
-    fn string(s: &str) -> Self;
-    fn boolean(b: bool) -> Self;
+/// A parsed TOML or JSON tree, as [`TreeEdit`]s see it. Its leaves are
+/// the value types' own conversions (a non-finite float, which JSON
+/// cannot hold, becomes null there).
+trait Tree:
+    Clone + From<f64> + From<i64> + for<'a> From<&'a str> + From<bool> + From<Vec<Self>>
+{
     fn empty_table() -> Self;
-    fn array(v: Vec<Self>) -> Self;
     /// The key of child `i` (modulo the number of keys) of a non-empty
     /// table; `None` for anything else.
     fn key_at(&self, i: u16) -> Option<String>;
@@ -403,91 +402,56 @@ trait Tree: Clone {
 
     fn leaf(l: &Leaf) -> Self {
         match l {
-            Leaf::F(f) => Self::float(*f),
-            Leaf::I(i) => Self::int(*i),
-            Leaf::S(s) => Self::string(s),
-            Leaf::B(b) => Self::boolean(*b),
-            Leaf::Floats(v) => Self::array(v.iter().map(|f| Self::float(*f)).collect()),
-            Leaf::Strings(v) => Self::array(v.iter().map(|s| Self::string(s)).collect()),
-            Leaf::Pairs(v) => Self::array(
+            Leaf::F(f) => Self::from(*f),
+            Leaf::I(i) => Self::from(*i),
+            Leaf::S(s) => Self::from(s.as_str()),
+            Leaf::B(b) => Self::from(*b),
+            Leaf::Floats(v) => Self::from(v.iter().map(|&f| Self::from(f)).collect::<Vec<_>>()),
+            Leaf::Strings(v) => {
+                Self::from(v.iter().map(|s| Self::from(s.as_str())).collect::<Vec<_>>())
+            }
+            Leaf::Pairs(v) => Self::from(
                 v.iter()
-                    .map(|(t, m)| Self::array(vec![Self::float(*t), Self::int(*m)]))
-                    .collect(),
+                    .map(|&(t, m)| Self::from(vec![Self::from(t), Self::from(m)]))
+                    .collect::<Vec<_>>(),
             ),
             Leaf::Table => Self::empty_table(),
         }
     }
 }
 
-/// The table and array methods of [`Tree`], alike for both value types
-/// but for the names of their table accessors.
-macro_rules! table_methods {
-    ($table:ident, $table_mut:ident) => {
-        fn key_at(&self, i: u16) -> Option<String> {
-            let t = self.$table().filter(|t| !t.is_empty())?;
-            t.keys().nth(usize::from(i) % t.len()).cloned()
-        }
-        fn get_mut(&mut self, k: &str) -> Option<&mut Self> {
-            self.$table_mut()?.get_mut(k)
-        }
-        fn remove(&mut self, k: &str) -> Option<Self> {
-            self.$table_mut()?.remove(k)
-        }
-        fn insert(&mut self, k: String, v: Self) {
-            if let Some(t) = self.$table_mut() {
-                t.insert(k, v);
+/// The table methods of [`Tree`], alike for both value types but for
+/// their table type and the names of its accessors.
+macro_rules! impl_tree {
+    ($value:ty, $map:ty, $table:ident, $table_mut:ident) => {
+        impl Tree for $value {
+            fn empty_table() -> Self {
+                <$map>::new().into()
             }
-        }
-        fn array_mut(&mut self) -> Option<&mut Vec<Self>> {
-            self.as_array_mut()
+            fn key_at(&self, i: u16) -> Option<String> {
+                let t = self.$table().filter(|t| !t.is_empty())?;
+                t.keys().nth(usize::from(i) % t.len()).cloned()
+            }
+            fn get_mut(&mut self, k: &str) -> Option<&mut Self> {
+                self.$table_mut()?.get_mut(k)
+            }
+            fn remove(&mut self, k: &str) -> Option<Self> {
+                self.$table_mut()?.remove(k)
+            }
+            fn insert(&mut self, k: String, v: Self) {
+                if let Some(t) = self.$table_mut() {
+                    t.insert(k, v);
+                }
+            }
+            fn array_mut(&mut self) -> Option<&mut Vec<Self>> {
+                self.as_array_mut()
+            }
         }
     };
 }
 
-impl Tree for toml::Value {
-    fn float(f: f64) -> Self {
-        toml::Value::Float(f)
-    }
-    fn int(i: i64) -> Self {
-        toml::Value::Integer(i)
-    }
-    fn string(s: &str) -> Self {
-        toml::Value::String(s.to_string())
-    }
-    fn boolean(b: bool) -> Self {
-        toml::Value::Boolean(b)
-    }
-    fn empty_table() -> Self {
-        toml::Value::Table(toml::Table::new())
-    }
-    fn array(v: Vec<Self>) -> Self {
-        toml::Value::Array(v)
-    }
-    table_methods!(as_table, as_table_mut);
-}
-
-impl Tree for serde_json::Value {
-    /// A non-finite float (which JSON cannot hold) becomes null.
-    fn float(f: f64) -> Self {
-        serde_json::Number::from_f64(f).map_or(serde_json::Value::Null, serde_json::Value::Number)
-    }
-    fn int(i: i64) -> Self {
-        serde_json::Value::from(i)
-    }
-    fn string(s: &str) -> Self {
-        serde_json::Value::String(s.to_string())
-    }
-    fn boolean(b: bool) -> Self {
-        serde_json::Value::Bool(b)
-    }
-    fn empty_table() -> Self {
-        serde_json::Value::Object(serde_json::Map::new())
-    }
-    fn array(v: Vec<Self>) -> Self {
-        serde_json::Value::Array(v)
-    }
-    table_methods!(as_object, as_object_mut);
-}
+impl_tree!(toml::Value, toml::Table, as_table, as_table_mut);
+impl_tree!(serde_json::Value, serde_json::Map<String, serde_json::Value>, as_object, as_object_mut);
 
 /// Follow `path` from `v` and do `op` there.
 fn apply<T: Tree>(v: &mut T, path: &[u16], op: &TreeOp) {
@@ -507,7 +471,7 @@ fn apply<T: Tree>(v: &mut T, path: &[u16], op: &TreeOp) {
                 }
                 TreeOp::Wrap => {
                     if let Some(c) = v.remove(&k) {
-                        v.insert(k, T::array(vec![c]));
+                        v.insert(k, T::from(vec![c]));
                     }
                 }
                 _ => {
@@ -530,7 +494,7 @@ fn apply<T: Tree>(v: &mut T, path: &[u16], op: &TreeOp) {
                 }
                 TreeOp::Wrap => {
                     let c = a[i].clone();
-                    a[i] = T::array(vec![c]);
+                    a[i] = T::from(vec![c]);
                 }
                 _ => node(&mut a[i], op),
             }
