@@ -228,8 +228,13 @@ pub struct ActuatorSample {
     pub cap_hits: u64,
 }
 
-/// Every data sample starts with a [`Header`].
+/// Every data sample starts with a [`Header`], and is published by one
+/// role.
 pub trait HasHeader {
+    /// The type's name in messages, e.g. "ControlSample".
+    const NAME: &'static str;
+    /// The role that publishes it.
+    const SENDER: crate::services::Role;
     /// The header.
     fn header(&self) -> &Header;
     /// The header, to fill.
@@ -238,8 +243,11 @@ pub trait HasHeader {
 
 /// The one implementation: every sample type keeps its header in `header`.
 macro_rules! has_header {
-    ($($t:ty),+) => {$(
+    ($($t:ident from $sender:ident),+) => {$(
         impl HasHeader for $t {
+            const NAME: &'static str = stringify!($t);
+            const SENDER: crate::services::Role = crate::services::Role::$sender;
+
             #[inline]
             fn header(&self) -> &Header {
                 &self.header
@@ -253,7 +261,7 @@ macro_rules! has_header {
     )+};
 }
 
-has_header!(PlantSample, ControlSample, ActuatorSample);
+has_header!(PlantSample from Plant, ControlSample from Ctrl, ActuatorSample from Actuator);
 
 /// Length of the scenario name carried in [`Hello`] (for error messages).
 pub const HELLO_NAME_LEN: usize = 48;

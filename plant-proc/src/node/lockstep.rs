@@ -53,10 +53,10 @@ impl<Tr: Transport> Peers for Lockstep<'_, Tr> {
         let ctrl = expect(Role::Ctrl, "ControlSample");
         let act = expect(Role::Actuator, "ActuatorSample");
         let c = self.waiter.recv(&mut self.ports.rx_ctrl, ctrl)?;
-        check_seq(&c.header, Role::Ctrl, "ControlSample", k)?;
+        check_seq(&c, k)?;
         let a = self.waiter.recv(&mut self.ports.rx_act, act)?;
         let recv_ns = mono_ns();
-        check_seq(&a.header, Role::Actuator, "ActuatorSample", k)?;
+        check_seq(&a, k)?;
         round.deliver(&c, &a);
         self.cap_hits = a.cap_hits;
         let st = &a.header.stamps;

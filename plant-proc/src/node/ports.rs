@@ -104,12 +104,8 @@ fn drain_until_end<T: Wire + HasHeader, R: Rx<T>>(
 
 /// An END from a peer aborts the run; any other step than `k` is a
 /// protocol error.
-pub(crate) fn check_seq(
-    h: &shared_types::wire::Header,
-    peer: Role,
-    what: &'static str,
-    k: u64,
-) -> Result<(), NodeError> {
+pub(crate) fn check_seq<T: HasHeader>(sample: &T, k: u64) -> Result<(), NodeError> {
+    let (h, peer, what) = (sample.header(), T::SENDER, T::NAME);
     if h.is_end() {
         return Err(NodeError::from_abort(peer, k, h.flags()));
     }

@@ -124,13 +124,9 @@ impl<'a, Tr: Transport> RealtimePeers<'a, Tr> {
     fn drain_ctrl<S: Sink>(&mut self, r: &mut Round<'_, S>) -> Result<bool, NodeError> {
         let k = r.k();
         let mut got = false;
-        while let Some((cs, j, now)) = next_admitted(
-            &mut self.ports.rx_ctrl,
-            &mut self.last_ctrl_seen,
-            Role::Ctrl,
-            "ControlSample",
-            k,
-        )? {
+        while let Some((cs, j, now)) =
+            next_admitted(&mut self.ports.rx_ctrl, &mut self.last_ctrl_seen, k)?
+        {
             self.skips.control(j, cs.header.ctrl_prev, r.sink);
             let at = self.arrival(now);
             r.world
@@ -146,13 +142,9 @@ impl<'a, Tr: Transport> RealtimePeers<'a, Tr> {
     fn drain_act<S: Sink>(&mut self, r: &mut Round<'_, S>) -> Result<bool, NodeError> {
         let k = r.k();
         let mut got = false;
-        while let Some((a, j, now)) = next_admitted(
-            &mut self.ports.rx_act,
-            &mut self.last_act_seen,
-            Role::Actuator,
-            "ActuatorSample",
-            k,
-        )? {
+        while let Some((a, j, now)) =
+            next_admitted(&mut self.ports.rx_act, &mut self.last_act_seen, k)?
+        {
             let st = a.header.stamps;
             let lat = now.saturating_sub(st.plant_send_ns);
             self.h.loop_latency.record(lat);
@@ -318,19 +310,17 @@ impl<Tr: Transport> Peers for RealtimePeers<'_, Tr> {
 /// The next sample waiting on `rx` that step k takes, by [`admit`]'s
 /// rules (warm-up pings passed over): the sample, its step j, and when it
 /// was taken [ns, monotonic]. Every sample taken, admitted or not, is
-/// when `peer` was last heard (`seen`).
+/// when its sender was last heard (`seen`).
 #[inline]
 fn next_admitted<T: Wire + HasHeader>(
     rx: &mut impl Rx<T>,
     seen: &mut u64,
-    peer: Role,
-    what: &'static str,
     k: u64,
 ) -> Result<Option<(T, u64, u64)>, NodeError> {
     while let Some(s) = rx.try_recv()? {
         let now = mono_ns();
         *seen = now;
-        if let Some(j) = admit(s.header(), peer, what, k)? {
+        if let Some(j) = admit(s.header(), T::SENDER, T::NAME, k)? {
             return Ok(Some((s, j, now)));
         }
     }
