@@ -414,70 +414,63 @@ pub fn trace_figures(tr: &Trace, info: &RunInfo) -> Vec<(String, Figure)> {
             panel("y, y_d [–]", vec![line("y = x1", "x1", 0), yd]),
         ),
     ));
-    figs.push((
-        "z1".to_string(),
-        fig(
-            "tracking error z1 = y − y_d",
-            panel("z1 [–]", vec![line("z1", "z1", 0)]),
-        ),
+    // The figure of trace column `col` (the figure's name too), its line
+    // labelled `label` in colour `c`.
+    let column = |col: &str, what: &str, y_label: &str, label: &str, c: usize| {
+        let p = panel(y_label, vec![line(label, col, c)]);
+        (col.to_string(), fig(what, p))
+    };
+    figs.push(column(
+        "z1",
+        "tracking error z1 = y − y_d",
+        "z1 [–]",
+        "z1",
+        0,
     ));
     for i in 1..=tr.n {
-        figs.push((
-            format!("x{i}"),
-            fig(
-                &format!("state x{i}"),
-                panel(
-                    &format!("x{i} [–]"),
-                    vec![line(&format!("x{i}"), &format!("x{i}"), 0)],
-                ),
-            ),
+        let x = format!("x{i}");
+        figs.push(column(
+            &x,
+            &format!("state {x}"),
+            &format!("{x} [–]"),
+            &x,
+            0,
         ));
     }
     // A column a controller does not have (a PID's θ̂ and ι: all empty in a
     // trace with rows) gets no figure.
     let absent = |col: &str| tr.rows() > 0 && tr.col(col).iter().all(|v| v.is_nan());
     for i in (1..=tr.n).filter(|i| !absent(&format!("theta{i}"))) {
-        figs.push((
-            format!("theta{i}"),
-            fig(
-                &format!("adaptive parameter θhat{i}"),
-                panel(
-                    &format!("θhat{i} [–]"),
-                    vec![line(&format!("θhat{i}"), &format!("theta{i}"), 2)],
-                ),
-            ),
+        let th = format!("θhat{i}");
+        let what = format!("adaptive parameter {th}");
+        figs.push(column(
+            &format!("theta{i}"),
+            &what,
+            &format!("{th} [–]"),
+            &th,
+            2,
         ));
     }
     if !absent("iota") {
-        figs.push((
-            "iota".to_string(),
-            fig(
-                "Nussbaum argument ι (gain N(ι) = ι² cos ι)",
-                panel("ι [rad]", vec![line("ι", "iota", 4)]),
-            ),
-        ));
+        let what = "Nussbaum argument ι (gain N(ι) = ι² cos ι)";
+        figs.push(column("iota", what, "ι [rad]", "ι", 4));
     }
-    figs.push((
-        "sigma".to_string(),
-        fig(
-            "switching signal σ(t)",
-            panel("σ (mode) [–]", vec![line("σ", "sigma", 3)]),
-        ),
+    figs.push(column(
+        "sigma",
+        "switching signal σ(t)",
+        "σ (mode) [–]",
+        "σ",
+        3,
     ));
-    figs.push((
-        "v".to_string(),
-        fig(
-            "controller output v = N(ι)·vbar + v0",
-            panel("v [–]", vec![line("v", "v", 0)]),
-        ),
+    figs.push(column(
+        "v",
+        "controller output v = N(ι)·vbar + v0",
+        "v [–]",
+        "v",
+        0,
     ));
-    figs.push((
-        "u".to_string(),
-        fig(
-            "actuator output u = μ1 v + μ2 ς (Bouc–Wen)",
-            panel("u [–]", vec![line("u", "u", 1)]),
-        ),
-    ));
+    let what = "actuator output u = μ1 v + μ2 ς (Bouc–Wen)";
+    figs.push(column("u", what, "u [–]", "u", 1));
     // Hysteresis loop: the whole run, and the second half (past the
     // Nussbaum transients that set the scale of the first panel).
     let (v, u, vs) = (tr.col("v"), tr.col("u"), tr.col("varsigma"));
