@@ -394,13 +394,16 @@ pub fn example2<'a>(seed: &'a str, duration: &'a str, more: &[&'a str]) -> Vec<&
     a
 }
 
+/// `args` followed by `more`.
+pub fn extended<'a>(args: &[&'a str], more: &[&'a str]) -> Vec<&'a str> {
+    [args, more].concat()
+}
+
 /// The in-process replay of run folder `run`: the [`reference`] trace of
 /// `args` with `--latency replay:RUN`.
 pub fn replay(args: &[&str], run: &Path) -> Vec<u8> {
     let latency = format!("replay:{}", run.display());
-    let mut a = args.to_vec();
-    a.extend(["--latency", &latency]);
-    reference(&a)
+    reference(&extended(args, &["--latency", &latency]))
 }
 
 /// The flags that replay `latency` (`replay:DIR`) over the ring in

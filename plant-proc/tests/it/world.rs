@@ -30,6 +30,13 @@ fn deliver(w: &mut World, rows: &mut RowAssembler, j: u64, u: f64, at_ns: u64) {
     w.actuator(j, &a, u, false, Some((at_ns, 0)), rows);
 }
 
+/// Step 0, in which actuator sample 0 (u = `u`) arrives at `at_ns`.
+fn step_0_with(w: &mut World, rows: &mut RowAssembler, u: f64, at_ns: u64) {
+    w.begin().expect("finite").expect("step 0");
+    deliver(w, rows, 0, u, at_ns);
+    w.finish(rows).expect("finite");
+}
+
 /// x after one more `begin`.
 fn x_now(w: &mut World) -> f64 {
     w.begin().expect("finite").expect("a step").x[0]
@@ -56,9 +63,7 @@ fn an_input_acts_from_its_arrival() {
 #[test]
 fn an_arrival_at_exactly_the_next_tick_acts_in_the_next_step() {
     let (mut w, mut rows) = world(Actuation::Arrival);
-    w.begin().expect("ok");
-    deliver(&mut w, &mut rows, 0, 2.0, 1_000_000);
-    w.finish(&mut rows).expect("finite");
+    step_0_with(&mut w, &mut rows, 2.0, 1_000_000);
     // Step 0: nothing arrived, u = 0 over the whole step.
     let x1 = X0 + (-X0 + 0.0) * 1e-3;
     assert_eq!(x_now(&mut w), x1);
@@ -90,9 +95,7 @@ fn an_older_sample_arriving_after_a_newer_one_is_ignored() {
 #[test]
 fn ideal_actuation_uses_u_k_over_the_whole_step() {
     let (mut w, mut rows) = world(Actuation::Ideal);
-    w.begin().expect("ok");
-    deliver(&mut w, &mut rows, 0, 2.0, 999_999);
-    w.finish(&mut rows).expect("finite");
+    step_0_with(&mut w, &mut rows, 2.0, 999_999);
     assert_eq!(x_now(&mut w), X0 + (-X0 + 2.0) * 1e-3);
 }
 

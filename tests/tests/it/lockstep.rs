@@ -4,7 +4,8 @@
 //! supervisor's exit codes through `cosim launch`.
 
 use cosim_tests::{
-    assert_ok, assert_same_trace, cosim_bin, example2, reference, rows, summary, Scratch, Spec,
+    assert_ok, assert_same_trace, cosim_bin, example2, extended, reference, rows, summary, Scratch,
+    Spec,
 };
 use shared_types::record::divergence::Signal;
 use shared_types::record::summary::EndedBy;
@@ -43,8 +44,7 @@ terms = []
 "#;
 
 fn lockstep(tag: &str, args: &[&str]) -> Spec {
-    let mut a = args.to_vec();
-    a.extend(["--mode", "lockstep"]);
+    let a = extended(args, &["--mode", "lockstep"]);
     Spec::new(tag, &a)
 }
 
@@ -59,8 +59,7 @@ fn three_processes_equal_the_in_process_run_over_iceoryx2_unix_sockets_and_zenoh
         (&example2("3", "3", &[])[..], "uds"),
         (&example2("4", "3", &[])[..], "zenoh"),
     ] {
-        let mut a = args.to_vec();
-        a.extend(["--transport", transport]);
+        let a = extended(args, &["--transport", transport]);
         let spec = lockstep("ls-eq", &a);
         spec.run_ok();
         let got = spec.trace();

@@ -7,8 +7,8 @@
 //! in-process and over the ring.
 
 use cosim_tests::{
-    assert_same_trace, example2, lockstep_replay, mem_run, mem_run_stalled, reference, rows,
-    summary, Stall,
+    assert_same_trace, example2, extended, lockstep_replay, mem_run, mem_run_stalled, reference,
+    rows, summary, Stall,
 };
 use shared_types::record::summary::EndedBy;
 
@@ -49,8 +49,7 @@ fn lockstep_over_memory_equals_the_in_process_run_and_todays_bytes() {
         if let Some(h) = golden {
             assert_eq!(fnv(&want), h, "{args:?}: the in-process bytes changed");
         }
-        let mut a = args.to_vec();
-        a.extend(["--mode", "lockstep"]);
+        let a = extended(args, &["--mode", "lockstep"]);
         let r = mem_run("mem-eq", &a);
         assert!(
             r.ctrl.1.is_ok() && r.act.1.is_ok(),
@@ -74,8 +73,7 @@ fn every_wait_strategy_gives_the_same_trace_and_says_so() {
     let base = example2("1", "1.5", &[]);
     let want = reference(&base);
     for wait in ["yield", "spin:50,yield", "block", "spin:10,yield:10,block"] {
-        let mut a = base.to_vec();
-        a.extend(["--mode", "lockstep", "--wait", wait]);
+        let a = extended(&base, &["--mode", "lockstep", "--wait", wait]);
         let r = mem_run("mem-wait", &a);
         assert_same_trace(&r.trace(), &want, wait);
         let s = summary(&r.out);
@@ -91,11 +89,12 @@ fn every_wait_strategy_gives_the_same_trace_and_says_so() {
 #[test]
 fn a_latency_within_the_step_changes_nothing_under_ideal_actuation() {
     let base = example2("1", "2", &[]);
-    let mut a = base.to_vec();
-    a.extend(["--latency", "const:700us", "--actuation", "ideal"]);
+    let a = extended(&base, &["--latency", "const:700us", "--actuation", "ideal"]);
     assert_same_trace(&reference(&a), &reference(&base), "700 us < dt, ideal");
-    let mut a = base.to_vec();
-    a.extend(["--latency", "const:700us", "--actuation", "arrival"]);
+    let a = extended(
+        &base,
+        &["--latency", "const:700us", "--actuation", "arrival"],
+    );
     assert!(
         reference(&a) != reference(&base),
         "on arrival it acts later"
@@ -107,11 +106,9 @@ fn zero_latency_on_arrival_is_ideal_actuation() {
     let base = example2("1", "5", &[]);
     let ideal = reference(&base);
     assert_eq!(fnv(&ideal), 0x4099_b10b_137a_9182);
-    let mut a = base.to_vec();
-    a.extend(["--latency", "const:0us", "--actuation", "arrival"]);
+    let a = extended(&base, &["--latency", "const:0us", "--actuation", "arrival"]);
     assert_same_trace(&reference(&a), &ideal, "const:0us arrival");
-    let mut a = base.to_vec();
-    a.extend(["--latency", "none", "--actuation", "ideal"]);
+    let a = extended(&base, &["--latency", "none", "--actuation", "ideal"]);
     assert_same_trace(&reference(&a), &ideal, "none ideal");
 }
 
@@ -127,8 +124,7 @@ fn a_latency_model_gives_the_same_bytes_in_process_and_over_the_ring() {
         let want = reference(&args);
         let ideal = reference(&args[..6]);
         assert!(want != ideal, "{lat}: the latency acts on the physics");
-        let mut a = args.to_vec();
-        a.extend(["--mode", "lockstep"]);
+        let a = extended(&args, &["--mode", "lockstep"]);
         let r = mem_run("mem-lat", &a);
         assert_same_trace(&r.trace(), &want, lat);
         let s = summary(&r.out);
@@ -149,8 +145,10 @@ fn a_realtime_run_with_misses_equals_its_replay() {
     // steps (2 kHz of wall time): those steps miss, its late sample arrives
     // after them and the samples it lost meanwhile are skipped.
     let base = example2("6", "1", &[]);
-    let mut a = base.to_vec();
-    a.extend(["--mode", "realtime", "--rate-scale", "2", "--grace", "5"]);
+    let a = extended(
+        &base,
+        &["--mode", "realtime", "--rate-scale", "2", "--grace", "5"],
+    );
     let stall = Stall { at: 300, steps: 30 };
     let rt = mem_run_stalled("mem-rt", &a, Some(stall));
     let s = summary(&rt.out);
@@ -170,12 +168,10 @@ fn a_realtime_run_with_misses_equals_its_replay() {
     let dir = rt.out.display().to_string();
     let replay = format!("replay:{dir}");
     // In-process replay.
-    let mut a = base.to_vec();
-    a.extend(["--latency", &replay]);
+    let a = extended(&base, &["--latency", &replay]);
     assert_same_trace(&reference(&a), &got, "in-process replay");
     // Lockstep replay over the ring.
-    let mut a = base.to_vec();
-    a.extend(lockstep_replay(&replay));
+    let a = extended(&base, &lockstep_replay(&replay));
     let ls = mem_run("mem-replay", &a);
     assert_same_trace(&ls.trace(), &got, "lockstep replay");
 }

@@ -16,15 +16,14 @@
 //! (python_common: `COSIM_PYTHON`, `COSIM_REQUIRE_PYTHON`).
 
 use crate::python_common::{assert_all_ok, fingerprint, python, Run};
-use cosim_tests::{assert_same_trace, example2, reference, replay, rows};
+use cosim_tests::{assert_same_trace, example2, extended, reference, replay, rows};
 use shared_types::record::trace::read_trace;
 use std::time::Duration;
 
 const DEADLINE: Duration = Duration::from_secs(600);
 
 fn lockstep<'a>(args: &[&'a str]) -> Vec<&'a str> {
-    let mut a = args.to_vec();
-    a.extend(["--mode", "lockstep"]);
+    let a = extended(args, &["--mode", "lockstep"]);
     a
 }
 
@@ -95,8 +94,7 @@ fn the_python_pid_follows_the_documented_law_bit_for_bit() {
 fn a_real_time_run_with_the_python_paper_controller_equals_its_replay() {
     let Some(py) = python() else { return };
     let base = example2("7", "2", &[]);
-    let mut a = base.to_vec();
-    a.extend(["--mode", "realtime"]);
+    let a = extended(&base, &["--mode", "realtime"]);
     let hygiene = ["--no-fifo", "--no-pin"];
     let mut run = Run::start_with(
         "py-rt",

@@ -8,7 +8,7 @@
 //! the iceoryx2 wheel (python_common).
 
 use crate::python_common::{client, python};
-use cosim_tests::{assert_same_trace, example2, reference, replay, rows, Spec};
+use cosim_tests::{assert_same_trace, example2, extended, reference, replay, rows, Spec};
 use std::io::{BufRead, BufReader};
 use std::process::{Child, ChildStdout, Command, Stdio};
 
@@ -66,8 +66,7 @@ fn a_tap_changes_nothing_in_lockstep_whether_it_reads_or_not() {
     let args = example2("5", "3", &[]);
     let want = reference(&args);
     for how in ["--hold", "--read"] {
-        let mut a = args.to_vec();
-        a.extend(["--mode", "lockstep"]);
+        let a = extended(&args, &["--mode", "lockstep"]);
         let spec = Spec::new("tap-ls", &a);
         let tap = Tap::start(py, &spec.domain, "lockstep", how);
         spec.run_ok();
@@ -85,8 +84,7 @@ fn a_tap_changes_nothing_in_lockstep_whether_it_reads_or_not() {
 fn a_real_time_run_with_a_tap_equals_its_replay() {
     let Some(py) = python() else { return };
     let base = example2("6", "2", &[]);
-    let mut a = base.to_vec();
-    a.extend(["--grace", "5"]);
+    let a = extended(&base, &["--grace", "5"]);
     let spec = Spec::new("tap-rt", &a);
     let tap = Tap::start(py, &spec.domain, "realtime", "--read");
     spec.run_ok();

@@ -11,7 +11,7 @@
 //! how fast the machine is.
 
 use cosim_tests::{
-    assert_ok, assert_same_trace, cosim_bin, example2, reference, rows, summary, trace,
+    assert_ok, assert_same_trace, cosim_bin, example2, extended, reference, rows, summary, trace,
     wait_for_steps, Scratch, Spec,
 };
 use shared_types::record::hist::Hgrm;
@@ -47,8 +47,7 @@ fn check_replay(spec: &Spec, seed: &str, duration: &str) {
     assert_eq!(s.timing.unknown_fate, 0, "{:?}", s.timing);
     let replay = format!("replay:{}", spec.out.display());
     let base = example2(seed, duration, &[]);
-    let mut a = base.to_vec();
-    a.extend(["--latency", &replay]);
+    let mut a = extended(&base, &["--latency", &replay]);
     assert_same_trace(&reference(&a), &got, "in-process replay");
     a.extend(["--mode", "lockstep"]);
     let ls = Spec::new("replay", &a);

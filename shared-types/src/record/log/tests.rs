@@ -144,6 +144,16 @@ fn reference(tag: &str, steps: u64, evs: &[Ev]) -> (TempDir, (Vec<u8>, Vec<u8>))
     (dir, c)
 }
 
+/// `dir` renders exactly as `evs` does with a writer that finishes
+/// normally (`what`: how `dir`'s record was written).
+fn assert_renders_as_reference(dir: &Path, steps: u64, evs: &[Ev], what: &str) {
+    let (_r, want) = reference("reference", steps, evs);
+    assert!(
+        csvs(dir) == want,
+        "{what}: the rendering differs from the reference"
+    );
+}
+
 /// The write end of the pipe a torn child reports on.
 static TORN: AtomicI32 = AtomicI32::new(-1);
 
@@ -329,11 +339,7 @@ fn dropped_pages_keep_their_words() {
         }
     }
     rec.finish().expect("render");
-    let (_r, want) = reference("dropped-reference", STEPS, &evs);
-    assert!(
-        csvs(dir.path()) == want,
-        "the rendering equals the reference"
-    );
+    assert_renders_as_reference(dir.path(), STEPS, &evs, "pages dropped");
 }
 
 #[test]
@@ -353,11 +359,7 @@ fn a_record_without_a_planned_length_takes_only_the_disk_it_uses() {
     );
     let r = rec.finish().expect("render");
     assert_eq!(r.committed, STEPS);
-    let (_r, want) = reference("until-stopped-reference", STEPS, &evs);
-    assert!(
-        csvs(dir.path()) == want,
-        "the rendering equals a planned run's"
-    );
+    assert_renders_as_reference(dir.path(), STEPS, &evs, "no planned length");
 }
 
 #[test]
