@@ -14,7 +14,7 @@ use shared_types::record::hist::LatencyHist;
 use shared_types::record::summary::{LockstepStats, Segments};
 use shared_types::record::{Recorder, Sink};
 use shared_types::runtime::clock::mono_ns;
-use shared_types::runtime::signals::check_stop;
+use shared_types::runtime::error::check_stop;
 use shared_types::runtime::transport::{Transport, Tx};
 use shared_types::runtime::wait::{Expect, Waiter};
 use shared_types::runtime::NodeError;

@@ -191,6 +191,16 @@ pub mod exit_code {
     pub const INTERRUPTED: u8 = 130;
 }
 
+/// `Err(Interrupted)` once a stop signal came: what every wait and loop
+/// checks between polls.
+#[inline]
+pub fn check_stop() -> Result<(), NodeError> {
+    match super::signals::stop_requested() {
+        Some(sig) => Err(NodeError::Interrupted(sig)),
+        None => Ok(()),
+    }
+}
+
 impl NodeError {
     /// Whether this error means the run was interrupted (SIGINT/SIGTERM
     /// here, or a peer that reported one): exit code 130, not 1.

@@ -6,8 +6,8 @@
 //! keeps its Hello visible until both peers have it (or the timeout), so
 //! every process reports the mismatch, not a timeout.
 
+use super::error::check_stop;
 use super::error::NodeError;
-use super::signals::check_stop;
 use super::transport::Peers;
 use crate::scenario::Scenario;
 use crate::services::{Role, PROTOCOL_VERSION};

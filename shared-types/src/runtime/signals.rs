@@ -37,16 +37,6 @@ pub fn stop_requested() -> Option<i32> {
     }
 }
 
-/// `Err(Interrupted)` once a stop signal came: what every wait and loop
-/// checks between polls.
-#[inline]
-pub fn check_stop() -> Result<(), super::NodeError> {
-    match stop_requested() {
-        Some(sig) => Err(super::NodeError::Interrupted(sig)),
-        None => Ok(()),
-    }
-}
-
 /// Whether process `pid` is still alive (not gone, not a zombie). Reads
 /// `/proc/<pid>/stat` into stack buffers (no allocation: it may run inside
 /// a real-time loop once a wait has stalled); used only on the slow path of

@@ -17,9 +17,9 @@
 
 use super::alloc_count::{AllocSnapshot, WARMUP};
 use super::clock::{mono_ns, sleep_until};
+use super::error::check_stop;
 use super::error::NodeError;
 use super::mode::Mode;
-use super::signals::check_stop;
 use super::transport::{Rx, Transport, Tx, Wire};
 use super::wait::{Expect, WaitStrategy, Waiter};
 use crate::ring::{self, Hop, Stage};

@@ -3,8 +3,8 @@
 //! that names a silent peer, the liveness check that names a dead one, and
 //! the stop request.
 
+use super::error::check_stop;
 use super::error::NodeError;
-use super::signals::check_stop;
 use super::transport::{Rx, Wire};
 use crate::services::Role;
 use std::time::{Duration, Instant};

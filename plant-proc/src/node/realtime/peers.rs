@@ -18,7 +18,7 @@ use crate::world::{Begun, World};
 use shared_types::record::Sink;
 use shared_types::ring;
 use shared_types::runtime::clock::mono_ns;
-use shared_types::runtime::signals::check_stop;
+use shared_types::runtime::error::check_stop;
 use shared_types::runtime::transport::{Rx, Transport, Tx, Wire};
 use shared_types::runtime::wait::WaitStrategy;
 use shared_types::runtime::NodeError;

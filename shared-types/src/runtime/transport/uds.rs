@@ -10,9 +10,10 @@
 
 use super::{Peers, Rx, Transport, TransportOptions, Tx, Wire};
 use crate::runtime::args::Mode;
+use crate::runtime::error::check_stop;
 use crate::runtime::error::NodeError;
 use crate::runtime::handshake::{check_peers, HelloCollector};
-use crate::runtime::signals::{check_stop, process_alive, stop_requested};
+use crate::runtime::signals::{process_alive, stop_requested};
 use crate::services::{Link, Role};
 use crate::wire::{Hello, Pod, Zeroed};
 use std::io::ErrorKind;

@@ -28,9 +28,10 @@
 use super::{Peers, Rx, Transport, TransportOptions, Tx, Wire, ZenohOptions};
 use crate::runtime::alloc_count::ipc_scope;
 use crate::runtime::args::Mode;
+use crate::runtime::error::check_stop;
 use crate::runtime::error::NodeError;
 use crate::runtime::handshake::{check_peers, HelloCollector, HELLO_LINGER};
-use crate::runtime::signals::{check_stop, stop_requested};
+use crate::runtime::signals::stop_requested;
 use crate::runtime::wait::poll_until;
 use crate::services::{Link, Role};
 use crate::wire::{Hello, Pod, Zeroed};
