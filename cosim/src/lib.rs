@@ -1,6 +1,6 @@
 //! The user's command line over the co-simulation: the in-process run
 //! ([`sim`]), the supervisor of the three processes ([`launch`]), the
-//! benchmark ([`bench`]), the Monte Carlo ([`mc`]) and the latency sweep
+//! benchmark ([`bench`](mod@bench)), the Monte Carlo ([`mc`]) and the latency sweep
 //! over it ([`sweep`]), the figures ([`plot`]), and the live tap on a
 //! running run (`top`, with the `top` feature).
 

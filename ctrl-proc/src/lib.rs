@@ -324,7 +324,7 @@ impl Model {
     }
 
     /// One sample: v_k and the record from x_k at t_k, then the model's
-    /// state advances to k+1 ([`Controller::step`], [`Pid::step`]).
+    /// state advances to k+1 ([`Controller::step`], `Pid::step`).
     #[inline]
     pub fn step(&mut self, t: f64, x: &[f64]) -> ControlOut {
         match self {

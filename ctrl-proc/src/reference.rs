@@ -47,7 +47,7 @@ impl Reference {
 
     /// `out[j]` = y_d^(j)(t) for j = 0..out.len() (out[0] = y_d(t)).
     ///
-    /// Arithmetic order (fixed): out[0] starts at the offset, out[j>0] at 0;
+    /// Arithmetic order (fixed): `out[0]` starts at the offset, `out[j>0]` at 0;
     /// the terms are added in their order; ω^j is built by repeated
     /// multiplication.
     pub fn derivatives(&self, t: f64, out: &mut [f64]) {

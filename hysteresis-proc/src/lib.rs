@@ -48,7 +48,7 @@
 //!   fraction rounds to 1 (b w ≳ 19, c₊ w ≳ 37) η is the bound itself.
 //!   There are no pieces and no cap.
 //! - [`Method::Rk4`] (every other n, or β < 0): classic RK4 on dς/dv in equal
-//!   pieces of at most [`PIECE_FRACTION`] × bound; the piece count is
+//!   pieces of at most `PIECE_FRACTION` × bound; the piece count is
 //!   ceil(|Δv| / (0.05·bound)), capped at `max_pieces` (each capped sample is
 //!   counted in [`BoucWen::cap_hits`]); ς is clamped to ±bound after each
 //!   piece. [`integrate_increment`] is this integrator with a given piece
@@ -270,7 +270,7 @@ pub enum Method {
     /// Closed-form solution of each branch (n = 1 or n = 2, β ≥ 0): no RK4
     /// pieces, no piece cap.
     Exact,
-    /// Classic RK4 in pieces of at most [`PIECE_FRACTION`] × bound, capped at
+    /// Classic RK4 in pieces of at most `PIECE_FRACTION` × bound, capped at
     /// `max_pieces`.
     Rk4,
 }

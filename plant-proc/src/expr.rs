@@ -18,8 +18,6 @@
 use exmex::prelude::*;
 use exmex::Differentiate;
 use shared_types::math::{self, Expr};
-#[cfg(doc)]
-use shared_types::scenario::MAX_MILSTEIN_OPS;
 use shared_types::scenario::{INPUT_VAR, MAX_ORDER};
 use shared_types::text::one_line;
 
@@ -200,7 +198,8 @@ impl CompiledExpr {
 }
 
 /// Stack of the thread that differentiates: exmex's derivative recurses
-/// over the expression (a ψ of [`MAX_MILSTEIN_OPS`] operations can need
+/// over the expression (a ψ of the most operations the scenario check
+/// lets Milstein differentiate, `MAX_MILSTEIN_OPS`, can need
 /// several MiB, more than a worker thread's 2 MiB).
 const DIFF_STACK_BYTES: usize = 256 << 20;
 

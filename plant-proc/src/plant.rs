@@ -231,7 +231,7 @@ impl Plant {
     /// * `x` — x_k on entry, x_{k+1} on return (length n; panics otherwise).
     /// * `u` — u_k, the actuator output H(v_k).
     /// * `mode` — σ_k, 1-based (panics outside 1..=m).
-    /// * `dw` — ΔW_k ~ N(0, dt), from [`NoiseStream::next_dw`].
+    /// * `dw` — ΔW_k ~ N(0, dt), from [`NoiseStream::next_dw`](crate::noise::NoiseStream::next_dw).
     #[inline]
     pub fn step(&mut self, x: &mut [f64], u: f64, mode: u32, dw: f64) {
         let dt = self.dt;

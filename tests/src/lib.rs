@@ -399,7 +399,7 @@ pub fn extended<'a>(args: &[&'a str], more: &[&'a str]) -> Vec<&'a str> {
     [args, more].concat()
 }
 
-/// The in-process replay of run folder `run`: the [`reference`] trace of
+/// The in-process replay of run folder `run`: the [`reference()`] trace of
 /// `args` with `--latency replay:RUN`.
 pub fn replay(args: &[&str], run: &Path) -> Vec<u8> {
     let latency = format!("replay:{}", run.display());
@@ -426,7 +426,7 @@ pub fn reference(args: &[&str]) -> Vec<u8> {
     reference_in(args, &dir.join("out")).unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// [`reference`] run in folder `out` (removed after); any failure (a bad
+/// [`reference()`] run in folder `out` (removed after); any failure (a bad
 /// flag, a replay that cannot be built) is one line.
 pub fn reference_in(args: &[&str], out: &Path) -> Result<Vec<u8>, String> {
     let f = Flags::parse_args(&flags(args))?;

@@ -6,8 +6,8 @@
 //! then every [`SoakConfig::every`] reads `/proc/PID/status` (VmRSS,
 //! RssAnon, RssFile, RssShmem), `/proc/PID/smaps` (the resident part of the
 //! plant's mapped record, `record.bin`) and `/proc/PID/fd` of each process
-//! ([`probe`]), appends the samples to `DIR/soak.csv`, and stops sampling
-//! when the step loop is done or a process ended. [`judge`] turns the
+//! (`probe`), appends the samples to `DIR/soak.csv`, and stops sampling
+//! when the step loop is done or a process ended. `judge` turns the
 //! samples into one [`Verdict`] per process.
 //!
 //! Growth, defined so that it is robust to single-sample noise and to what
@@ -19,10 +19,10 @@
 //! - "after warm-up" is the median of the first [`MEDIAN_OF`] samples at or
 //!   after the warm-up, "end" the median of the last [`MEDIAN_OF`] samples;
 //!   growth = end − after warm-up;
-//! - memory growth is allowed up to [`SLACK_KB`] + [`SLACK_FRACTION`] of the
+//! - memory growth is allowed up to `SLACK_KB` + `SLACK_FRACTION` of the
 //!   after-warm-up value, for every process alike (the plant's skip chains
 //!   are a fixed window, allocated before the loop);
-//! - descriptor growth is allowed up to [`FD_SLACK`].
+//! - descriptor growth is allowed up to `FD_SLACK`.
 
 use cosim::launch::{Bins, LaunchOutcome};
 use shared_types::services::Role;

@@ -75,7 +75,7 @@ pub struct Study {
     pub duration_s: f64,
     /// Repeats per configuration.
     pub repeats: usize,
-    /// One row per configuration, in [`configs`] order.
+    /// One row per configuration, in `configs` order.
     pub rows: Vec<Row>,
 }
 

@@ -3,8 +3,8 @@
 //! `--rounds` interleaved rounds: in each, every real-time configuration
 //! (the three processes over iceoryx2 and Unix sockets at 1 and 10 kHz:
 //! the defaults, the old defaults, polling peers and the layout study —
-//! split layouts and a ring layout on each CPU, [`configs`]), then the
-//! floors ([`floor`]): the timer-only loop with the plant's hygiene, and
+//! split layouts and a ring layout on each CPU, `configs`), then the
+//! floors (`floor`): the timer-only loop with the plant's hygiene, and
 //! cyclictest with one thread on each CPU, from which the floor of every
 //! CPU set a configuration used is computed. Lockstep and in-process
 //! throughput run once at the end. Before each measurement the page cache
@@ -12,7 +12,7 @@
 //! removed once its summary is read, so one run's disk writes do not fall
 //! into the next one's measurement.
 //!
-//! It reads every run's typed `summary.json` ([`Entry`]) and the floors'
+//! It reads every run's typed `summary.json` (`Entry`) and the floors'
 //! output, writes `bench.json` ([`Bench`]; with every run's summary and
 //! histograms, and cyclictest's histogram files, in the output folder)
 //! and `BENCHMARKS.md` ([`report`]: the table,

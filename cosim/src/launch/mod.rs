@@ -23,12 +23,12 @@
 //!
 //! This file says what to launch ([`LaunchSpec`], [`ProcessFlags`], the
 //! executables [`Bins`], the `--pin`/`--prio` parsers). The rest, one job
-//! each: [`supervise`] starts and watches the three and gathers their ends;
-//! [`fault`] names the fault and picks the exit code; [`status`] draws the
+//! each: `supervise` starts and watches the three and gathers their ends;
+//! `fault` names the fault and picks the exit code; `status` draws the
 //! live status line; [`recover`] renders the record of a dead writer;
-//! [`foreign`] runs a foreign command in a role (`--ctrl-cmd`);
-//! [`zenoh`] wires the three over zenoh (`--transport zenoh`);
-//! [`cleanup`] removes a domain's iceoryx2 files. Data path: flags →
+//! `foreign` runs a foreign command in a role (`--ctrl-cmd`);
+//! `zenoh` wires the three over zenoh (`--transport zenoh`);
+//! `cleanup` removes a domain's iceoryx2 files. Data path: flags →
 //! [`LaunchSpec`] → [`LaunchSpec::start`] → [`Running`] →
 //! [`Running::wait`] → [`LaunchOutcome`].
 
@@ -168,7 +168,7 @@ impl ProcessFlags {
         })
     }
 
-    /// [`Self::from_args`] with the error as its one line of text.
+    /// `Self::from_args` with the error as its one line of text.
     pub fn parse_args(args: &[String]) -> Result<ProcessFlags, String> {
         Ok(Self::from_args(args)?)
     }

@@ -3,13 +3,13 @@
 //! machine or split into shards run anywhere and merged.
 //!
 //! This file holds the configuration, the paths and their seeds, the
-//! parallel driver ([`plan`], [`drive`]) and the commands over it ([`run`],
+//! parallel driver (`plan`, `drive`) and the commands over it ([`run`],
 //! [`run_shard`], [`merge`]); [`stats`] the statistics, [`report`] the
-//! files, [`figure`] the figure. Data path: [`McConfig`] → paths run in
+//! files, `figure` the figure. Data path: [`McConfig`] → paths run in
 //! parallel ([`run_path`]) → a [`PathFold`] (path order; here
-//! [`stats::Stats`] and the `mc_paths.csv` rows) → [`report::build`] →
+//! `stats::Stats` and the `mc_paths.csv` rows) → `report::build` →
 //! [`McReport`] → [`write()`]; or, for a shard, → `mc_partial.json`, and
-//! [`merge`] → [`stats::Stats`] → the same [`report::build`]. `cosim sweep`
+//! [`merge`] → `stats::Stats` → the same `report::build`. `cosim sweep`
 //! drives the same paths into its own fold.
 //!
 //! **Seeds.** Path i (0-based, i = 0..N−1) is the scenario with `sim.seed =
@@ -227,7 +227,7 @@ pub(crate) fn grid_steps(s: &Scenario, grid: Option<f64>) -> Result<u64> {
     }
 }
 
-/// What [`drive`] folds each finished path into: one path at a time, in
+/// What `drive` folds each finished path into: one path at a time, in
 /// path order, on one thread, so that what it accumulates does not depend
 /// on the thread count.
 pub trait PathFold {
@@ -515,7 +515,7 @@ fn progress_bar(n: u64, show: bool) -> indicatif::ProgressBar {
     bar
 }
 
-/// Write a Monte Carlo folder: the files of [`report::write_data`] and the
+/// Write a Monte Carlo folder: the files of `report::write_data` and the
 /// figure `mc.svg`/`mc.png`; returns the files written.
 pub fn write(report: &McReport, dir: &Path) -> Result<Vec<PathBuf>> {
     let mut files = report::write_data(report, dir)?;

@@ -9,9 +9,9 @@
 //! | `mc_timing.json` | [`McTiming`], [`MergedTiming`] | wall-clock figures (never in `mc.json`) |
 //! | `mc_partial.json` | [`PartialFile`] | a shard's mergeable statistics (`cosim mc --shard`) |
 //!
-//! Data path: [`RunKey`] + [`Stats`] + rows → [`build`] → [`McReport`] →
-//! [`write_data`] (the figure is drawn by `mc::write`); a shard's [`ShardReport`] → [`ShardReport::write`] →
-//! [`read_partial`] in a merge; [`read_mc_json`] and [`read_timecourse`]
+//! Data path: [`RunKey`] + `Stats` + rows → `build` → [`McReport`] →
+//! `write_data` (the figure is drawn by `mc::write`); a shard's [`ShardReport`] → [`ShardReport::write`] →
+//! `read_partial` in a merge; [`read_mc_json`] and `read_timecourse`
 //! read a folder back for its figure.
 
 use super::stats::{distribution, Distribution, ExactSum, GridRow, Stats, StatsPartial};
@@ -621,7 +621,7 @@ pub(crate) const PARTIAL_FORMAT: &str = "cosim-mc-partial/1";
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PartialFile {
-    /// [`PARTIAL_FORMAT`].
+    /// `PARTIAL_FORMAT`.
     pub format: String,
     pub run: RunKey,
     pub shard: ShardSpan,

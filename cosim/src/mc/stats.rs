@@ -1,11 +1,11 @@
 //! The streamed statistics of a Monte Carlo run, mergeable across shards.
 //!
-//! Data path: the driver folds each finished path into a [`Stats`]
-//! ([`Stats::add`], in path order). A shard exports its [`Stats`] as a
+//! Data path: the driver folds each finished path into a `Stats`
+//! (`Stats::add`, in path order). A shard exports its `Stats` as a
 //! [`StatsPartial`] (stored in `mc_partial.json`); a merge
-//! [`Stats::absorb`]s the partials of all shards, in shard order, into an
-//! empty [`Stats`]. The report reads the finished [`Stats`]
-//! ([`Stats::timecourse`], [`distribution`] of the per-path values).
+//! `Stats::absorb`s the partials of all shards, in shard order, into an
+//! empty `Stats`. The report reads the finished `Stats`
+//! (`Stats::timecourse`, [`distribution`] of the per-path values).
 //!
 //! **What is kept.** At each grid point g (trace row k = g·grid/dt), over
 //! the paths alive at that row ("surviving paths"): their count, Σ Σ_j z_j⁴
@@ -574,7 +574,7 @@ impl Stats {
     }
 }
 
-/// [`Stats`] as stored in `mc_partial.json` (same fields; histograms
+/// `Stats` as stored in `mc_partial.json` (same fields; histograms
 /// sparse).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -1,11 +1,11 @@
 //! Figures: a small drawing toolkit and the figures of a run folder.
 //!
-//! The toolkit is [`figure`] (the model: figures, panels, series, bands,
-//! colours), [`render`] (plotters, SVG and PNG files) and [`decimate`]
+//! The toolkit is `figure` (the model: figures, panels, series, bands,
+//! colours), [`render`] (plotters, SVG and PNG files) and `decimate`
 //! (bounded point counts for long series); it depends on nothing else in
-//! this crate, so any figure builder can use it. [`run`] builds the figures
+//! this crate, so any figure builder can use it. `run` builds the figures
 //! of a run folder from its files and holds their readers. Data path:
-//! files of a run → [`run`] → [`Figure`] → [`save`] → `NAME.svg`/`NAME.png`.
+//! files of a run → `run` → [`Figure`] → [`save`] → `NAME.svg`/`NAME.png`.
 
 pub(crate) mod decimate;
 pub(crate) mod figure;

@@ -3,7 +3,7 @@
 //! under another controller, and one figure with both. Data path: the two
 //! [`SweepConfig`]s → [`super::run`] each → `DIR/` (the first scenario's
 //! sweep folder, as without `--compare`), `DIR/compare/` (the second's) →
-//! [`figure`] of the two [`SweepJson`]s → `DIR/compare.svg`/`.png`.
+//! `figure` of the two [`SweepJson`]s → `DIR/compare.svg`/`.png`.
 
 use super::figure::{by, div_curves, short, z1_curves};
 use super::report::{read_sweep_json, SweepJson, SweepPoint};

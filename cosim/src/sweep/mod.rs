@@ -9,8 +9,8 @@
 //! [`stats::PointStats`] that keeps no per-path value. Data path:
 //! [`SweepConfig`] → checks (every spec's model is built once, every
 //! `--measured` folder read, before any path runs) → per point, `mc::plan`
-//! and `mc::drive` → [`stats::PointStats`] → [`report::point`] →
-//! [`report::SweepJson`] → [`report::write`] (`sweep.json`,
+//! and `mc::drive` → [`stats::PointStats`] → `report::point` →
+//! [`report::SweepJson`] → `report::write_data` (`sweep.json`,
 //! `sweep_timing.json`, the figure). With `--compare OTHER`, [`compare`]
 //! runs the same sweep of a second scenario and draws both on one figure.
 
@@ -146,7 +146,7 @@ pub fn run(cfg: &SweepConfig) -> Result<SweepReport> {
     })
 }
 
-/// Write a sweep folder: the files of [`report::write_data`] and the figure
+/// Write a sweep folder: the files of `report::write_data` and the figure
 /// `sweep.svg`/`sweep.png`; returns the files written.
 pub fn write(report: &SweepReport, dir: &Path) -> Result<Vec<PathBuf>> {
     let mut files = report::write_data(report, dir)?;

@@ -26,7 +26,7 @@ pub(crate) const SWEEP_FORMAT: &str = "cosim-sweep/1";
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SweepJson {
-    /// [`SWEEP_FORMAT`].
+    /// `SWEEP_FORMAT`.
     pub format: String,
     pub scenario: String,
     /// 16 hex digits of the scenario's fingerprint (seed and overrides

@@ -3,12 +3,12 @@
 //!
 //! Data path: the Monte Carlo driver (`mc::drive`) folds each finished
 //! path into a [`PointStats`] ([`PathFold::fold`], in path order, one
-//! thread); the report reads the finished statistics ([`PointStats::summary`]
-//! of each per-path quantity, [`PointStats::e_sum_z4`] of the time course).
+//! thread); the report reads the finished statistics (`PointStats::summary`
+//! of each per-path quantity, `PointStats::e_sum_z4` of the time course).
 //!
 //! **What is kept.** Counts of paths, steps, diverged paths and deadline
 //! misses; for each per-path quantity (divergence time, second-half RMS of
-//! z1, deadline misses) a [`Streamed`]: count, exact Σv, exact Σd and Σd²
+//! z1, deadline misses) a `Streamed`: count, exact Σv, exact Σd and Σd²
 //! of the differences d = v − v₀ from the first value folded (so that the
 //! variance does not cancel), min, max and an exact-count histogram of
 //! [`HIST_BINS`] bins in asinh(v/10⁻⁶)

@@ -6,7 +6,7 @@
 //! when the run does. It reads through the spare subscriber slot of each
 //! data service and never publishes, so the run neither knows it is there
 //! nor waits for it. Data path: the run's three data services →
-//! [`shared_types::runtime::transport::tap::Tap`] → [`Window`] → a
+//! [`shared_types::runtime::transport::tap::Tap`] → `Window` → a
 //! `Figures` line on stdout.
 
 mod window;

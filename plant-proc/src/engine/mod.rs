@@ -8,7 +8,7 @@
 //!
 //! Data path of step k: [`Clock::tick`] → [`World::begin`] (σ_k, the check
 //! of x_k) → [`Peers::exchange`] (x_k out, the answers delivered to the
-//! world with [`Round::deliver`] or with their measured arrival times) →
+//! world with `Round::deliver` or with their measured arrival times) →
 //! [`World::finish`] (the window, ΔW_k, the record, x_{k+1}) → the sink's
 //! health ([`Sink::error`]) → [`Peers::stepped`].
 

@@ -6,11 +6,11 @@
 //!
 //! Data path: [`main`] turns the flags into a [`PlantConfig`], creates the
 //! [`Recorder`] (a run that cannot create its record stops here, before
-//! any peer is waited for), opens the transport and runs [`run`]:
-//! [`ports`] connects, the engine ([`crate::engine`]) loops with the
-//! [`lockstep`] or the [`realtime`] peers, [`ports`] shuts down, and
+//! any peer is waited for), opens the transport and runs `run`:
+//! `ports` connects, the engine ([`crate::engine`]) loops with the
+//! `lockstep` or the `realtime` peers, `ports` shuts down, and
 //! [`outcome`] renders the record, writes the summary and says how it
-//! ended. Tests drive [`run`] over the in-memory transport.
+//! ended. Tests drive `run` over the in-memory transport.
 
 mod lockstep;
 pub mod outcome;

@@ -3,11 +3,11 @@
 //! engine ([`crate::engine`]) steps the same way in every mode:
 //!
 //! 1. [`World::begin`] (here): σ_k, check x_k; the engine publishes x_k;
-//! 2. the samples that come back are delivered ([`arrivals`]:
-//!    [`World::control`], [`World::actuator`], [`World::missing`]) with
+//! 2. the samples that come back are delivered (`arrivals`:
+//!    `World::control`, [`World::actuator`], `World::missing`) with
 //!    their measured arrival times (real time) or none (the latency model
 //!    gives them: zero by default);
-//! 3. [`World::finish`] ([`finish`]), by phase: every arrival due in step
+//! 3. [`World::finish`] (`finish`), by phase: every arrival due in step
 //!    k's window [t_k, t_{k+1}) in arrival order — check v, the actuator's
 //!    refusal, u; record; the input in force changes to the newest sample
 //!    — then ΔW_k, record the step, and x_{k+1} by the plant's integrator

@@ -4,7 +4,7 @@
 //!
 //! Data path: `cosim sim` and `plant-proc` call [`claim`] before the
 //! record is created; it removes the files of `DIR` that a run or
-//! `cosim plot` writes ([`is_run_file`]) and the caller prints one line
+//! `cosim plot` writes (`is_run_file`) and the caller prints one line
 //! naming them ([`replaced_note`]). Anything else in the folder (the
 //! supervisor's `launch.log`, the user's own files, links, sub-folders) is
 //! left alone. The folder of the run being replayed is refused: the
@@ -56,7 +56,7 @@ pub(crate) fn is_run_file(name: &str) -> bool {
 }
 
 /// Make `dir` this run's folder: the files an earlier run wrote there
-/// ([`is_run_file`], regular files only) are removed, so that nothing of
+/// (`is_run_file`, regular files only) are removed, so that nothing of
 /// it is left beside this run's files; their names are returned, for the
 /// caller's one-line note. Anything else stays. Refused: a `dir` that is a
 /// file, and the folder of the run being replayed (`replayed`), which the

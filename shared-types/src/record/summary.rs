@@ -327,7 +327,7 @@ pub struct Hygiene {
 }
 
 /// What names a run in its summary: the scenario, its fingerprint and the
-/// seed, from the scenario itself ([`RunId::of`]) or, after a crash, from
+/// seed, from the scenario itself (`RunId::of`) or, after a crash, from
 /// the record's header ([`crate::record::log::LogMeta::id`]).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RunId {

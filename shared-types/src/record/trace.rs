@@ -14,7 +14,7 @@
 //! files and [`read_trace`] gets every f64 back bit for bit.
 //!
 //! Data path: the [`super::Recorder`] renders rows ([`StepRecord`]) from its
-//! log with [`RowWriter`]; `cosim plot`, `cosim recover`, the tests and the
+//! log with `RowWriter`; `cosim plot`, `cosim recover`, the tests and the
 //! Monte Carlo hash read them back with [`read_trace`].
 
 use super::float;

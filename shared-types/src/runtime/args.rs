@@ -90,7 +90,7 @@ pub mod defaults {
     /// CPUs of `role` in `mode` on a machine with these CPUs (None: no
     /// pinning): in real time all three on one CPU, the one of `online`
     /// that has served the fewest device interrupts
-    /// ([`crate::runtime::hygiene::quietest_cpu`]); the others are left to
+    /// (`crate::runtime::hygiene::quietest_cpu`); the others are left to
     /// the supervisor and the system. On a machine with one CPU, none.
     pub fn cpus(mode: Mode, _role: Role, online: &[usize]) -> Option<Vec<usize>> {
         if mode == Mode::Lockstep || online.len() < 2 {
@@ -187,7 +187,7 @@ impl ScenarioArgs {
 
     /// A replay of run folder DIR (`latency` is `replay:DIR`) with no
     /// `--scenario`: the scenario is the one the run saved there
-    /// ([`crate::scenario::RUN_SCENARIO_FILE`]), so the replay needs no
+    /// (`crate::scenario::RUN_SCENARIO_FILE`), so the replay needs no
     /// flag. Folders of older runs hold none: the default stays, and the
     /// replay's fingerprint check refuses a mismatch in one line.
     pub fn replaying(&mut self, latency: Option<&str>) {
@@ -360,7 +360,7 @@ impl HygieneArgs {
 /// The plant's own flags.
 #[derive(clap::Args, Debug, Clone)]
 pub struct PlantArgs {
-    /// Run folder of the record (default runs/<scenario>-seed<seed>-<mode>).
+    /// Run folder of the record (default `runs/<scenario>-seed<seed>-<mode>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Real time: sleep until this long before each tick, then spin [µs].

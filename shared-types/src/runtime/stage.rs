@@ -2,7 +2,7 @@
 //! `hysteresis-proc`: receive the upstream sample k, answer it through the
 //! ring's rules ([`crate::ring::respond`]: skips, header, the stage's
 //! `process`), stamp the hop, publish sample k downstream. Each process
-//! supplies only its [`Stage`]; its place in the ring ([`crate::ring::hop`])
+//! supplies only its [`Stage`]; its place in the ring (`crate::ring::hop`)
 //! follows from its role.
 //!
 //! Per sample: a ping (warm-up) is echoed at once with its stamps and no

@@ -7,8 +7,8 @@
 //! file, never in code.
 //!
 //! Data path: TOML text ([`Scenario::load`], [`Scenario::from_toml`]) →
-//! command-line [`Overrides`] ([`overrides`]) → the one validator
-//! ([`validate`]) → a [`Valid`] scenario, which is what every model and
+//! command-line [`Overrides`] (`overrides`) → the one validator
+//! (`validate`) → a [`Valid`] scenario, which is what every model and
 //! process is built from. Built-in names (`example1`, `example2`, ...)
 //! resolve to the files of `scenarios/`, embedded in the binaries; any
 //! other string is a path.
@@ -665,7 +665,7 @@ pub(crate) const RUN_SCENARIO_FILE: &str = "scenario.toml";
 
 impl Valid {
     /// Write the effective scenario into the run folder `dir`
-    /// ([`RUN_SCENARIO_FILE`]); one line on failure.
+    /// (`RUN_SCENARIO_FILE`); one line on failure.
     pub fn write_to_run(&self, dir: &Path) -> Result<(), String> {
         let path = dir.join(RUN_SCENARIO_FILE);
         let text = toml::to_string(&self.0).map_err(|e| {

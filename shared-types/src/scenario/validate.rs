@@ -458,7 +458,7 @@ pub fn check_expression(
     Ok(())
 }
 
-/// Operations of an expression text as [`MAX_MILSTEIN_OPS`] counts them:
+/// Operations of an expression text as `MAX_MILSTEIN_OPS` counts them:
 /// each `+ - * / ^` and each opening parenthesis (a function call or a
 /// group).
 pub fn expression_ops(text: &str) -> usize {
@@ -472,7 +472,7 @@ pub const DIFFERENTIABLE_OPS: &[&str] = &[
 ];
 
 /// Check that ψ `text` (of `field`) can be differentiated for Milstein:
-/// small enough ([`MAX_MILSTEIN_OPS`]) and of [`DIFFERENTIABLE_OPS`] only
+/// small enough (`MAX_MILSTEIN_OPS`) and of [`DIFFERENTIABLE_OPS`] only
 /// (a text that does not parse is left to [`check_expression`]).
 pub fn check_milstein_psi(field: &str, text: &str) -> Result<(), ScenarioError> {
     use exmex::Express;

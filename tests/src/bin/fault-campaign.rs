@@ -35,7 +35,7 @@ struct Args {
     /// Latest step of a signal.
     #[arg(long, default_value_t = 3000)]
     max_step: u64,
-    /// Folder of the trials (default runs/faults-<seed>).
+    /// Folder of the trials (default `runs/faults-<seed>`).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Keep the run folders of passing trials too.

@@ -27,7 +27,7 @@ struct Args {
     /// Wall rate over the scenario's: 10 runs example2 (dt = 1 ms) at 10 kHz.
     #[arg(long, default_value_t = 1.0)]
     rate_scale: f64,
-    /// Run folder (default runs/soak-<unix seconds>).
+    /// Run folder (default `runs/soak-<unix seconds>`).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Folder of the three executables (default: next to this one).

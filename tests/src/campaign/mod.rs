@@ -1,11 +1,11 @@
 //! The fault campaign: seeded random faults of the three processes under
 //! the supervisor, each trial checked the way a user meets the fault.
 //!
-//! Data path: [`plan`] draws the trials from one seed (mode, fault, victim
+//! Data path: `plan` draws the trials from one seed (mode, fault, victim
 //! from a shuffled balanced design; step and scenario seed uniformly);
 //! [`run_trial`] launches example2 through the harness ([`Spec`]), waits
 //! by progress for the step, sends the signal, watches the three until the
-//! supervisor has the outcome, and [`check`]s it (`check.rs`); [`table`]
+//! supervisor has the outcome, and checks it (`check.rs`); [`table`]
 //! sums the results up per (mode, signal, victim) and [`write_csv`] writes
 //! a row per trial (`report.rs`).
 //!
@@ -13,7 +13,7 @@
 //! has ended (then SIGCONT: the resumed process must end on its own).
 //!
 //! Time to detection = from the signal to the moment every process but
-//! the victim has ended, on the supervisor's clock ([`ProcEnd::after`],
+//! the victim has ended, on the supervisor's clock ([`ProcEnd::after`](cosim::launch::ProcEnd::after),
 //! reaped every 5 ms): the moment the run has noticed the fault and the
 //! survivors have stopped; the supervisor's outcome (the rendered record,
 //! the one line) follows at once. Bounds: under 1 s for SIGKILL and

@@ -4,7 +4,7 @@
 //! every setting below to writers of peers in other languages.
 //!
 //! Every data service has one subscriber slot (and one event listener
-//! slot) beyond the ring's own ([`SPARE_SUBSCRIBERS`]), so that a
+//! slot) beyond the ring's own (`SPARE_SUBSCRIBERS`), so that a
 //! read-only tap can join a running run. The connection checks still
 //! count only the ring's subscribers (the handshake has already made sure
 //! that they exist), so a missing tap never blocks and an extra one never
@@ -24,7 +24,7 @@
 //!
 //! Real time: a publisher that never waits: a slow peer loses its oldest
 //! samples and never blocks the plant's tick. The peers keep a buffer of
-//! [`RT_BUFFER`] (stale samples are overwritten); the plant, which records
+//! `RT_BUFFER` (stale samples are overwritten); the plant, which records
 //! every sample that reaches it, keeps [`RT_BUFFER_PLANT`].
 //!
 //! Node creation removes the stale resources of dead nodes of the domain,
@@ -55,7 +55,7 @@ use std::time::{Duration, Instant};
 pub(crate) type IoxService = ipc::Service;
 
 /// Subscriber buffer of a role on the data services: [`LOCKSTEP_BUFFER`]
-/// in lockstep; in real time [`RT_BUFFER`] for the peers and
+/// in lockstep; in real time `RT_BUFFER` for the peers and
 /// [`RT_BUFFER_PLANT`] for the plant. The largest of a mode is the
 /// service's `subscriber_max_buffer_size` (a tap may ask for up to it).
 pub fn buffer_size(mode: Mode, role: Role) -> usize {

@@ -2,7 +2,7 @@
 //! wired through queues in a shared [`MemDomain`]. The same loops run over
 //! it as over iceoryx2, so the protocol (lockstep equality, sequence, END,
 //! wait strategies, replayed skips) is tested in milliseconds without
-//! starting processes. A sample is copied as bytes ([`Pod`]); a real-time
+//! starting processes. A sample is copied as bytes ([`Pod`](crate::wire::Pod)); a real-time
 //! subscriber keeps at most as many samples as the iceoryx2 one and loses
 //! the oldest, as iceoryx2's safe overflow does.
 

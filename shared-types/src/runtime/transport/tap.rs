@@ -1,6 +1,6 @@
 //! A read-only tap on a running run: one subscriber on each of the three
 //! data services, in the spare slot every data service keeps
-//! ([`super::iox::SPARE_SUBSCRIBERS`]). It opens the services (it never
+//! (`super::iox::SPARE_SUBSCRIBERS`). It opens the services (it never
 //! creates one), so it joins a run that is there and finds nothing
 //! otherwise; it publishes nothing and sends no Hello, so the ring does not
 //! know it is there. The services have safe overflow: a tap that reads too
@@ -159,7 +159,7 @@ impl Tap {
 /// The domains that have services under [`crate::services::iceoryx2_root`]
 /// (a run, or what a dead one left), sorted. iceoryx2 0.10 keeps a
 /// service of domain D as `services/cosim_D_<hash>.service` (the prefix of
-/// [`domain_node`]).
+/// `domain_node`).
 pub fn domains_in_use() -> Vec<String> {
     let dir = std::path::Path::new(&crate::services::iceoryx2_root()).join("services");
     let mut names: Vec<String> = std::fs::read_dir(dir)
