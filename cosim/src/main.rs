@@ -99,12 +99,17 @@ struct EnsembleArgs {
 }
 
 impl EnsembleArgs {
-    /// `--threads`, refused if 0 (in one line, as every error here).
-    fn threads(&self) -> Result<Option<usize>> {
+    /// `--paths`, `--grid` and `--threads` (refused if 0, in one line, as
+    /// every error here).
+    fn ensemble(&self) -> Result<cosim::mc::Ensemble> {
         if self.threads == Some(0) {
             anyhow::bail!("--threads must be at least 1");
         }
-        Ok(self.threads)
+        Ok(cosim::mc::Ensemble {
+            paths: self.paths,
+            grid: self.grid,
+            threads: self.threads,
+        })
     }
 
     /// `out`, else runs/<scenario>-<kind>-seed<S>-n<N><suffix>.
@@ -346,9 +351,7 @@ fn mc(a: &McArgs) -> Result<u8> {
             actuation: actuation(a.actuation.as_deref())?,
             latency,
         },
-        paths: a.ensemble.paths,
-        grid: a.ensemble.grid,
-        threads: a.ensemble.threads()?,
+        ensemble: a.ensemble.ensemble()?,
         progress: !a.ensemble.quiet,
     };
     if let Some(shard) = a.shard {
@@ -378,9 +381,7 @@ fn sweep(a: &SweepArgs) -> Result<u8> {
         scenario: s,
         actuation: actuation(a.actuation.as_deref())?.unwrap_or_default(),
         latencies,
-        paths: a.ensemble.paths,
-        grid: a.ensemble.grid,
-        threads: a.ensemble.threads()?,
+        ensemble: a.ensemble.ensemble()?,
         measured: a.measured.clone(),
         progress: !a.ensemble.quiet,
     };

@@ -53,6 +53,19 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+/// The ensemble of one Monte Carlo run, or of each point of a sweep: how
+/// many paths, how their time course is sampled, and on how many workers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ensemble {
+    /// N: paths i = 0..N−1, path i with seed S + i (over all shards).
+    pub paths: u64,
+    /// Grid spacing of the E[Σ z_j⁴] time course [s], a multiple of dt
+    /// (None: 0.1 s rounded to dt).
+    pub grid: Option<f64>,
+    /// Worker threads (None: all cores). Results do not depend on it.
+    pub threads: Option<usize>,
+}
+
 /// What to run.
 #[derive(Debug, Clone)]
 pub struct McConfig {
@@ -60,12 +73,8 @@ pub struct McConfig {
     pub scenario: Valid,
     /// Actuation rule and latency model of every path.
     pub world: WorldConfig,
-    /// N, over all shards.
-    pub paths: u64,
-    /// Grid spacing [s], a multiple of dt (None: 0.1 s rounded to dt).
-    pub grid: Option<f64>,
-    /// Worker threads (None: all cores).
-    pub threads: Option<usize>,
+    /// The paths, the grid, the workers.
+    pub ensemble: Ensemble,
     /// Draw a progress bar on stderr (only on a terminal; else a line per
     /// tenth of the run).
     pub progress: bool,
@@ -254,18 +263,18 @@ impl PathFold for McFold {
 pub(crate) fn plan(cfg: &McConfig) -> Result<(RunKey, usize)> {
     let base = &cfg.scenario;
     base.validate()?;
-    if cfg.paths == 0 {
+    if cfg.ensemble.paths == 0 {
         bail!("--paths must be at least 1");
     }
-    if u32::try_from(cfg.paths).is_err() {
+    if u32::try_from(cfg.ensemble.paths).is_err() {
         bail!("--paths must be at most {}", u32::MAX);
     }
-    path_scenario(base, cfg.paths - 1)?; // seed range check up front
-    let gs = grid_steps(base, cfg.grid)?;
+    path_scenario(base, cfg.ensemble.paths - 1)?; // seed range check up front
+    let gs = grid_steps(base, cfg.ensemble.grid)?;
     if base.steps() == 0 {
         bail!("the scenario has no steps (duration {})", base.sim.duration);
     }
-    let run = RunKey::new(base, cfg.paths, gs);
+    let run = RunKey::new(base, cfg.ensemble.paths, gs);
     if run.grid_points > MAX_GRID_POINTS {
         bail!(
             "grid too fine: {} grid points (at most {MAX_GRID_POINTS}); pass a larger --grid",
@@ -273,6 +282,7 @@ pub(crate) fn plan(cfg: &McConfig) -> Result<(RunKey, usize)> {
         );
     }
     let threads = cfg
+        .ensemble
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .max(1);
@@ -353,8 +363,8 @@ fn simulate(
 pub fn run(cfg: &McConfig) -> Result<McReport> {
     let (run, threads) = plan(cfg)?;
     let header = report::paths_csv_header(run.order) + "\n";
-    let (stats, csv, wall_s) = simulate(cfg, &run, threads, (0, cfg.paths), header)?;
-    let timing = McTiming::new(cfg.paths, stats.steps_total(), threads, wall_s);
+    let (stats, csv, wall_s) = simulate(cfg, &run, threads, (0, cfg.ensemble.paths), header)?;
+    let timing = McTiming::new(cfg.ensemble.paths, stats.steps_total(), threads, wall_s);
     Ok(report::build(&run, &stats, csv, Timing::Run(timing)))
 }
 
@@ -362,7 +372,7 @@ pub fn run(cfg: &McConfig) -> Result<McReport> {
 /// written).
 pub fn run_shard(cfg: &McConfig, shard: Shard) -> Result<ShardReport> {
     let (run, threads) = plan(cfg)?;
-    let (first, end) = shard.range(cfg.paths);
+    let (first, end) = shard.range(cfg.ensemble.paths);
     let (stats, rows, wall_s) = simulate(cfg, &run, threads, (first, end), String::new())?;
     let mut timing = McTiming::new(end - first, stats.steps_total(), threads, wall_s);
     timing.shard = Some(shard.to_string());

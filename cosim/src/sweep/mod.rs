@@ -22,7 +22,7 @@ pub mod stats;
 
 pub use report::{is_sweep_folder, read_sweep_json, SweepJson, SweepPoint, SweepReport};
 
-use crate::mc::{self, McConfig};
+use crate::mc::{self, Ensemble, McConfig};
 use anyhow::{bail, Result};
 use plant_proc::{LatencyModel, WorldConfig};
 use report::{PointTiming, SweepTiming};
@@ -41,13 +41,8 @@ pub struct SweepConfig {
     pub actuation: Actuation,
     /// The points, in order (no replay: a replay is one run).
     pub latencies: Vec<LatencySpec>,
-    /// N, paths per point.
-    pub paths: u64,
-    /// Grid spacing of the E[Σ z_j⁴] time course [s], a multiple of dt
-    /// (None: 0.1 s rounded to dt).
-    pub grid: Option<f64>,
-    /// Worker threads (None: all cores).
-    pub threads: Option<usize>,
+    /// Each point's paths, grid and workers.
+    pub ensemble: Ensemble,
     /// Real-time run folders to mark on the figure.
     pub measured: Vec<PathBuf>,
     /// One line per finished point on stderr.
@@ -90,9 +85,7 @@ pub fn run(cfg: &SweepConfig) -> Result<SweepReport> {
             actuation: Some(cfg.actuation),
             latency: latency.clone(),
         },
-        paths: cfg.paths,
-        grid: cfg.grid,
-        threads: cfg.threads,
+        ensemble: cfg.ensemble,
         progress: false,
     };
     let (run, threads) = mc::plan(&mc_of(&cfg.latencies[0]))?;
@@ -101,7 +94,13 @@ pub fn run(cfg: &SweepConfig) -> Result<SweepReport> {
     let mut timing = Vec::with_capacity(cfg.latencies.len());
     for (i, (spec, &(delay, loss))) in cfg.latencies.iter().zip(&delays).enumerate() {
         let mut st = PointStats::new(run.grid_points);
-        let wall_s = mc::drive(&mc_of(spec), &run, threads, (0, cfg.paths), &mut st)?;
+        let wall_s = mc::drive(
+            &mc_of(spec),
+            &run,
+            threads,
+            (0, cfg.ensemble.paths),
+            &mut st,
+        )?;
         let p = report::point(&run, spec.text(), delay, loss, &st);
         if cfg.progress {
             eprintln!(
@@ -114,7 +113,7 @@ pub fn run(cfg: &SweepConfig) -> Result<SweepReport> {
         }
         timing.push(PointTiming {
             latency: spec.text().to_string(),
-            paths_per_s: cfg.paths as f64 / wall_s.max(1e-9),
+            paths_per_s: cfg.ensemble.paths as f64 / wall_s.max(1e-9),
             steps_per_s: st.steps_total() as f64 / wall_s.max(1e-9),
             wall_s,
         });

@@ -6,7 +6,7 @@
 use crate::common::{
     assert_figure, cosim, cosim_ok, diverging_scenario, s, scenario, summary_number, temp_dir,
 };
-use cosim::mc::{self, McConfig, Shard};
+use cosim::mc::{self, Ensemble, McConfig, Shard};
 use std::path::{Path, PathBuf};
 
 fn config(
@@ -19,9 +19,11 @@ fn config(
     McConfig {
         scenario: scenario(name, seed, duration),
         world: plant_proc::WorldConfig::default(),
-        paths,
-        grid: None,
-        threads: Some(threads),
+        ensemble: Ensemble {
+            paths,
+            grid: None,
+            threads: Some(threads),
+        },
         progress: false,
     }
 }
@@ -182,7 +184,7 @@ fn bad_arguments_are_errors() {
         "0 paths"
     );
     let mut c = config("linear1", None, None, 2, 1);
-    c.grid = Some(0.00015);
+    c.ensemble.grid = Some(0.00015);
     assert!(mc::run(&c).is_err(), "grid not a multiple of dt");
     let c = config("linear1", Some(u64::MAX), None, 2, 1);
     assert!(mc::run(&c).is_err(), "seed overflow");

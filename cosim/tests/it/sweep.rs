@@ -5,7 +5,7 @@
 //! input refused in one line with a non-zero exit.
 
 use crate::common::{assert_figure, cosim, cosim_ok, s, scenario, temp_dir};
-use cosim::mc::{self, McConfig, PathFold};
+use cosim::mc::{self, Ensemble, McConfig, PathFold};
 use cosim::sweep::stats::PointStats;
 use plant_proc::WorldConfig;
 use shared_types::record::hist::HistStats;
@@ -126,9 +126,11 @@ fn a_point_equals_cosim_mc_at_its_latency() {
         scenario: sc.clone(),
         actuation: shared_types::latency::Actuation::Arrival,
         latencies: vec![spec.clone()],
-        paths: 4,
-        grid: None,
-        threads: Some(2),
+        ensemble: Ensemble {
+            paths: 4,
+            grid: None,
+            threads: Some(2),
+        },
         measured: Vec::new(),
         progress: false,
     };
@@ -140,9 +142,10 @@ fn a_point_equals_cosim_mc_at_its_latency() {
             actuation: Some(shared_types::latency::Actuation::Arrival),
             latency: spec,
         },
-        paths: 4,
-        grid: None,
-        threads: Some(1),
+        ensemble: Ensemble {
+            threads: Some(1),
+            ..cfg.ensemble
+        },
         progress: false,
     })
     .expect("mc");

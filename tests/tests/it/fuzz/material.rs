@@ -204,9 +204,11 @@ pub fn mc_files() -> &'static McFiles {
         let cfg = cosim::mc::McConfig {
             scenario: short("example2", 0.05),
             world: WorldConfig::default(),
-            paths: 3,
-            grid: Some(0.01),
-            threads: Some(1),
+            ensemble: cosim::mc::Ensemble {
+                paths: 3,
+                grid: Some(0.01),
+                threads: Some(1),
+            },
             progress: false,
         };
         let report = cosim::mc::run(&cfg).expect("material Monte Carlo");
