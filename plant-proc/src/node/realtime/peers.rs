@@ -208,8 +208,8 @@ impl<'a, Tr: Transport> RealtimePeers<'a, Tr> {
         h.act_to_plant.record(now.saturating_sub(st.act_send_ns));
     }
 
-    /// Poll until ActuatorSample k and ControlSample k came, or `until`
-    /// (tick k+1); returns whether u_k came.
+    /// Poll until ActuatorSample k and ControlSample k came, or the
+    /// round's deadline (tick k+1); returns whether u_k came.
     #[inline]
     fn await_step<S: Sink>(&mut self, r: &mut Round<'_, S>) -> Result<bool, NodeError> {
         let (mut got_ctrl, mut got_act) = (false, false);
