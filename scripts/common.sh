@@ -27,6 +27,32 @@ bad_arg() {
   exit 1
 }
 
+# The flags of those scripts that are alike in each: `common_arg "$@"`
+# takes --out DIR (sets OUT), --no-build (sets BUILD=0) or -h/--help, and
+# sets TOOK to the words it took; anything else is refused (`bad_arg`).
+# `build_bins BINARY...` builds the workspace's binaries unless BUILD=0
+# and checks that each BIN/BINARY is there.
+common_arg() {
+  case "$1" in
+    --out)
+      [ "$#" -ge 2 ] || { echo "$SCRIPT: --out needs a folder" >&2; exit 1; }
+      OUT="$2"; TOOK=2 ;;
+    --no-build) BUILD=0; TOOK=1 ;;
+    -h|--help) usage; exit 0 ;;
+    *) bad_arg "$1" ;;
+  esac
+}
+build_bins() {
+  if [ "${BUILD:-1}" = 1 ]; then
+    (cd "$ROOT" && cargo build --release --quiet --workspace --bins) \
+      || { echo "$SCRIPT: cargo build failed" >&2; exit 1; }
+  fi
+  local b
+  for b in "$@"; do
+    [ -x "$BIN/$b" ] || { echo "$SCRIPT: missing $BIN/$b (run without --no-build)" >&2; exit 1; }
+  done
+}
+
 build_then_exec() {
   local binary="$1" build=1
   shift

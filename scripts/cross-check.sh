@@ -21,10 +21,7 @@ BUILD=1
 while [ "$#" -gt 0 ]; do
   case "$1" in
     --target) TRIPLE="$2"; shift 2 ;;
-    --out) OUT="$2"; shift 2 ;;
-    --no-build) BUILD=0; shift ;;
-    -h|--help) usage; exit 0 ;;
-    *) bad_arg "$1" ;;
+    *) common_arg "$@"; shift "$TOOK" ;;
   esac
 done
 arch="${TRIPLE%%-*}"
@@ -41,9 +38,8 @@ fi
 mkdir -p "$OUT"
 
 upper="$(echo "$TRIPLE" | tr 'a-z-' 'A-Z_')"
+build_bins cosim
 if [ "$BUILD" = 1 ]; then
-  (cd "$ROOT" && cargo build --release --quiet --workspace --bins) \
-    || { echo "cross-check.sh: the host build failed" >&2; exit 1; }
   rustup target list --installed 2>/dev/null | grep -qx "$TRIPLE" \
     || { echo "cross-check.sh: no standard library for $TRIPLE (run: rustup target add $TRIPLE)" >&2; exit 1; }
   (cd "$ROOT" && env "CARGO_TARGET_${upper}_LINKER=$linker" \
@@ -52,9 +48,7 @@ if [ "$BUILD" = 1 ]; then
 fi
 host="$BIN/cosim"
 cross="${BIN%/release}/$TRIPLE/release/cosim"
-for b in "$host" "$cross"; do
-  [ -x "$b" ] || { echo "cross-check.sh: missing $b (run without --no-build)" >&2; exit 1; }
-done
+[ -x "$cross" ] || { echo "cross-check.sh: missing $cross (run without --no-build)" >&2; exit 1; }
 sysroot="/usr/$arch-linux-gnu"
 
 # A Milstein scenario whose f and ψ use every operator of docs/MODEL.md §12

@@ -33,23 +33,14 @@ while [ "$#" -gt 0 ]; do
     --seconds) SECONDS_PER_RUN="$2"; shift 2 ;;
     --rounds) ROUNDS="$2"; shift 2 ;;
     --cpu) CPU="$2"; shift 2 ;;
-    --out) OUT="$2"; shift 2 ;;
-    --no-build) BUILD=0; shift ;;
-    -h|--help) usage; exit 0 ;;
-    *) bad_arg "$1" ;;
+    *) common_arg "$@"; shift "$TOOK" ;;
   esac
 done
 [ "$(id -u)" = 0 ] || { echo "hil-bench.sh: needs root (network namespaces, SCHED_FIFO)" >&2; exit 1; }
 for tool in ip jq; do
   command -v "$tool" >/dev/null 2>&1 || { echo "hil-bench.sh: '$tool' not found (Debian: apt-get install iproute2 jq)" >&2; exit 1; }
 done
-if [ "$BUILD" = 1 ]; then
-  (cd "$ROOT" && cargo build --release --quiet --workspace --bins) \
-    || { echo "hil-bench.sh: cargo build failed" >&2; exit 1; }
-fi
-for b in cosim plant-proc ctrl-proc hysteresis-proc; do
-  [ -x "$BIN/$b" ] || { echo "hil-bench.sh: missing $BIN/$b (run without --no-build)" >&2; exit 1; }
-done
+build_bins cosim plant-proc ctrl-proc hysteresis-proc
 mkdir -p "$OUT"
 OUT="$(cd "$OUT" && pwd)"
 
