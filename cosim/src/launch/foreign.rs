@@ -6,14 +6,20 @@
 //! own; it runs in a process group of its own, and the supervisor's
 //! signals go to that group. What it needs to join is in its environment
 //! (docs/WIRE.md §7, the names `clients/python/cosim_client/options.py`
-//! reads); the supervisor does not pin it or give it a real-time priority.
+//! reads). In real time it takes the place in the layout the process it
+//! replaces would take: its CPU and SCHED_FIFO priority (the ring layout's,
+//! or `--pin`, `--prio`, `--fifo`, `--cpu`, `--no-fifo`, `--no-pin`) and a
+//! 1 ns timer slack, set between fork and exec, so every thread it makes
+//! inherits them; it locks no memory (mlockall does not survive exec).
 //! Data path: `--ctrl-cmd` → [`ForeignCmd::parse`] → [`Foreign`] in the
-//! [`LaunchSpec`] → [`command`] (argv + `COSIM_*`) → the supervisor, which
-//! names the process by [`ForeignCmd::name`] in its lines.
+//! [`LaunchSpec`] → [`command`] (argv + `COSIM_*` + the placement) → the
+//! supervisor, which names the process by [`ForeignCmd::name`] in its
+//! lines.
 
 use super::outcome::ProcEnd;
 use super::{Bins, LaunchError, LaunchSpec};
 use shared_types::runtime::args::Mode;
+use shared_types::runtime::hygiene::HygieneConfig;
 use shared_types::services::{iceoryx2_root, Role};
 use std::os::unix::process::CommandExt;
 use std::path::Path;
@@ -175,8 +181,13 @@ pub(super) fn environment(
 }
 
 /// The command that starts `cmd` with environment `env`, in a process
-/// group of its own.
-pub(super) fn command(cmd: &ForeignCmd, env: &[(String, String)]) -> Command {
+/// group of its own, placed by `hygiene` (its CPUs, SCHED_FIFO priority
+/// and timer slack; the rest of `hygiene` is the process's own business).
+pub(super) fn command(
+    cmd: &ForeignCmd,
+    env: &[(String, String)],
+    hygiene: &HygieneConfig,
+) -> Command {
     let mut c = Command::new(&cmd.argv[0]);
     c.args(&cmd.argv[1..]);
     for v in VARIABLES {
@@ -184,7 +195,84 @@ pub(super) fn command(cmd: &ForeignCmd, env: &[(String, String)]) -> Command {
     }
     c.envs(env.iter().map(|(k, v)| (k, v)));
     c.process_group(0);
+    if let Some(place) = Placement::of(hygiene) {
+        // SAFETY: the closure runs in the child between fork and exec and
+        // only makes three system calls on data prepared before the fork
+        // (async-signal-safe: no allocation, no lock).
+        unsafe {
+            c.pre_exec(move || {
+                place.apply();
+                Ok(())
+            });
+        }
+    }
     c
+}
+
+/// Where a foreign process runs, prepared before the fork.
+#[derive(Clone, Copy)]
+struct Placement {
+    cpus: Option<libc::cpu_set_t>,
+    fifo: Option<i32>,
+    timer_slack: bool,
+}
+
+impl Placement {
+    /// The placement `hygiene` asks for; None if it asks for nothing.
+    fn of(hygiene: &HygieneConfig) -> Option<Placement> {
+        let cpus = hygiene.cpus.as_ref().filter(|c| !c.is_empty()).map(|cpus| {
+            // SAFETY: cpu_set_t is plain data; CPU_ZERO and CPU_SET write
+            // only inside it (CPUs past CPU_SETSIZE are left out).
+            unsafe {
+                let mut set: libc::cpu_set_t = std::mem::zeroed();
+                libc::CPU_ZERO(&mut set);
+                for &c in cpus.iter().filter(|&&c| c < libc::CPU_SETSIZE as usize) {
+                    libc::CPU_SET(c, &mut set);
+                }
+                set
+            }
+        });
+        let p = Placement {
+            cpus,
+            fifo: hygiene.fifo,
+            timer_slack: hygiene.timer_slack,
+        };
+        (p.cpus.is_some() || p.fifo.is_some() || p.timer_slack).then_some(p)
+    }
+
+    /// Apply it to the calling process. A call that is not permitted
+    /// leaves that item as it was: the process's Hello reports what is in
+    /// force, and [`unplaced`] says so.
+    fn apply(&self) {
+        // SAFETY: system calls on values owned by this stack frame.
+        unsafe {
+            if self.timer_slack {
+                libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0);
+            }
+            if let Some(set) = &self.cpus {
+                libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), set);
+            }
+            if let Some(prio) = self.fifo {
+                let param = libc::sched_param {
+                    sched_priority: prio,
+                };
+                libc::sched_setscheduler(0, libc::SCHED_FIFO, &param);
+            }
+        }
+    }
+}
+
+/// The warning to print if process `pid`, started as `who`, did not get
+/// the SCHED_FIFO priority `hygiene` asked for (not permitted here).
+pub(super) fn unplaced(pid: u32, who: &str, hygiene: &HygieneConfig) -> Option<String> {
+    let prio = hygiene.fifo?;
+    // SAFETY: reads the policy of a process; no memory is passed.
+    let policy = unsafe { libc::sched_getscheduler(pid as libc::pid_t) };
+    (policy != libc::SCHED_FIFO).then(|| {
+        format!(
+            "SCHED_FIFO {prio} not permitted for {who}; it runs SCHED_OTHER (--no-fifo silences this)"
+        )
+    })
 }
 
 /// A line of `cmd`'s stderr without its own name in front ("pid.py: "),

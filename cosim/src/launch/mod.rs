@@ -50,7 +50,8 @@ pub use recover::{recover, recover_dir, Recovered};
 pub use supervise::{catch_signals, Running};
 pub use zenoh::parse_remote;
 
-use shared_types::runtime::args::{CommonArgs, PeerArgs, PlantArgs};
+use shared_types::runtime::args::{CommonArgs, HygieneArgs, PeerArgs, PlantArgs};
+use shared_types::runtime::hygiene::HygieneConfig;
 use shared_types::runtime::mode::Mode;
 use shared_types::runtime::transport::ZenohOptions;
 use shared_types::runtime::wait::WaitStrategy;
@@ -270,6 +271,21 @@ impl LaunchSpec {
         if let Some(w) = wait {
             a.extend(["--wait".into(), w.to_string()]);
         }
+        a.extend(self.hygiene_args(role).to_args());
+        match role {
+            Role::Plant => {
+                let mut p = self.plant.clone();
+                p.out = Some(out.to_path_buf());
+                a.extend(p.to_args());
+            }
+            _ => a.extend(self.peer.to_args()),
+        }
+        a
+    }
+
+    /// The hygiene flags of `role`: the launch's, with the default layout's
+    /// CPU, `--pin` and `--prio` filled in.
+    fn hygiene_args(&self, role: Role) -> HygieneArgs {
         let mut hy = self.common.hygiene.clone();
         if self.pin.is_none() && hy.cpu.is_none() && !hy.no_pin {
             // The default layout's one CPU, chosen once here for all three
@@ -294,16 +310,13 @@ impl LaunchSpec {
                 Role::Actuator => p[2],
             });
         }
-        a.extend(hy.to_args());
-        match role {
-            Role::Plant => {
-                let mut p = self.plant.clone();
-                p.out = Some(out.to_path_buf());
-                a.extend(p.to_args());
-            }
-            _ => a.extend(self.peer.to_args()),
-        }
-        a
+        hy
+    }
+
+    /// What a foreign process in `role` is given before it starts: the
+    /// place ctrl-proc or hysteresis-proc would take in the layout.
+    pub(crate) fn foreign_hygiene(&self, role: Role) -> HygieneConfig {
+        self.hygiene_args(role).config(self.common.mode, role)
     }
 }
 

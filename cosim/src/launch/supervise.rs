@@ -48,8 +48,15 @@ impl LaunchSpec {
             if self.remote == Some(role) {
                 continue;
             }
-            let (mut cmd, path) = match self.foreign.of(role) {
-                Some(f) => (foreign::command(f, &env), PathBuf::from(&f.argv[0])),
+            let theirs = self
+                .foreign
+                .of(role)
+                .map(|f| (f, self.foreign_hygiene(role)));
+            let (mut cmd, path) = match &theirs {
+                Some((f, hygiene)) => (
+                    foreign::command(f, &env, hygiene),
+                    PathBuf::from(&f.argv[0]),
+                ),
                 None => {
                     let mut c = Command::new(bins.of(role));
                     c.args(self.args(role, &out, &zenoh));
@@ -63,7 +70,14 @@ impl LaunchSpec {
                 .spawn()
                 .map_err(|source| LaunchError::Spawn { path, source });
             match child {
-                Ok(c) => children.push((role, c)),
+                Ok(c) => {
+                    if let Some((f, hygiene)) = &theirs {
+                        if let Some(w) = foreign::unplaced(c.id(), &f.name(role), hygiene) {
+                            eprintln!("cosim launch: warning: {w}");
+                        }
+                    }
+                    children.push((role, c));
+                }
                 Err(e) => {
                     for (_, c) in &mut children {
                         let _ = c.kill();
@@ -320,6 +334,8 @@ impl Running {
             if let Some(f) = self.foreign.of(p.role) {
                 p.stderr = p.stderr.iter().map(|l| foreign::own_line(f, l)).collect();
             }
+            // The plant's lines (its hygiene line) name the roles' processes.
+            p.stdout = p.stdout.iter().map(|l| self.foreign.rename(l)).collect();
         }
         write_log(&self.out, &procs, &self.foreign);
         if self.generated_domain {

@@ -19,9 +19,11 @@
 use crate::python_common::{client, python};
 use cosim::launch::{Foreign, LaunchOutcome, LaunchSpec};
 use cosim_tests::{
-    assert_ok, assert_same_trace, bins, example2, lockstep_replay, reference, rows, wait_for_steps,
-    Spec,
+    assert_ok, assert_same_trace, bins, example2, extended, lockstep_replay, reference, rows,
+    wait_for_steps, Spec,
 };
+use shared_types::record::summary::SchedPolicy;
+use shared_types::runtime::hygiene::online_cpus;
 use shared_types::services::Role;
 use std::path::Path;
 use std::time::Duration;
@@ -121,6 +123,53 @@ fn a_real_time_run_with_the_python_pid_equals_its_replay_with_the_same_command()
         &r.trace(),
         &got,
         "the replay of a real-time run with pid.py",
+    );
+}
+
+/// In real time a foreign controller takes ctrl-proc's place in the
+/// layout: the CPU and SCHED_FIFO priority `--pin` and `--prio` give the
+/// controller, as its own Hello reports them (the summary's `rt.ctrl`);
+/// the plant's hygiene line names it by its command.
+#[test]
+fn a_foreign_controller_takes_the_controllers_place_in_the_layout() {
+    let Some(py) = python() else { return };
+    let base = example2("8", "0.5", &[]);
+    let a = extended(
+        &base,
+        &["--mode", "realtime", "--timeout", "20", "--grace", "5"],
+    );
+    let spec = Spec::new("pyl-place", &a);
+    let ctrl = command(py, "examples/pid.py", "");
+    let cpu = *online_cpus().last().expect("a CPU");
+    let mut launch = with_ctrl(&spec, &ctrl);
+    launch.pin = Some([vec![cpu], vec![cpu], vec![cpu]]);
+    launch.prio = Some([61, 66, 71]);
+    let o = launch
+        .start(bins())
+        .unwrap_or_else(|e| panic!("cannot launch: {e}"))
+        .wait();
+    assert_ok(&o);
+    let s = spec.summary();
+    let h = &s.realtime.as_ref().expect("a real-time summary").rt;
+    assert_eq!(h.ctrl.cpus, vec![cpu], "{h:?}");
+    if h.plant.policy == SchedPolicy::Fifo {
+        assert_eq!(
+            (h.ctrl.policy, h.ctrl.priority),
+            (SchedPolicy::Fifo, 66),
+            "{h:?}"
+        );
+    } else {
+        // SCHED_FIFO is not permitted here: neither gets it.
+        assert_eq!(h.ctrl.policy, SchedPolicy::Other, "{h:?}");
+    }
+    let named = format!("ctrl `{ctrl}` SCHED_");
+    assert!(
+        o.proc(Role::Plant)
+            .stdout
+            .iter()
+            .any(|l| l.contains(&named)),
+        "{:?}",
+        o.proc(Role::Plant).stdout
     );
 }
 
