@@ -19,7 +19,7 @@
 use super::outcome::ProcEnd;
 use super::{Bins, LaunchError, LaunchSpec};
 use shared_types::runtime::args::Mode;
-use shared_types::runtime::hygiene::HygieneConfig;
+use shared_types::runtime::hygiene::{cpu_set, HygieneConfig};
 use shared_types::services::{iceoryx2_root, Role};
 use std::os::unix::process::CommandExt;
 use std::path::Path;
@@ -220,18 +220,12 @@ struct Placement {
 impl Placement {
     /// The placement `hygiene` asks for; None if it asks for nothing.
     fn of(hygiene: &HygieneConfig) -> Option<Placement> {
-        let cpus = hygiene.cpus.as_ref().filter(|c| !c.is_empty()).map(|cpus| {
-            // SAFETY: cpu_set_t is plain data; CPU_ZERO and CPU_SET write
-            // only inside it (CPUs past CPU_SETSIZE are left out).
-            unsafe {
-                let mut set: libc::cpu_set_t = std::mem::zeroed();
-                libc::CPU_ZERO(&mut set);
-                for &c in cpus.iter().filter(|&&c| c < libc::CPU_SETSIZE as usize) {
-                    libc::CPU_SET(c, &mut set);
-                }
-                set
-            }
-        });
+        // A CPU out of range leaves it unpinned (its Hello says so).
+        let cpus = hygiene
+            .cpus
+            .as_deref()
+            .filter(|c| !c.is_empty())
+            .and_then(|c| cpu_set(c).ok());
         let p = Placement {
             cpus,
             fifo: hygiene.fifo,

@@ -123,8 +123,22 @@ fn pin(cpus: &[usize]) -> Result<(), String> {
             )),
         };
     }
+    let set = cpu_set(cpus)?;
+    // SAFETY: sched_setaffinity reads the set we own.
+    if unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) } != 0 {
+        return Err(format!(
+            "cannot pin to CPUs {cpus:?} ({}); not pinned",
+            std::io::Error::last_os_error()
+        ));
+    }
+    Ok(())
+}
+
+/// `cpus` as the kernel's CPU set (for `sched_setaffinity`); a CPU past
+/// the set's size is refused.
+pub fn cpu_set(cpus: &[usize]) -> Result<libc::cpu_set_t, String> {
     // SAFETY: cpu_set_t is plain data; CPU_ZERO/CPU_SET only write inside
-    // it; sched_setaffinity reads it.
+    // it, and every CPU set is below CPU_SETSIZE.
     unsafe {
         let mut set: libc::cpu_set_t = std::mem::zeroed();
         libc::CPU_ZERO(&mut set);
@@ -134,14 +148,8 @@ fn pin(cpus: &[usize]) -> Result<(), String> {
             }
             libc::CPU_SET(c, &mut set);
         }
-        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
-            return Err(format!(
-                "cannot pin to CPUs {cpus:?} ({}); not pinned",
-                std::io::Error::last_os_error()
-            ));
-        }
+        Ok(set)
     }
-    Ok(())
 }
 
 /// The CPU of `online` that has served the fewest device interrupts so far
