@@ -263,8 +263,8 @@ pub(crate) const PYTHON_CONTROLLERS: [(&str, &str, &str); 2] = [
 /// each Python controller of [`PYTHON_CONTROLLERS`] run by `python` from
 /// `client` (the clients/python folder) in the controller's role, in the
 /// same layout: on `cpu`, at the controller's FIFO priority of
-/// [`RING_PRIO`] (`taskset`/`chrt` in front of it, as docs/WIRE.md §7
-/// says a foreign command takes its placement).
+/// [`RING_PRIO`], where the supervisor places a foreign command (docs/WIRE.md
+/// §7).
 pub(crate) fn python_runs(cpu: usize, python: &Path, client: &Path) -> Vec<RtRun> {
     PYTHON_CONTROLLERS
         .iter()
@@ -275,8 +275,7 @@ pub(crate) fn python_runs(cpu: usize, python: &Path, client: &Path) -> Vec<RtRun
             place: Placement::ring(cpu),
             layout: None,
             ctrl_cmd: Some(format!(
-                "taskset -c {cpu} chrt -f {} {} {}{args}",
-                RING_PRIO[1],
+                "{} {}{args}",
                 python.display(),
                 client.join(script).display()
             )),

@@ -73,7 +73,7 @@ pub mod defaults {
 
     /// The ring layout's SCHED_FIFO priorities of plant, controller and
     /// actuator: rising along the ring, so that on their one CPU each
-    /// hop's receiver preempts its sender at once (docs/BENCHMARKS.md, the
+    /// hop's receiver preempts its sender at once (BENCHMARKS.md, the
     /// layout study).
     pub const RING_PRIO: [i32; 3] = [70, 75, 80];
 
