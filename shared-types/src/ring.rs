@@ -62,14 +62,11 @@ pub trait Stage {
 /// Where a middle role sits in the ring.
 #[derive(Debug, Clone, Copy)]
 pub struct Hop {
-    /// Who publishes our input.
-    pub upstream: Role,
-    /// The link we subscribe to.
+    /// The link we subscribe to (its publisher and our input's name are
+    /// those of [`Stage::In`]'s [`HasHeader`]).
     pub input: &'static Link,
     /// The link we publish on.
     pub output: &'static Link,
-    /// Our input's name in messages, e.g. "PlantSample".
-    pub in_name: &'static str,
     /// The input flag of a sample we must not step on (a replayed skip).
     pub skip: Flags,
     /// Input flags we pass downstream unchanged.
@@ -80,18 +77,14 @@ pub struct Hop {
 pub(crate) const fn hop(role: Role) -> Hop {
     match role {
         Role::Actuator => Hop {
-            upstream: Role::Ctrl,
             input: &LINKS[1],
             output: &LINKS[2],
-            in_name: "ControlSample",
             skip: Flags::SKIP_ACT,
             pass: Flags::empty(),
         },
         Role::Ctrl | Role::Plant => Hop {
-            upstream: Role::Plant,
             input: &LINKS[0],
             output: &LINKS[1],
-            in_name: "PlantSample",
             skip: Flags::SKIP_CTRL,
             pass: Flags::SKIP_ACT,
         },

@@ -19,6 +19,7 @@ use shared_types::runtime::transport::{Transport, Tx};
 use shared_types::runtime::wait::{Expect, Waiter};
 use shared_types::runtime::NodeError;
 use shared_types::services::Role;
+use shared_types::wire::{ActuatorSample, ControlSample};
 use std::time::Instant;
 
 /// The lockstep peers over a transport, and the timing of each round trip.
@@ -43,15 +44,9 @@ impl<Tr: Transport> Peers for Lockstep<'_, Tr> {
             engine::write_x(b, n, p);
             p.header.stamps.plant_send_ns = mono_ns();
         })?;
-        let peers = &self.ports.peers;
-        let expect = |peer, what| Expect {
-            peer,
-            pid: peers.pid(peer),
-            what,
-            k,
-        };
-        let ctrl = expect(Role::Ctrl, "ControlSample");
-        let act = expect(Role::Actuator, "ActuatorSample");
+        let pid = |peer| self.ports.peers.pid(peer);
+        let ctrl = Expect::sample::<ControlSample>(pid(Role::Ctrl), k);
+        let act = Expect::sample::<ActuatorSample>(pid(Role::Actuator), k);
         let c = self.waiter.recv(&mut self.ports.rx_ctrl, ctrl)?;
         check_seq(&c, k)?;
         let a = self.waiter.recv(&mut self.ports.rx_act, act)?;

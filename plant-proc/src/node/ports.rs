@@ -71,9 +71,9 @@ impl<Tr: Transport> Ports<Tr> {
         let at_fault = fault(end);
         let (ctrl_pid, act_pid) = (self.peers.pid(Role::Ctrl), self.peers.pid(Role::Actuator));
         if at_fault != Some(Role::Ctrl) {
-            drain_until_end(waiter, &mut self.rx_ctrl, Role::Ctrl, ctrl_pid, ack);
+            drain_until_end(waiter, &mut self.rx_ctrl, ctrl_pid, ack);
             if at_fault != Some(Role::Actuator) {
-                drain_until_end(waiter, &mut self.rx_act, Role::Actuator, act_pid, ack);
+                drain_until_end(waiter, &mut self.rx_act, act_pid, ack);
             }
         }
     }
@@ -83,12 +83,11 @@ impl<Tr: Transport> Ports<Tr> {
 fn drain_until_end<T: Wire + HasHeader, R: Rx<T>>(
     waiter: &Waiter,
     rx: &mut R,
-    peer: Role,
     pid: u32,
     timeout: Duration,
 ) {
     let e = Expect {
-        peer,
+        peer: T::SENDER,
         pid,
         what: "END",
         k: 0,

@@ -22,7 +22,7 @@ use super::error::NodeError;
 use super::mode::Mode;
 use super::transport::{Rx, Transport, Tx, Wire};
 use super::wait::{Expect, WaitStrategy, Waiter};
-use crate::ring::{self, Hop, Stage};
+use crate::ring::{self, Stage};
 use crate::wire::{Flags, HasHeader, Header, Hello, Stamps, NONE};
 use std::time::Duration;
 
@@ -97,7 +97,6 @@ where
     rx: Tr::Rx<S::In>,
     tx: Tr::Tx<S::Out>,
     cfg: &'a StageConfig,
-    hop: Hop,
     waiter: Waiter,
     upstream_pid: u32,
     /// The step expected next.
@@ -121,26 +120,27 @@ where
     upstream_pid: u32,
 }
 
-/// Open both ports, shake hands, wait for the connections.
+/// Open both ports of the stage's hop, shake hands, wait for the
+/// connections.
 fn connect<Tr: Transport, S: Stage>(
     tr: &mut Tr,
     cfg: &StageConfig,
-    hop: &Hop,
 ) -> Result<Ports<Tr, S>, NodeError>
 where
     S::In: Wire,
     S::Out: Wire,
 {
+    let hop = ring::hop(S::ROLE);
     let mut rx = tr.subscriber::<S::In>(hop.input)?;
     let mut tx = tr.publisher::<S::Out>(hop.output)?;
     let peers = tr.handshake(&cfg.hello)?;
-    rx.set_publisher(peers.hello(hop.upstream));
+    rx.set_publisher(peers.hello(S::In::SENDER));
     tx.wait_connected(cfg.timeout)?;
     rx.wait_connected(cfg.timeout)?;
     Ok(Ports {
         rx,
         tx,
-        upstream_pid: peers.pid(hop.upstream),
+        upstream_pid: peers.pid(S::In::SENDER),
     })
 }
 
@@ -175,12 +175,7 @@ where
         // lockstep peer that is always answered in time may never do).
         check_stop()?;
         self.doze();
-        let expect = Expect {
-            peer: self.hop.upstream,
-            pid: self.upstream_pid,
-            what: self.hop.in_name,
-            k: self.k,
-        };
+        let expect = Expect::sample::<S::In>(self.upstream_pid, self.k);
         let input = self.waiter.recv(&mut self.rx, expect)?;
         let h = *input.header();
         if h.is_ping() {
@@ -193,7 +188,7 @@ where
             // us). END|ABORT: a peer failed; the survivors exit non-zero too.
             let _ = self.bare(&h, h.flags(), Stamps::default());
             if h.flags().contains(Flags::ABORT) {
-                return Err(NodeError::from_abort(self.hop.upstream, h.k, h.flags()));
+                return Err(NodeError::from_abort(S::In::SENDER, h.k, h.flags()));
             }
             return Ok(Flow::Done);
         }
@@ -204,8 +199,8 @@ where
         }
         if h.k != self.k {
             return Err(NodeError::Sequence {
-                peer: self.hop.upstream,
-                what: self.hop.in_name,
+                peer: S::In::SENDER,
+                what: S::In::NAME,
                 expected: self.k,
                 got: h.k,
             });
@@ -244,12 +239,11 @@ where
     S::In: Wire,
     S::Out: Wire,
 {
-    let hop = ring::hop(S::ROLE);
     let Ports {
         rx,
         tx,
         upstream_pid,
-    } = match connect::<Tr, S>(&mut tr, cfg, &hop) {
+    } = match connect::<Tr, S>(&mut tr, cfg) {
         Ok(c) => c,
         Err(e) => return (StageReport::default(), Err(e)),
     };
@@ -257,7 +251,6 @@ where
         rx,
         tx,
         cfg,
-        hop,
         waiter: Waiter::new(cfg.wait, cfg.timeout),
         upstream_pid,
         k: 0,

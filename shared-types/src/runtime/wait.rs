@@ -7,6 +7,7 @@ use super::error::check_stop;
 use super::error::NodeError;
 use super::transport::{Rx, Wire};
 use crate::services::Role;
+use crate::wire::HasHeader;
 use std::time::{Duration, Instant};
 
 /// How a process waits for the sample of step k: spin on the receive queue
@@ -204,6 +205,18 @@ pub struct Expect {
     pub what: &'static str,
     /// The step awaited.
     pub k: u64,
+}
+
+impl Expect {
+    /// Sample type `T` of step k, from its sender (pid `pid`).
+    pub fn sample<T: HasHeader>(pid: u32, k: u64) -> Self {
+        Expect {
+            peer: T::SENDER,
+            pid,
+            what: T::NAME,
+            k,
+        }
+    }
 }
 
 impl Waiter {

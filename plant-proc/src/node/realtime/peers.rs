@@ -23,7 +23,7 @@ use shared_types::runtime::transport::{Rx, Transport, Tx, Wire};
 use shared_types::runtime::wait::WaitStrategy;
 use shared_types::runtime::NodeError;
 use shared_types::services::Role;
-use shared_types::wire::{HasHeader, Header};
+use shared_types::wire::{ActuatorSample, ControlSample, HasHeader, Header};
 use std::time::Duration;
 
 /// The real-time peers: the ports, the histograms, the skips, and when
@@ -264,9 +264,9 @@ impl<'a, Tr: Transport> RealtimePeers<'a, Tr> {
         NodeError::Timeout {
             peer,
             what: if peer == Role::Ctrl {
-                "ControlSample"
+                ControlSample::NAME
             } else {
-                "ActuatorSample"
+                ActuatorSample::NAME
             },
             k,
             timeout: Duration::from_secs_f64(self.grace_s),
