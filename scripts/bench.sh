@@ -20,4 +20,4 @@ if ! command -v cyclictest >/dev/null 2>&1; then
   fi
 fi
 cd "$ROOT"
-build_then_exec cosim --workspace --bins -- bench "$@"
+build_then_exec cosim bench "$@"

@@ -1,16 +1,18 @@
 # Sourced by the scripts that run a release binary: sets ROOT (the
 # checkout), BIN (its release folder) and SCRIPT, and defines
 #
-#   build_then_exec BINARY [CARGO_BUILD_ARGS...] -- [ARGS...]
+#   build_bins BINARY...
+#   build_then_exec BINARY [ARGS...]
 #
-# which drops --no-build from ARGS, builds with `cargo build --release
-# --quiet CARGO_BUILD_ARGS` unless --no-build was given or cargo is
-# absent, checks that BIN/BINARY exists, and execs it with the rest of
-# ARGS (in the caller's folder). The scripts build `--workspace --bins`:
-# the features of the whole workspace, as `cargo build --release
-# --workspace` and the tests resolve them, so that a script after the
-# tests (or the tests after a script) rebuilds nothing. A subset of the
-# packages (`-p ...`) resolves other features and rebuilds every crate.
+# `build_bins` builds with `cargo build --release --quiet --workspace
+# --bins` unless BUILD=0 (--no-build) or cargo is absent, and checks that
+# each BIN/BINARY exists. `build_then_exec` drops --no-build from ARGS,
+# does that for BINARY, and execs it with the rest of ARGS (in the
+# caller's folder). The build is `--workspace --bins`: the features of the
+# whole workspace, as `cargo build --release --workspace` and the tests
+# resolve them, so that a script after the tests (or the tests after a
+# script) rebuilds nothing. A subset of the packages (`-p ...`) resolves
+# other features and rebuilds every crate.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[1]}")/.." && pwd)"
 BIN="${CARGO_TARGET_DIR:-$ROOT/target}/release"
@@ -30,8 +32,6 @@ bad_arg() {
 # The flags of those scripts that are alike in each: `common_arg "$@"`
 # takes --out DIR (sets OUT), --no-build (sets BUILD=0) or -h/--help, and
 # sets TOOK to the words it took; anything else is refused (`bad_arg`).
-# `build_bins BINARY...` builds the workspace's binaries unless BUILD=0
-# and checks that each BIN/BINARY is there.
 common_arg() {
   case "$1" in
     --out)
@@ -42,37 +42,28 @@ common_arg() {
     *) bad_arg "$1" ;;
   esac
 }
+
 build_bins() {
-  if [ "${BUILD:-1}" = 1 ]; then
+  if [ "${BUILD:-1}" = 1 ] && command -v cargo >/dev/null 2>&1; then
     (cd "$ROOT" && cargo build --release --quiet --workspace --bins) \
       || { echo "$SCRIPT: cargo build failed" >&2; exit 1; }
   fi
   local b
   for b in "$@"; do
-    [ -x "$BIN/$b" ] || { echo "$SCRIPT: missing $BIN/$b (run without --no-build)" >&2; exit 1; }
+    [ -x "$BIN/$b" ] || { echo "$SCRIPT: missing $BIN/$b (run: cargo build --release --workspace)" >&2; exit 1; }
   done
 }
 
 build_then_exec() {
-  local binary="$1" build=1
+  local binary="$1" a
   shift
-  local cargo_args=()
-  while [ "$#" -gt 0 ] && [ "$1" != "--" ]; do
-    cargo_args+=("$1")
-    shift
-  done
-  [ "$#" -gt 0 ] && shift
   local args=()
   for a in "$@"; do
     case "$a" in
-      --no-build) build=0 ;;
+      --no-build) BUILD=0 ;;
       *) args+=("$a") ;;
     esac
   done
-  if [ "$build" = 1 ] && command -v cargo >/dev/null 2>&1; then
-    (cd "$ROOT" && cargo build --release --quiet "${cargo_args[@]}") \
-      || { echo "$SCRIPT: cargo build failed" >&2; exit 1; }
-  fi
-  [ -x "$BIN/$binary" ] || { echo "$SCRIPT: missing $BIN/$binary (run: cargo build --release)" >&2; exit 1; }
+  build_bins "$binary"
   exec "$BIN/$binary" "${args[@]}"
 }

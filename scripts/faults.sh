@@ -14,4 +14,4 @@
 # and the table per (mode, signal, victim); DIR/trials.csv has every trial,
 # and the run folders of failed trials stay in DIR (default runs/faults-S).
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
-build_then_exec fault-campaign --workspace --bins -- "$@"
+build_then_exec fault-campaign "$@"

@@ -8,4 +8,4 @@
 # 130 interrupted, 128+N a process killed by signal N). Every default lives
 # in Rust; `scripts/launch.sh --help` prints cosim launch's flags.
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
-build_then_exec cosim --workspace --bins -- launch "$@"
+build_then_exec cosim launch "$@"

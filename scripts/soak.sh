@@ -17,4 +17,4 @@
 # "not judged" and the last line "NOT JUDGED"); 1 on growth, a run that
 # did not complete, or bad input.
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
-build_then_exec soak --workspace --bins -- "$@"
+build_then_exec soak "$@"
