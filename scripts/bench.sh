@@ -8,9 +8,13 @@
 #
 # with the same flags and its exit code. The configurations, their hygiene
 # and the targets live in Rust (cosim/src/bench/); `scripts/bench.sh --help`
-# prints cosim bench's flags.
+# prints cosim bench's flags (and installs nothing).
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
-if ! command -v cyclictest >/dev/null 2>&1; then
+help=0
+for a in "$@"; do
+  case "$a" in -h|--help) help=1 ;; esac
+done
+if [ "$help" = 0 ] && ! command -v cyclictest >/dev/null 2>&1; then
   if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
     echo "bench.sh: installing rt-tests (cyclictest)" >&2
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq rt-tests >/dev/null 2>&1 \

@@ -257,12 +257,14 @@ impl Placement {
 }
 
 /// The warning to print if process `pid`, started as `who`, did not get
-/// the SCHED_FIFO priority `hygiene` asked for (not permitted here).
+/// the SCHED_FIFO priority `hygiene` asked for (not permitted here). A
+/// process whose policy cannot be read gets none (an unreaped process
+/// that has exited keeps its policy, so an instant exit reads right).
 pub(super) fn unplaced(pid: u32, who: &str, hygiene: &HygieneConfig) -> Option<String> {
     let prio = hygiene.fifo?;
     // SAFETY: reads the policy of a process; no memory is passed.
     let policy = unsafe { libc::sched_getscheduler(pid as libc::pid_t) };
-    (policy != libc::SCHED_FIFO).then(|| {
+    (policy >= 0 && policy != libc::SCHED_FIFO).then(|| {
         format!(
             "SCHED_FIFO {prio} not permitted for {who}; it runs SCHED_OTHER (--no-fifo silences this)"
         )
