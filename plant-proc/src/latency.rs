@@ -11,7 +11,9 @@ use crate::noise::{stream_rng, LATENCY_STREAM};
 use crate::uniform::uniform_01;
 use rand_pcg::Lcg128Xsl64;
 use shared_types::latency::{Actuation, Delay, LatencySpec};
+use shared_types::record::divergence::Signal;
 use shared_types::record::hist::Hgrm;
+use shared_types::record::summary::EndedBy;
 use shared_types::record::timing::{self, Skipped, TimingRow};
 use shared_types::record::Summary;
 pub use shared_types::ring::Skip;
@@ -25,8 +27,9 @@ enum Kind {
     Uniform(u64, u64),
     /// (percentile, value [ns]) rows of the distribution.
     Hgrm(Vec<(f64, u64)>),
-    /// The recorded timing and the actuation the recorded run used.
-    Replay(Vec<TimingRow>, Actuation),
+    /// The recorded timing, the actuation the recorded run used and the
+    /// signal it diverged on, if it did (its record ends there).
+    Replay(Vec<TimingRow>, Actuation, Option<Signal>),
 }
 
 /// The latency model of a run.
@@ -73,8 +76,8 @@ impl LatencyModel {
                 Kind::Hgrm(rows)
             }
             Delay::Replay(dir) => {
-                let (rows, actuation) = read_replay(dir, s)?;
-                Kind::Replay(rows, actuation)
+                let (rows, actuation, diverged) = read_replay(dir, s)?;
+                Kind::Replay(rows, actuation, diverged)
             }
         };
         Ok(LatencyModel {
@@ -98,7 +101,16 @@ impl LatencyModel {
     /// A replay: the steps it covers (it ends there).
     pub(crate) fn replay_steps(&self) -> Option<u64> {
         match &self.kind {
-            Kind::Replay(rows, _) => Some(rows.len() as u64),
+            Kind::Replay(rows, ..) => Some(rows.len() as u64),
+            _ => None,
+        }
+    }
+
+    /// A replay of a run that diverged: the signal it diverged on, at the
+    /// step after its last row.
+    pub(crate) fn replayed_divergence(&self) -> Option<Signal> {
+        match &self.kind {
+            Kind::Replay(_, _, d) => *d,
             _ => None,
         }
     }
@@ -106,7 +118,7 @@ impl LatencyModel {
     /// A replay: the actuation of the run it replays (its bytes depend on it).
     pub(crate) fn replayed_actuation(&self) -> Option<Actuation> {
         match &self.kind {
-            Kind::Replay(_, a) => Some(*a),
+            Kind::Replay(_, a, _) => Some(*a),
             _ => None,
         }
     }
@@ -119,7 +131,7 @@ impl LatencyModel {
             Kind::Const(ns) => *ns,
             Kind::Uniform(_, b) => *b,
             Kind::Hgrm(rows) => rows.iter().map(|r| r.1).max().unwrap_or(0),
-            Kind::Replay(rows, _) => rows
+            Kind::Replay(rows, ..) => rows
                 .iter()
                 .flat_map(|r| [r.arrival_ns, r.control_arrival_ns])
                 .zip(rows.iter().flat_map(|r| [r.j, r.j]))
@@ -158,7 +170,7 @@ impl LatencyModel {
     /// What the replayed run's peers did with sample j.
     pub(crate) fn skip(&self, j: u64) -> Skip {
         match &self.kind {
-            Kind::Replay(rows, _) => match rows.get(j as usize).and_then(|r| r.skipped) {
+            Kind::Replay(rows, ..) => match rows.get(j as usize).and_then(|r| r.skipped) {
                 Some(Skipped::Ctrl) => Skip::Ctrl,
                 Some(Skipped::Act) => Skip::Act,
                 _ => Skip::None,
@@ -170,7 +182,7 @@ impl LatencyModel {
     /// When ActuatorSample j, computed at `t_ns` = j·dt, reaches the plant
     /// (None: never).
     pub(crate) fn actuator_arrival(&mut self, j: u64, t_ns: u64) -> Option<u64> {
-        if let Kind::Replay(rows, _) = &self.kind {
+        if let Kind::Replay(rows, ..) = &self.kind {
             return rows.get(j as usize).and_then(|r| r.arrival_ns);
         }
         if self.loss > 0.0 && uniform_01(&mut self.rng) < self.loss {
@@ -198,15 +210,18 @@ impl LatencyModel {
     /// never). Outside a replay, at its own step.
     pub(crate) fn control_arrival(&self, j: u64, t_ns: u64) -> Option<u64> {
         match &self.kind {
-            Kind::Replay(rows, _) => rows.get(j as usize).and_then(|r| r.control_arrival_ns),
+            Kind::Replay(rows, ..) => rows.get(j as usize).and_then(|r| r.control_arrival_ns),
             _ => Some(t_ns),
         }
     }
 }
 
-/// The timing of a recorded run and its actuation, if it is a record of
-/// this scenario and seed.
-fn read_replay(dir: &std::path::Path, s: &Valid) -> Result<(Vec<TimingRow>, Actuation), String> {
+/// The timing of a recorded run, its actuation and the signal it diverged
+/// on (if it did), if it is a record of this scenario and seed.
+fn read_replay(
+    dir: &std::path::Path,
+    s: &Valid,
+) -> Result<(Vec<TimingRow>, Actuation, Option<Signal>), String> {
     let shown = one_line(&dir.display().to_string()).into_owned();
     let sum = Summary::read(dir).map_err(|e| format!("--latency replay: {e}"))?;
     let ours = format!("{:016x}", s.fingerprint());
@@ -237,7 +252,11 @@ fn read_replay(dir: &std::path::Path, s: &Valid) -> Result<(Vec<TimingRow>, Actu
             shown
         ));
     }
-    Ok((rows, sum.timing.actuation))
+    let diverged = match sum.ended_by {
+        EndedBy::Diverged => sum.diverged_signal,
+        _ => None,
+    };
+    Ok((rows, sum.timing.actuation, diverged))
 }
 
 #[cfg(test)]

@@ -212,6 +212,7 @@ fn point_statistics_do_not_grow_with_paths() {
         t: 0.1,
         signal: shared_types::record::Signal::V,
         value: 1e7,
+        from_record: false,
     });
     let mut st = PointStats::new(21);
     let empty = st.heap_bytes();

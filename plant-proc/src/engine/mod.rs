@@ -143,6 +143,7 @@ pub fn step<P: Peers, C: Clock, S: Sink>(
     sink: &mut S,
 ) -> Result<bool, Stop<P::Error>> {
     if world.steps().done(world.k()) {
+        world.replayed_end()?;
         return Ok(false);
     }
     let tick = clock.tick(world.k());

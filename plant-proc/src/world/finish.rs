@@ -128,6 +128,7 @@ impl World {
                     t,
                     signal: Signal::V,
                     value: v,
+                    from_record: false,
                 })
             } else {
                 Ok(())

@@ -252,6 +252,25 @@ impl World {
         self.misses
     }
 
+    /// The end of a replay of a run that diverged, at the step after its
+    /// last row: x_k checked as step 1 checks it, else the divergence its
+    /// record ends with ([`Divergence::from_record`]). Ok otherwise.
+    pub(crate) fn replayed_end(&self) -> Result<(), Divergence> {
+        let Some(signal) = self.latency.replayed_divergence() else {
+            return Ok(());
+        };
+        let (k, n) = (self.k, self.n);
+        let t = k as f64 * self.dt;
+        check_state(k, t, &self.x[..n], self.limit)?;
+        Err(Divergence {
+            k,
+            t,
+            signal,
+            value: f64::NAN,
+            from_record: true,
+        })
+    }
+
     /// Step 1: σ_k and the check of x_k; `None` when every step is done.
     #[inline]
     pub fn begin(&mut self) -> Result<Option<Begun>, Divergence> {

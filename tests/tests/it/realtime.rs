@@ -10,12 +10,14 @@
 //! replay (as the README writes it) equals it. No assertion depends on
 //! how fast the machine is.
 
+use cosim::launch::LaunchOutcome;
 use cosim_tests::{
     assert_ok, assert_same_trace, cosim_bin, example2, extended, reference, rows, summary, trace,
     wait_for_steps, Scratch, Spec,
 };
 use shared_types::record::hist::Hgrm;
-use shared_types::record::summary::EndedBy;
+use shared_types::record::summary::{EndedBy, Summary};
+use shared_types::runtime::exit_code;
 use shared_types::services::Role;
 use std::process::Command;
 use std::time::Duration;
@@ -39,20 +41,33 @@ fn rt(tag: &str, seed: &str, duration: &str, rate: &str, transport: &str) -> Spe
     )
 }
 
-/// The run's replay: in-process, and three processes in lockstep.
-fn check_replay(spec: &Spec, seed: &str, duration: &str) {
+/// The run's replay, of the run of scenario flags `base`: in-process, and
+/// three processes in lockstep; each ends as the run did.
+fn check_replay(spec: &Spec, base: &[&str]) {
     let got = spec.trace();
     let s = spec.summary();
     assert_eq!(s.steps as usize, rows(&got));
     assert_eq!(s.timing.unknown_fate, 0, "{:?}", s.timing);
     let replay = format!("replay:{}", spec.out.display());
-    let base = example2(seed, duration, &[]);
-    let mut a = extended(&base, &["--latency", &replay]);
+    let mut a = extended(base, &["--latency", &replay]);
     assert_same_trace(&reference(&a), &got, "in-process replay");
     a.extend(["--mode", "lockstep"]);
     let ls = Spec::new("replay", &a);
-    ls.run_ok();
+    let o = ls.run();
+    assert_ended_as(&o, &s);
+    assert_eq!(ls.summary().ended_by, s.ended_by, "lockstep replay");
     assert_same_trace(&ls.trace(), &got, "lockstep replay");
+}
+
+/// The launch exited as its summary says the run ended: 0 if it
+/// completed, [`exit_code::DIVERGED`] if it diverged; anything else fails
+/// with every process's stderr ([`assert_ok`]).
+fn assert_ended_as(o: &LaunchOutcome, s: &Summary) {
+    if s.ended_by == EndedBy::Diverged && o.exit == exit_code::DIVERGED {
+        return;
+    }
+    assert_ok(o);
+    assert_eq!(s.ended_by, EndedBy::Completed, "{:?}", o.fault);
 }
 
 /// Every `.hgrm` of run folder `dir` read back: its count is the one its
@@ -155,7 +170,7 @@ fn a_real_time_run_equals_its_replay() {
     }
     check_histograms(&spec.out);
     check_sweep_reads(&spec.out);
-    check_replay(&spec, "11", "3");
+    check_replay(&spec, &example2("11", "3", &[]));
 }
 
 #[test]
@@ -173,8 +188,12 @@ fn a_real_time_run_with_forced_misses_equals_its_replay() {
         wait_for_steps(&r, stopped + 30, Duration::from_secs(60));
         r.signal(Role::Ctrl, libc::SIGCONT);
         let o = r.wait();
-        assert_ok(&o);
+        // The misses move the physics, and a loaded machine adds misses
+        // of its own: example2 may diverge after them (once in CI, at step
+        // 963). What this test claims is the replay, which then diverges
+        // alike.
         let s = spec.summary();
+        assert_ended_as(&o, &s);
         assert!(
             s.timing.deadline_misses >= 30,
             "{transport}: {:?}",
@@ -185,8 +204,34 @@ fn a_real_time_run_with_forced_misses_equals_its_replay() {
             "{transport}: {:?}",
             s.timing
         );
-        check_replay(&spec, "12", "1");
+        check_replay(&spec, &example2("12", "1", &[]));
     }
+}
+
+/// A real-time run that diverges replays to its ending: the same rows, and
+/// the divergence at the same step on the same signal with exit 3, in
+/// process and in lockstep. The arrival that diverged is not in the
+/// record, so the replay takes that ending from it, and says so.
+#[test]
+fn a_real_time_run_that_diverges_replays_to_its_ending() {
+    let base = ["--scenario", "diverge", "--seed", "1", "--duration", "10"];
+    let spec = Spec::new("rt-div", &extended(&base, &["--grace", "5"]));
+    let o = spec.run();
+    let s = spec.summary();
+    assert_ended_as(&o, &s);
+    assert_eq!(s.ended_by, EndedBy::Diverged, "{:?}", o.fault);
+    check_replay(&spec, &base);
+    let dir = Scratch::new("rt-div-sim");
+    let replay = format!("replay:{}", spec.out.display());
+    let out = Command::new(cosim_bin())
+        .args(["sim", "--latency", &replay, "--out"])
+        .arg(dir.join("out"))
+        .output()
+        .expect("runs cosim sim");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    let step = format!("(step {}): v, as the run it replays did", s.steps);
+    assert!(err.contains(&step), "{err}");
 }
 
 #[test]
