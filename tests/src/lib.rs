@@ -406,6 +406,21 @@ pub fn replay(args: &[&str], run: &Path) -> Vec<u8> {
     reference(&extended(args, &["--latency", &latency]))
 }
 
+/// `cosim sim --latency replay:RUN --out OUT` as a user types it: its exit
+/// code and stderr.
+pub fn sim_replay(run: &Path, out: &Path) -> (Option<i32>, String) {
+    let latency = format!("replay:{}", run.display());
+    let o = Command::new(cosim_bin())
+        .args(["sim", "--latency", &latency, "--out"])
+        .arg(out)
+        .output()
+        .expect("runs cosim sim");
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
 /// The flags that replay `latency` (`replay:DIR`) over the ring in
 /// lockstep, each u acting from its recorded arrival: how a real-time run
 /// is replayed through the processes.

@@ -4,8 +4,8 @@
 //! supervisor's exit codes through `cosim launch`.
 
 use cosim_tests::{
-    assert_ok, assert_same_trace, cosim_bin, example2, extended, reference, rows, summary, trace,
-    Scratch, Spec,
+    assert_ok, assert_same_trace, cosim_bin, example2, extended, reference, rows, sim_replay,
+    summary, trace, Scratch, Spec,
 };
 use shared_types::record::divergence::Signal;
 use shared_types::record::summary::EndedBy;
@@ -129,14 +129,8 @@ fn a_divergence_on_x_is_named_with_its_step() {
     assert_eq!(s.steps, 4608);
     // Its replay has the record's 4608 rows, then finds x1 past its bound
     // at step 4608 again, with its value (not taken from the record).
-    let replay = format!("replay:{}", spec.out.display());
-    let out = Command::new(cosim_bin())
-        .args(["sim", "--latency", &replay, "--out"])
-        .arg(dir.join("replay"))
-        .output()
-        .expect("runs cosim sim");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(3), "{err}");
+    let (code, err) = sim_replay(&spec.out, &dir.join("replay"));
+    assert_eq!(code, Some(3), "{err}");
     assert!(
         err.contains("diverged at t = 4.608 s (step 4608): x1 = 100.0"),
         "{err}"

@@ -12,8 +12,8 @@
 
 use cosim::launch::LaunchOutcome;
 use cosim_tests::{
-    assert_ok, assert_same_trace, cosim_bin, example2, extended, reference, rows, summary, trace,
-    wait_for_steps, Scratch, Spec,
+    assert_ok, assert_same_trace, cosim_bin, example2, extended, reference, rows, sim_replay,
+    summary, trace, wait_for_steps, Scratch, Spec,
 };
 use shared_types::record::hist::Hgrm;
 use shared_types::record::summary::{EndedBy, Summary};
@@ -222,14 +222,8 @@ fn a_real_time_run_that_diverges_replays_to_its_ending() {
     assert_eq!(s.ended_by, EndedBy::Diverged, "{:?}", o.fault);
     check_replay(&spec, &base);
     let dir = Scratch::new("rt-div-sim");
-    let replay = format!("replay:{}", spec.out.display());
-    let out = Command::new(cosim_bin())
-        .args(["sim", "--latency", &replay, "--out"])
-        .arg(dir.join("out"))
-        .output()
-        .expect("runs cosim sim");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(3), "{err}");
+    let (code, err) = sim_replay(&spec.out, &dir.join("out"));
+    assert_eq!(code, Some(3), "{err}");
     let step = format!("(step {}): v, as the run it replays did", s.steps);
     assert!(err.contains(&step), "{err}");
 }
