@@ -211,8 +211,7 @@ fn point_statistics_do_not_grow_with_paths() {
         k: 100,
         t: 0.1,
         signal: shared_types::record::Signal::V,
-        value: 1e7,
-        from_record: false,
+        value: Some(1e7),
     });
     let mut st = PointStats::new(21);
     let empty = st.heap_bytes();

@@ -127,8 +127,7 @@ impl World {
                     k,
                     t,
                     signal: Signal::V,
-                    value: v,
-                    from_record: false,
+                    value: Some(v),
                 })
             } else {
                 Ok(())

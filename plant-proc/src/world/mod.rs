@@ -254,7 +254,8 @@ impl World {
 
     /// The end of a replay of a run that diverged, at the step after its
     /// last row: x_k checked as step 1 checks it, else the divergence its
-    /// record ends with ([`Divergence::from_record`]). Ok otherwise.
+    /// record ends with, without a value ([`Divergence::value`]). Ok
+    /// otherwise.
     pub(crate) fn replayed_end(&self) -> Result<(), Divergence> {
         let Some(signal) = self.latency.replayed_divergence() else {
             return Ok(());
@@ -266,8 +267,7 @@ impl World {
             k,
             t,
             signal,
-            value: f64::NAN,
-            from_record: true,
+            value: None,
         })
     }
 

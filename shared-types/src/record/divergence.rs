@@ -12,12 +12,11 @@ pub struct Divergence {
     pub t: f64,
     /// Which signal: `x1`..`xn`, `v` or `u`.
     pub signal: Signal,
-    /// Its value (not known where `from_record`).
-    pub value: f64,
-    /// Taken from the record of the run a replay replays: that run
-    /// diverged at step k, where its record ends, on an arrival the record
-    /// does not hold (a divergence of x is found again, not taken).
-    pub from_record: bool,
+    /// Its value; None where the divergence is taken from the record of
+    /// the run a replay replays: that run diverged at step k, where its
+    /// record ends, on an arrival the record does not hold (a divergence
+    /// of x is found again, with its value).
+    pub value: Option<f64>,
 }
 
 /// The signal a divergence was found on.
@@ -73,14 +72,13 @@ impl<'de> serde::Deserialize<'de> for Signal {
 impl std::fmt::Display for Divergence {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "diverged at t = {} s (step {}): ", Brief(self.t), self.k)?;
-        if self.from_record {
-            write!(
+        match self.value {
+            Some(v) => write!(f, "{} = {}", self.signal, Brief(v)),
+            None => write!(
                 f,
                 "{}, as the run it replays did (its record ends there)",
                 self.signal
-            )
-        } else {
-            write!(f, "{} = {}", self.signal, Brief(self.value))
+            ),
         }
     }
 }
@@ -117,8 +115,7 @@ pub fn check(k: u64, t: f64, signal: Signal, value: f64, limit: f64) -> Result<(
             k,
             t,
             signal,
-            value,
-            from_record: false,
+            value: Some(value),
         })
     }
 }
