@@ -344,14 +344,16 @@ fn by_hand(roles: &[(Role, Vec<String>)], deadline: Duration) -> Vec<(Role, Opti
     done
 }
 
-fn base(domain: &str, out: &std::path::Path) -> Vec<String> {
+/// The flags of a lockstep run in `domain` written to `out`, with a peer
+/// timeout of `timeout` seconds.
+fn base(domain: &str, out: &std::path::Path, timeout: &str) -> Vec<String> {
     flags(&[
         "--mode",
         "lockstep",
         "--duration",
         "3",
         "--timeout",
-        TIMEOUT,
+        timeout,
         "--domain",
         domain,
         "--out",
@@ -367,12 +369,25 @@ fn peer_args(a: &[String]) -> Vec<String> {
     v
 }
 
+/// The missing-peer test's timeout [s]. It is above the default
+/// (`defaults::TIMEOUT_S`, 3 s), so a wait of at least this long shows that
+/// `--timeout` is the one obeyed.
+const MISSING_TIMEOUT: &str = "4";
+const MISSING_TIMEOUT_S: f64 = 4.0;
+const _: () = assert!(MISSING_TIMEOUT_S > shared_types::runtime::args::defaults::TIMEOUT_S);
+
+/// The plant and the controller, started without the actuator, both give up
+/// once their timeout has passed and name it. The wait is timed from before
+/// the two are spawned, so it holds their start-up too: under load that
+/// took more than 1.5 s in CI. The upper bound is therefore the timeout
+/// twice over (a second wait, not a slow start), and a hang is caught by
+/// `by_hand`'s deadline.
 #[test]
 fn a_missing_peer_is_named_within_the_timeout() {
     let d = unique_domain("missing");
     let dir = Scratch::new("missing");
     let out = dir.join("run");
-    let a = base(&d, &out);
+    let a = base(&d, &out, MISSING_TIMEOUT);
     // The clock starts once the executables are built (`bins` may run cargo).
     bins();
     let start = Instant::now();
@@ -380,12 +395,21 @@ fn a_missing_peer_is_named_within_the_timeout() {
         &[(Role::Plant, a.clone()), (Role::Ctrl, peer_args(&a))],
         Duration::from_secs(30),
     );
-    assert!(start.elapsed() >= Duration::from_secs_f64(TIMEOUT_S * 0.9));
-    assert!(start.elapsed() < Duration::from_secs_f64(TIMEOUT_S + 1.5));
+    let waited = start.elapsed();
+    eprintln!("both named the missing actuator after {waited:?}");
+    assert!(
+        waited >= Duration::from_secs_f64(MISSING_TIMEOUT_S * 0.9),
+        "gave up after {waited:?}, before the timeout of {MISSING_TIMEOUT} s"
+    );
+    assert!(
+        waited < Duration::from_secs_f64(MISSING_TIMEOUT_S * 2.0),
+        "gave up after {waited:?}, past twice the timeout of {MISSING_TIMEOUT} s"
+    );
     for (role, code, err) in &r {
         assert_eq!(*code, Some(1), "{role}: {err}");
         assert!(
-            err.contains(&format!("timed out after {TIMEOUT}s")) && err.contains("hysteresis-proc"),
+            err.contains(&format!("timed out after {MISSING_TIMEOUT}s"))
+                && err.contains("hysteresis-proc"),
             "{role}: {err}"
         );
         assert!(!err.contains("panicked"));
@@ -413,7 +437,7 @@ fn refused_in_one_line(r: &[(Role, Option<i32>, String)], needles: &[&str]) {
 fn mismatch(ctrl_extra: &[&str], needle: &str) {
     let d = unique_domain("mismatch");
     let dir = Scratch::new("mismatch");
-    let a = base(&d, &dir.join("run"));
+    let a = base(&d, &dir.join("run"), TIMEOUT);
     let mut c = peer_args(&a);
     c.extend(flags(ctrl_extra));
     let r = by_hand(
@@ -459,7 +483,7 @@ fn a_foreign_payload_on_a_service_is_refused_in_one_line() {
         let stdout = foreign.stdout.take().expect("piped");
         let _ = std::io::BufReader::new(stdout).read_line(&mut ready);
         assert_eq!(ready.trim(), "ready", "{:?}", foreign.wait_with_output());
-        let a = base(&d, &dir.join("run"));
+        let a = base(&d, &dir.join("run"), TIMEOUT);
         let r = by_hand(
             &[
                 (Role::Ctrl, peer_args(&a)),
@@ -490,17 +514,19 @@ fn an_unusable_run_folder_fails_before_tick_0_with_one_line() {
         std::path::PathBuf::from("/proc/no-such-place/run"),
         unique_domain("no-out"),
     );
-    bins();
-    let at = Instant::now();
     let o = spec.run();
-    assert!(
-        at.elapsed() < Duration::from_secs(3),
-        "the others are stopped at once"
-    );
     let f = one_line_naming(&o, Role::Plant);
-    // Stopped by the supervisor, not left to time out.
+    // Stopped by the supervisor at once (SIGTERM, which each says and ends
+    // with 130), not left to time out. No wall-clock bound: under load a
+    // start-up alone took seconds in CI.
     for p in o.procs.iter().filter(|p| p.role != Role::Plant) {
         let said = p.stderr.join("\n");
+        assert_eq!(p.code, Some(130), "{}: {said}", p.role);
+        assert!(
+            said.contains("interrupted by signal 15"),
+            "{}: {said}",
+            p.role
+        );
         assert!(!said.contains("timed out"), "{}: {said}", p.role);
     }
     assert!(
