@@ -142,8 +142,7 @@ pub fn step<P: Peers, C: Clock, S: Sink>(
     clock: &mut C,
     sink: &mut S,
 ) -> Result<bool, Stop<P::Error>> {
-    if world.steps().done(world.k()) {
-        world.replayed_end()?;
+    if world.done()? {
         return Ok(false);
     }
     let tick = clock.tick(world.k());

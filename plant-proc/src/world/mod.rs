@@ -252,13 +252,17 @@ impl World {
         self.misses
     }
 
-    /// The end of a replay of a run that diverged, at the step after its
-    /// last row: x_k checked as step 1 checks it, else the divergence its
-    /// record ends with, without a value ([`Divergence::value`]). Ok
-    /// otherwise.
-    pub(crate) fn replayed_end(&self) -> Result<(), Divergence> {
+    /// Whether every step is done. A replay of a run that diverged ends as
+    /// that run did, at the step after its last row: x_k is checked as
+    /// step 1 checks it, else the divergence its record ends with is
+    /// returned, without a value ([`Divergence::value`]).
+    #[inline]
+    pub fn done(&self) -> Result<bool, Divergence> {
+        if !self.steps.done(self.k) {
+            return Ok(false);
+        }
         let Some(signal) = self.latency.replayed_divergence() else {
-            return Ok(());
+            return Ok(true);
         };
         let (k, n) = (self.k, self.n);
         let t = k as f64 * self.dt;
@@ -271,10 +275,11 @@ impl World {
         })
     }
 
-    /// Step 1: σ_k and the check of x_k; `None` when every step is done.
+    /// Step 1: σ_k and the check of x_k; `None` when every step is done
+    /// (a replay's end as [`World::done`] gives it).
     #[inline]
     pub fn begin(&mut self) -> Result<Option<Begun>, Divergence> {
-        if self.steps.done(self.k) {
+        if self.done()? {
             return Ok(None);
         }
         let (k, n) = (self.k, self.n);
