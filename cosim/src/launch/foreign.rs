@@ -19,7 +19,7 @@
 use super::outcome::ProcEnd;
 use super::{Bins, LaunchError, LaunchSpec};
 use shared_types::runtime::args::Mode;
-use shared_types::runtime::hygiene::{cpu_set, HygieneConfig};
+use shared_types::runtime::hygiene::{self, cpu_set, HygieneConfig};
 use shared_types::services::{iceoryx2_root, Role};
 use std::os::unix::process::CommandExt;
 use std::path::Path;
@@ -197,8 +197,8 @@ pub(super) fn command(
     c.process_group(0);
     if let Some(place) = Placement::of(hygiene) {
         // SAFETY: the closure runs in the child between fork and exec and
-        // only makes three system calls on data prepared before the fork
-        // (async-signal-safe: no allocation, no lock).
+        // only makes hygiene's three `set_*` system calls on data prepared
+        // before the fork (async-signal-safe: no allocation, no lock).
         unsafe {
             c.pre_exec(move || {
                 place.apply();
@@ -238,20 +238,14 @@ impl Placement {
     /// leaves that item as it was: the process's Hello reports what is in
     /// force, and [`unplaced`] says so.
     fn apply(&self) {
-        // SAFETY: system calls on values owned by this stack frame.
-        unsafe {
-            if self.timer_slack {
-                libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0);
-            }
-            if let Some(set) = &self.cpus {
-                libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), set);
-            }
-            if let Some(prio) = self.fifo {
-                let param = libc::sched_param {
-                    sched_priority: prio,
-                };
-                libc::sched_setscheduler(0, libc::SCHED_FIFO, &param);
-            }
+        if self.timer_slack {
+            hygiene::set_timer_slack_1ns();
+        }
+        if let Some(set) = &self.cpus {
+            hygiene::set_affinity(set);
+        }
+        if let Some(prio) = self.fifo {
+            hygiene::set_fifo(prio);
         }
     }
 }

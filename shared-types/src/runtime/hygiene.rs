@@ -44,11 +44,8 @@ pub struct Applied {
 pub fn apply(cfg: &HygieneConfig) -> Applied {
     let mut warnings = Vec::new();
     let last_os = || std::io::Error::last_os_error();
-    if cfg.timer_slack {
-        // SAFETY: prctl with integer arguments only.
-        if unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) } != 0 {
-            warnings.push(format!("could not reduce the timer slack ({})", last_os()));
-        }
+    if cfg.timer_slack && !set_timer_slack_1ns() {
+        warnings.push(format!("could not reduce the timer slack ({})", last_os()));
     }
     if let Some(cpus) = &cfg.cpus {
         if let Err(e) = pin(cpus) {
@@ -56,11 +53,7 @@ pub fn apply(cfg: &HygieneConfig) -> Applied {
         }
     }
     if let Some(prio) = cfg.fifo {
-        let param = libc::sched_param {
-            sched_priority: prio,
-        };
-        // SAFETY: sets this process's policy with a parameter we own.
-        if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } != 0 {
+        if !set_fifo(prio) {
             warnings.push(format!(
                 "SCHED_FIFO not permitted ({}); running SCHED_OTHER (--no-fifo silences this)",
                 last_os()
@@ -123,15 +116,39 @@ fn pin(cpus: &[usize]) -> Result<(), String> {
             )),
         };
     }
-    let set = cpu_set(cpus)?;
-    // SAFETY: sched_setaffinity reads the set we own.
-    if unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) } != 0 {
+    if !set_affinity(&cpu_set(cpus)?) {
         return Err(format!(
             "cannot pin to CPUs {cpus:?} ({}); not pinned",
             std::io::Error::last_os_error()
         ));
     }
     Ok(())
+}
+
+// The kernel calls of a placement, on the calling process. They allocate
+// nothing and take no lock, so a child may make them between fork and
+// exec (the supervisor places a foreign process so). Each returns whether
+// it took; errno says why not.
+
+/// A 1 ns timer slack.
+pub fn set_timer_slack_1ns() -> bool {
+    // SAFETY: prctl with integer arguments only.
+    unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) == 0 }
+}
+
+/// Run only on the CPUs of `set` ([`cpu_set`]).
+pub fn set_affinity(set: &libc::cpu_set_t) -> bool {
+    // SAFETY: sched_setaffinity reads the set it is given, of its size.
+    unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), set) == 0 }
+}
+
+/// SCHED_FIFO at priority `prio` (1..=99).
+pub fn set_fifo(prio: i32) -> bool {
+    let param = libc::sched_param {
+        sched_priority: prio,
+    };
+    // SAFETY: sets this process's policy with a parameter we own.
+    unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) == 0 }
 }
 
 /// `cpus` as the kernel's CPU set (for `sched_setaffinity`); a CPU past
