@@ -70,12 +70,14 @@ pub fn python() -> Option<&'static Path> {
     }
 }
 
-/// The children of a run, killed if the test ends early; its folder,
-/// removed at the end.
+/// The children of a run, killed if the test ends early; its folder and
+/// its domain's iceoryx2 files, removed at the end.
 pub struct Run {
     /// The run folder (the plant's `--out`).
     pub out: PathBuf,
     children: Vec<(&'static str, Child)>,
+    /// The domain the three joined.
+    domain: String,
     /// Removed after the children are gone (declared last: dropped last).
     _dir: Scratch,
 }
@@ -86,6 +88,7 @@ impl Drop for Run {
             let _ = c.kill();
             let _ = c.wait();
         }
+        cosim::launch::cleanup_domain(&self.domain);
     }
 }
 
@@ -181,8 +184,9 @@ impl Run {
         quiet(&mut cl);
         let mut run = Run {
             out,
-            _dir: dir,
             children: Vec::new(),
+            domain,
+            _dir: dir,
         };
         for (name, cmd) in [
             ("plant-proc", &mut plant),
