@@ -151,12 +151,28 @@ fn check_sweep_reads(dir: &std::path::Path) {
 #[test]
 fn a_real_time_run_equals_its_replay() {
     let spec = rt("rt-1k", "11", "3", "1", "iceoryx2");
-    spec.run_ok();
+    let o = spec.run();
     let s = spec.summary();
-    assert_eq!(s.ended_by, EndedBy::Completed);
+    // A loaded machine's misses move the physics: example2 may diverge
+    // after them (once in CI, at step 1055: v = -1.36e7). What this test
+    // claims holds for either ending, and the replay must end alike
+    // (`check_replay`). Without a miss it completes: seed 11 does in
+    // process and in lockstep, and a constant delay under 1 ms (a period)
+    // diverged no path of 100 in `cosim sweep`.
+    assert_ended_as(&o, &s);
+    let diverged = s.ended_by == EndedBy::Diverged;
+    assert!(
+        !diverged || s.timing.deadline_misses > 0,
+        "diverged without a miss: {:?}",
+        s.timing
+    );
     assert_eq!(s.timing.actuation, "arrival");
     let rt = s.realtime.as_ref().expect("real-time stats");
-    assert_eq!(rt.latency.tick_lateness_ns.count, s.steps);
+    // A tick per step, and one more for the step that diverged.
+    assert_eq!(
+        rt.latency.tick_lateness_ns.count,
+        s.steps + u64::from(diverged)
+    );
     for name in [
         "loop_latency",
         "loop_latency_co",
