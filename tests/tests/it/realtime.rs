@@ -157,7 +157,7 @@ fn a_real_time_run_equals_its_replay() {
     // after them (once in CI, at step 1055: v = -1.36e7). What this test
     // claims holds for either ending, and the replay must end alike
     // (`check_replay`). Without a miss it completes: seed 11 does in
-    // process and in lockstep, and a constant delay under 1 ms (a period)
+    // process and in lockstep, and a constant delay of 1 ms (a period)
     // diverged no path of 100 in `cosim sweep`.
     assert_ended_as(&o, &s);
     let diverged = s.ended_by == EndedBy::Diverged;
